@@ -1,0 +1,145 @@
+"""The one robot interface that the digital twin uses; backends live beside it.
+
+The method names and meanings mirror ur_rtde (``getActualTCPPose``, ``getActualQ``,
+``getActualTCPForce``, ``zeroFtSensor``, ``servoL``, ``moveJ``, ``moveL``,
+``teachMode``/``endTeachMode``, ``triggerProtectiveStop``), in timbertwin's
+conventions: poses are :class:`~timbertwin.spatial.Pose` ``T_world_tcp``, wrenches are
+``wrench_ext`` (force and torque the environment exerts on the tool, at the TCP, in
+the world frame, ``[fx, fy, fz, mx, my, mz]`` in N and N·m), SI units throughout.
+
+A backend is used as a context manager::
+
+    with SimRobot() as robot:
+        robot.zero_ft_sensor()
+        robot.servo_cartesian(target)   # one 2 ms control period
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from types import TracebackType
+
+import numpy as np
+
+from timbertwin.spatial import FloatArray, Pose
+
+
+@dataclass(frozen=True)
+class SafetyStatus:
+    """What the controller reports about its safety state.
+
+    Attributes:
+        protective_stop: True once a protective stop was triggered (until reset).
+        reason: human-readable cause ("" when running normally).
+        time_s: controller time [s] at which the stop happened (nan if none).
+    """
+
+    protective_stop: bool = False
+    reason: str = ""
+    time_s: float = float("nan")
+
+
+class Robot(ABC):
+    """Abstract robot: one arm with a wrist F/T sensor and a gripper tool.
+
+    All poses are ``T_world_tcp``; ``world`` is the cell frame in which the robot base
+    pose is known. Commands raise :class:`~timbertwin.errors.ProtectiveStopError` once
+    the robot is protectively stopped, and
+    :class:`~timbertwin.errors.UnreachableError` for a target the arm cannot reach
+    (before anything moves).
+    """
+
+    #: control period of :meth:`servo_cartesian` [s] (UR e-series: 500 Hz).
+    control_period_s: float = 0.002
+
+    # --- lifecycle --------------------------------------------------------------
+    @abstractmethod
+    def connect(self) -> None:
+        """Open the connection (or build the simulation)."""
+
+    @abstractmethod
+    def disconnect(self) -> None:
+        """Stop motion and close the connection; safe to call twice."""
+
+    def __enter__(self) -> Robot:
+        self.connect()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.disconnect()
+
+    # --- state (ur_rtde RTDEReceiveInterface) ----------------------------------
+    @abstractmethod
+    def get_time(self) -> float:
+        """Controller time [s] since connect."""
+
+    @abstractmethod
+    def get_tcp_pose(self) -> Pose:
+        """Measured ``T_world_tcp`` (``getActualTCPPose``)."""
+
+    @abstractmethod
+    def get_joint_positions(self) -> FloatArray:
+        """Measured joint angles [rad], shape (6,) (``getActualQ``)."""
+
+    @abstractmethod
+    def get_joint_velocities(self) -> FloatArray:
+        """Measured joint velocities [rad/s], shape (6,) (``getActualQd``)."""
+
+    @abstractmethod
+    def get_wrench_ext(self) -> FloatArray:
+        """Filtered, zeroed ``wrench_ext`` [N, N·m], shape (6,) (``getActualTCPForce``)."""
+
+    @abstractmethod
+    def zero_ft_sensor(self) -> None:
+        """Take the current reading as the zero (``zeroFtSensor``): removes tool weight."""
+
+    @abstractmethod
+    def get_safety_status(self) -> SafetyStatus:
+        """Protective stop state."""
+
+    # --- motion (ur_rtde RTDEControlInterface) ---------------------------------
+    @abstractmethod
+    def servo_cartesian(self, T_world_tcp: Pose) -> None:
+        """Track a Cartesian target for one control period (``servoL`` + ``waitPeriod``).
+
+        Blocks for :attr:`control_period_s` of controller time.
+        """
+
+    @abstractmethod
+    def move_joints(
+        self, joints: FloatArray, speed_rad_s: float = 1.05, acceleration_rad_s2: float = 1.4
+    ) -> None:
+        """Joint-space point-to-point move (``moveJ``), blocking until arrival."""
+
+    @abstractmethod
+    def move_linear(
+        self, T_world_tcp: Pose, speed_m_s: float = 0.25, acceleration_m_s2: float = 1.2
+    ) -> None:
+        """Straight-line TCP move (``moveL``), blocking until arrival."""
+
+    @abstractmethod
+    def set_free_drive(self, enabled: bool) -> None:
+        """Free drive / teach mode on or off (``teachMode`` / ``endTeachMode``)."""
+
+    @abstractmethod
+    def set_gripper(self, closed: bool) -> None:
+        """Close (grasp) or open (release) both parallel grippers, blocking."""
+
+    @abstractmethod
+    def protective_stop(self, reason: str = "requested") -> None:
+        """Trigger a protective stop (``triggerProtectiveStop``)."""
+
+    @abstractmethod
+    def reset_protective_stop(self) -> None:
+        """Clear a protective stop so that motion commands are accepted again."""
+
+    # --- convenience ------------------------------------------------------------
+    def get_tcp_pose_vector(self) -> FloatArray:
+        """``getActualTCPPose`` in UR's own format ``[x, y, z, rx, ry, rz]``."""
+        return np.asarray(self.get_tcp_pose().as_ur(), dtype=np.float64)
