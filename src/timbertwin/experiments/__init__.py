@@ -1,0 +1,1 @@
+"""Randomized campaigns, disturbance profiles, reports and plots."""
