@@ -1,0 +1,281 @@
+"""Campaign report: the paper's figures redone for a run, and a self-contained HTML page.
+
+* ``success_map.png`` — where the joints were, and which executions placed the stud;
+* ``trajectories.png`` — executed position and orientation at five poses against the
+  rigidly re-posed demonstration (the paper's Fig. 9);
+* ``wrench.png`` — force and torque magnitude with and without adaptation, and the
+  demonstration replay (the paper's Fig. 10);
+* ``peaks.png`` — peak force and torque per arm;
+* ``report.html`` — the summary tables and the figures inlined (one file).
+
+matplotlib is imported lazily (extra ``plot``) and always with the Agg backend.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from timbertwin.experiments.summary import ExecutionLike
+from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_mul, quat_rotate
+
+ARM_STYLE = {"adaptive": ("-", "tab:green"), "position": ("--", "tab:red")}
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _ts(e: Any) -> dict[str, np.ndarray]:
+    ts = getattr(e, "timeseries", None)
+    if callable(ts):
+        ts = ts()
+    return dict(ts or {})
+
+
+def pick_showcase(executions: Sequence[ExecutionLike], k: int = 5) -> list[int]:
+    """Indices of ``k`` executions far apart in pose, tilted ones first (as in Fig. 9)."""
+    idx = sorted(
+        {e.index for e in executions if e.arm == "adaptive"} or {e.index for e in executions}
+    )
+    if not idx:
+        return []
+    req = {e.index: e.request for e in executions}
+    tilted = [i for i in idx if req[i].get("tilted")]
+    chosen: list[int] = tilted[:2]
+    pos = {i: np.asarray(req[i]["T_world_joint"]["position"]) for i in idx}
+    while len(chosen) < min(k, len(idx)):
+        rest = [i for i in idx if i not in chosen]
+        if not chosen:
+            chosen.append(rest[0])
+            continue
+        far = max(rest, key=lambda i: min(np.linalg.norm(pos[i] - pos[j]) for j in chosen))
+        chosen.append(far)
+    return chosen
+
+
+def reposed_demo(
+    demo_position: FloatArray, demo_quat: FloatArray, goal_tcp: Pose
+) -> tuple[FloatArray, FloatArray]:
+    """The demonstration re-posed rigidly with its goal: ``T = T_goal_new inv(T_goal_train)``."""
+    T = goal_tcp @ Pose(demo_position[-1], demo_quat[-1]).inverse()
+    p = T.position + quat_rotate(T.quat_wxyz, demo_position)
+    q = quat_make_continuous(quat_mul(np.broadcast_to(T.quat_wxyz, demo_quat.shape), demo_quat))
+    return p, q
+
+
+def write_figures(
+    executions: Sequence[ExecutionLike],
+    out_dir: Path,
+    *,
+    demonstration: dict[str, np.ndarray] | None = None,
+) -> dict[str, Path]:
+    """Write the PNG figures; returns name -> path.
+
+    ``demonstration``: arrays ``t``, ``position``, ``quat_wxyz`` and ``wrench``.
+    """
+    plt = _plt()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths: dict[str, Path] = {}
+
+    # --- success map -------------------------------------------------------------
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharex=True, sharey=True)
+    for ax, arm in zip(axes, ("adaptive", "position"), strict=True):
+        ex = [e for e in executions if e.arm == arm]
+        ax.plot(0, 0, "ks", ms=10)
+        ax.annotate("robot base", (0, 0), textcoords="offset points", xytext=(6, 6), fontsize=8)
+        for e in ex:
+            T = Pose.from_dict(e.request["T_world_joint"])
+            ok = bool(e.ground_truth.get("placed"))
+            fa = bool(e.verdict.get("accepted")) and not ok
+            x, y = T.position[:2]
+            d = T.rotation_matrix[:2, 0] * 0.04
+            ax.plot([x - d[0], x + d[0]], [y - d[1], y + d[1]], color="0.6", lw=1)
+            marker = "^" if e.request.get("tilted") else "o"
+            color = "tab:green" if ok else "tab:red"
+            ax.plot(x, y, marker, color=color, ms=6, mec="k" if fa else color, mew=2 if fa else 0.5)
+        n_ok = sum(bool(e.ground_truth.get("placed")) for e in ex)
+        ax.set_title(f"{arm}: {n_ok}/{len(ex)} placed (ground truth)")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    fig.suptitle("Joint poses over the table: green placed, red not; ▲ tilted in six axes")
+    fig.tight_layout()
+    paths["success_map"] = out_dir / "success_map.png"
+    fig.savefig(paths["success_map"], dpi=110)
+    plt.close(fig)
+
+    show = pick_showcase(executions)
+    by_key: dict[tuple[int, str], Any] = {(e.index, e.arm): e for e in executions}
+
+    # --- trajectories (Fig. 9) --------------------------------------------------------
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    colors = plt.cm.tab10(np.linspace(0, 1, 10))
+    for c, i in enumerate(show):
+        rec = by_key.get((i, "adaptive"))
+        if rec is None:
+            continue
+        ts = _ts(rec)
+        if "t" not in ts:
+            continue
+        col = colors[c % 10]
+        for k in range(3):
+            axes[0].plot(
+                ts["t"],
+                ts["measured_position"][:, k],
+                color=col,
+                lw=1.2,
+                label=f"execution {i}" if k == 0 else None,
+            )
+        q = quat_make_continuous(ts["measured_quat_wxyz"])
+        for k in range(4):
+            axes[1].plot(ts["t"], q[:, k], color=col, lw=1.2)
+        if demonstration is not None and "goal_tcp" in rec.metrics:
+            g = Pose.from_dict(rec.metrics["goal_tcp"])
+            p, qd = reposed_demo(demonstration["position"], demonstration["quat_wxyz"], g)
+            td = demonstration["t"] - demonstration["t"][0]
+            axes[0].plot(td, p, color=col, lw=0.8, ls="--")
+            axes[1].plot(td, qd, color=col, lw=0.8, ls="--")
+    axes[0].set_ylabel("TCP position [m]")
+    axes[1].set_ylabel("TCP quaternion (w, x, y, z)")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=8, ncol=3)
+    axes[0].set_title(
+        "Executed (solid) vs re-posed demonstration (dashed) at five poses (cf. Fig. 9)"
+    )
+    fig.tight_layout()
+    paths["trajectories"] = out_dir / "trajectories.png"
+    fig.savefig(paths["trajectories"], dpi=110)
+    plt.close(fig)
+
+    # --- wrench (Fig. 10) -------------------------------------------------------------
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    for c, i in enumerate(show):
+        col = colors[c % 10]
+        for arm, (ls, _) in ARM_STYLE.items():
+            rec = by_key.get((i, arm))
+            if rec is None:
+                continue
+            ts = _ts(rec)
+            if "wrench_ext" not in ts:
+                continue
+            w = ts["wrench_ext"]
+            axes[0].plot(
+                ts["t"],
+                np.linalg.norm(w[:, :3], axis=1),
+                ls=ls,
+                color=col,
+                lw=1,
+                label=f"{i} {arm}",
+            )
+            axes[1].plot(ts["t"], np.linalg.norm(w[:, 3:], axis=1), ls=ls, color=col, lw=1)
+    if demonstration is not None and "wrench" in demonstration:
+        td = demonstration["t"] - demonstration["t"][0]
+        w = demonstration["wrench"]
+        axes[0].plot(
+            td,
+            np.linalg.norm(w[:, :3], axis=1),
+            color="k",
+            ls=":",
+            lw=1.5,
+            label="demonstration replay",
+        )
+        axes[1].plot(td, np.linalg.norm(w[:, 3:], axis=1), color="k", ls=":", lw=1.5)
+    axes[0].set_ylabel("|F| [N]")
+    axes[1].set_ylabel("|M| [N·m]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[0].set_title(
+        "Measured wrench: adaptive (solid) vs position control (dashed) (cf. Fig. 10)"
+    )
+    fig.tight_layout()
+    paths["wrench"] = out_dir / "wrench.png"
+    fig.savefig(paths["wrench"], dpi=110)
+    plt.close(fig)
+
+    # --- peaks ----------------------------------------------------------------------
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
+    arms = [a for a in ("adaptive", "position") if any(e.arm == a for e in executions)]
+    for ax, key, label in (
+        (axes[0], "peak_force_n", "peak |F| [N]"),
+        (axes[1], "peak_torque_nm", "peak |M| [N·m]"),
+    ):
+        data = [[float(e.metrics.get(key, np.nan)) for e in executions if e.arm == a] for a in arms]
+        data = [[v for v in d if np.isfinite(v)] for d in data]
+        if any(data):
+            ax.boxplot(data, tick_labels=arms)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Peak wrench per execution")
+    fig.tight_layout()
+    paths["peaks"] = out_dir / "peaks.png"
+    fig.savefig(paths["peaks"], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    alt = html.escape(path.stem)
+    return f'<img src="data:image/png;base64,{data}" alt="{alt}" style="max-width:100%">'
+
+
+def write_html(
+    summary: dict[str, Any], figures: dict[str, Path], path: Path, *, title: str
+) -> Path:
+    """One self-contained HTML page: summary tables and the inlined figures."""
+    rows = []
+    for arm, s in summary.get("arms", {}).items():
+        lo, hi = s["success_ci95"]
+        causes = ", ".join(f"{k}: {v}" for k, v in s["failures_by_cause"].items()) or "none"
+        rows.append(
+            "<tr>"
+            f"<td>{html.escape(arm)}</td><td>{s['placed']}/{s['n']}</td>"
+            f"<td>{100 * s['success_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]</td>"
+            f"<td>{s['accepted']}</td><td>{s['confusion']['false_accept']}</td>"
+            f"<td>{s['confusion']['false_reject']}</td>"
+            f"<td>{s['peak_force_n_median']:.1f} / {s['peak_force_n_max']:.1f}</td>"
+            f"<td>{s['peak_torque_nm_median']:.2f} / {s['peak_torque_nm_max']:.2f}</td>"
+            f"<td>{html.escape(causes)}</td></tr>"
+        )
+    fa = int(summary.get("false_accepts_total", 0))
+    banner = (
+        f'<p style="background:#c00;color:#fff;padding:8px;font-weight:bold">'
+        f"FALSE ACCEPTS: {fa} stud(s) judged placed by the twin that the physics says are not.</p>"
+        if fa
+        else '<p style="background:#2a2;color:#fff;padding:8px">No false accept.</p>'
+    )
+    ratio = summary.get("peak_force_ratio_adaptive_over_position")
+    ratio_txt = (
+        f"<p>Peak force, adaptive / position control, paired by pose: median "
+        f"{ratio['median']:.2f}, mean {ratio['mean']:.2f} over {ratio['n_pairs']} pairs.</p>"
+        if ratio
+        else ""
+    )
+    figs = "".join(
+        f"<h2>{html.escape(k.replace('_', ' '))}</h2>{_img(p)}" for k, p in figures.items()
+    )
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}td,th{{border:1px solid #ccc;
+padding:4px 8px}}table{{border-collapse:collapse}}</style></head><body>
+<h1>{html.escape(title)}</h1>{banner}
+<table><tr><th>arm</th><th>placed (ground truth)</th><th>success, 95 % Wilson CI</th>
+<th>accepted by the twin</th><th>false accepts</th><th>false rejects</th>
+<th>peak |F| median / max [N]</th><th>peak |M| median / max [N·m]</th>
+<th>failures by cause</th></tr>
+{"".join(rows)}</table>{ratio_txt}{figs}
+<h2>summary (JSON)</h2><pre>{html.escape(json.dumps(summary, indent=2))}</pre></body></html>"""
+    path.write_text(page, encoding="utf-8")
+    return path
