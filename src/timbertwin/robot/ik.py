@@ -1,0 +1,364 @@
+"""Kinematics of the Universal Robots 6R arm from its standard DH table.
+
+Every UR (UR3e ... UR16e) has the same structure: standard Denavit-Hartenberg
+parameters ``a = (0, a2, a3, 0, 0, 0)``, ``d = (d1, 0, 0, d4, d5, d6)``,
+``alpha = (pi/2, 0, 0, pi/2, -pi/2, 0)``, and no joint offsets, so the joint angles
+are the DH angles. One link transform is (standard DH)::
+
+    A_i(theta_i) = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i),   T_base_flange = A_1 ... A_6
+
+The inverse kinematics is the closed form for this geometry (three parallel middle
+axes, as derived e.g. by Hawkins 2013, "Analytic inverse kinematics for the Universal
+Robots UR-5/UR-10 arms"), written here from the DH geometry:
+
+1. wrist centre ``p_05 = p_06 - d6 z_6``; since ``p_05 . z_1 = d4`` with
+   ``z_1 = (sin t1, -cos t1, 0)``: ``t1 = atan2(p_y, p_x) + pi/2 +- acos(d4 / r)``;
+2. ``z_6 . z_1 = cos t5`` and ``p_06 . z_1 = d4 + d6 cos t5``: ``t5 = +- acos(...)``;
+3. ``z_1`` in the flange frame is ``(s5 c6, -s5 s6, c5)``: ``t6 = atan2(-v_y/s5, v_x/s5)``
+   (free when ``sin t5 = 0``, the wrist singularity: then ``t6`` is taken from ``q_near``);
+4. the planar 3R chain of joints 2-4 in frame 1: two-link law of cosines for ``t3``,
+   then ``t2``, and ``t4`` from the direction of ``x_4``.
+
+The per-tick functions work on plain floats (``math``) because they run at 500 Hz
+inside the simulation loop; the public checks are in :mod:`timbertwin.robot.ur10e`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from timbertwin.spatial import FloatArray
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class URGeometry:
+    """The six non-zero DH lengths of a UR arm [m] (standard DH, see module docstring)."""
+
+    d1: float
+    a2: float
+    a3: float
+    d4: float
+    d5: float
+    d6: float
+
+    @property
+    def a(self) -> tuple[float, ...]:
+        """DH ``a_i`` [m], 6 values."""
+        return (0.0, self.a2, self.a3, 0.0, 0.0, 0.0)
+
+    @property
+    def d(self) -> tuple[float, ...]:
+        """DH ``d_i`` [m], 6 values."""
+        return (self.d1, 0.0, 0.0, self.d4, self.d5, self.d6)
+
+    @property
+    def alpha(self) -> tuple[float, ...]:
+        """DH ``alpha_i`` [rad], 6 values."""
+        h = math.pi / 2.0
+        return (h, 0.0, 0.0, h, -h, 0.0)
+
+
+def dh_matrix(theta: float, d: float, a: float, alpha: float) -> FloatArray:
+    """``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` as a 4x4 homogeneous matrix."""
+    ct, st = math.cos(theta), math.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def fk_frames(geom: URGeometry, q: FloatArray) -> list[FloatArray]:
+    """All DH frames ``T_base_i`` for i = 0..6, each 4x4 (``T_base_0`` is the identity)."""
+    T = np.eye(4)
+    frames = [T]
+    for i, (a, d, al) in enumerate(zip(geom.a, geom.d, geom.alpha, strict=True)):
+        T = T @ dh_matrix(float(q[i]), d, a, al)
+        frames.append(T)
+    return frames
+
+
+def fk_matrix(geom: URGeometry, q: FloatArray) -> FloatArray:
+    """``T_base_flange`` (4x4) for joints ``q`` (6,) [rad]."""
+    return fk_frames(geom, q)[-1]
+
+
+def geometric_jacobian(
+    geom: URGeometry, q: FloatArray, point_in_flange: FloatArray | None = None
+) -> FloatArray:
+    """Geometric Jacobian (6, 6): rows ``[v; omega]`` in the base frame [m/s, rad/s per rad/s].
+
+    ``v`` is the velocity of the point ``point_in_flange`` (3,) [m] (default: the flange
+    origin) rigidly attached to the flange; column i is ``[z_{i-1} x (p - o_{i-1}); z_{i-1}]``.
+    """
+    frames = fk_frames(geom, q)
+    T6 = frames[-1]
+    p = T6[:3, 3] if point_in_flange is None else T6[:3, :3] @ point_in_flange + T6[:3, 3]
+    J = np.empty((6, 6))
+    for i in range(6):
+        z = frames[i][:3, 2]
+        o = frames[i][:3, 3]
+        J[:3, i] = np.cross(z, p - o)
+        J[3:, i] = z
+    return J
+
+
+def _clamp_unit(x: float, tol: float) -> float | None:
+    """``x`` clamped to [-1, 1] if within ``tol`` of it, else None."""
+    if x > 1.0:
+        return 1.0 if x <= 1.0 + tol else None
+    if x < -1.0:
+        return -1.0 if x >= -1.0 - tol else None
+    return x
+
+
+def ik_all(
+    geom: URGeometry,
+    T: FloatArray,
+    q6_if_singular: float = 0.0,
+    singular_eps: float = 1e-9,
+    tol: float = 1e-9,
+) -> list[list[float]]:
+    """All closed-form solutions (up to 8) for ``T_base_flange`` ``T`` (4x4), angles in (-pi, pi].
+
+    No joint limits, no wrapping, no FK check (see :func:`ik_nearest`). An empty list
+    means the pose is outside the workspace (wrist centre inside the shoulder cylinder,
+    or too far for the elbow).
+    """
+    d1, a2, a3, d4, d5, d6 = geom.d1, geom.a2, geom.a3, geom.d4, geom.d5, geom.d6
+    x6x, x6y, x6z = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
+    y6x, y6y, y6z = float(T[0, 1]), float(T[1, 1]), float(T[2, 1])
+    z6x, z6y, z6z = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
+    px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    # 1. wrist centre p_05 and the base angle
+    wx, wy, wz = px - d6 * z6x, py - d6 * z6y, pz - d6 * z6z
+    r = math.hypot(wx, wy)
+    if r < 1e-12:
+        return []
+    c = _clamp_unit(d4 / r, tol)
+    if c is None:
+        return []
+    psi = math.atan2(wy, wx)
+    phi = math.acos(c)
+    out: list[list[float]] = []
+    for t1 in (psi + phi + 0.5 * math.pi, psi - phi + 0.5 * math.pi):
+        s1, c1 = math.sin(t1), math.cos(t1)
+        # 2. wrist 2 from the flange's offset along z_1
+        c5 = _clamp_unit((px * s1 - py * c1 - d4) / d6, tol)
+        if c5 is None:
+            continue
+        a5 = math.acos(c5)
+        for t5 in (a5, -a5):
+            s5 = math.sin(t5)
+            # 3. wrist 3 from z_1 seen in the flange frame
+            vx = x6x * s1 - x6y * c1
+            vy = y6x * s1 - y6y * c1
+            t6 = q6_if_singular if abs(s5) < singular_eps else math.atan2(-vy / s5, vx / s5)
+            s6, c6 = math.sin(t6), math.cos(t6)
+            # frame 5 axes, frame 4 origin and x axis in the base frame
+            x5x, x5y, x5z = c6 * x6x - s6 * y6x, c6 * x6y - s6 * y6y, c6 * x6z - s6 * y6z
+            y5x, y5y, y5z = s6 * x6x + c6 * y6x, s6 * x6y + c6 * y6y, s6 * x6z + c6 * y6z
+            p4x, p4y, p4z = wx + d5 * y5x, wy + d5 * y5y, wz + d5 * y5z
+            x4x, x4y, x4z = c5 * x5x - s5 * z6x, c5 * x5y - s5 * z6y, c5 * x5z - s5 * z6z
+            # 4. planar chain in frame 1: x1 = (c1, s1, 0), y1 = (0, 0, 1)
+            u = c1 * p4x + s1 * p4y
+            w = p4z - d1
+            c3 = _clamp_unit((u * u + w * w - a2 * a2 - a3 * a3) / (2.0 * a2 * a3), tol)
+            if c3 is None:
+                continue
+            a3ang = math.acos(c3)
+            t234 = math.atan2(x4z, c1 * x4x + s1 * x4y)
+            for t3 in (a3ang, -a3ang):
+                s3 = math.sin(t3)
+                t2 = math.atan2(w, u) - math.atan2(a3 * s3, a2 + a3 * c3)
+                t4 = t234 - t2 - t3
+                out.append([_wrap_pi(t1), _wrap_pi(t2), t3, _wrap_pi(t4), t5, _wrap_pi(t6)])
+    return out
+
+
+def _wrap_pi(x: float) -> float:
+    """``x`` wrapped to (-pi, pi]."""
+    y = math.fmod(x + math.pi, _TWO_PI)
+    if y <= 0.0:
+        y += _TWO_PI
+    return y - math.pi
+
+
+def wrap_near(
+    solution: list[float], q_near: FloatArray, lower: FloatArray, upper: FloatArray
+) -> list[float] | None:
+    """Shift each angle by multiples of 2 pi to be nearest ``q_near`` inside [lower, upper].
+
+    Returns None when some joint has no representative inside its limits.
+    """
+    out: list[float] = []
+    for j, t in enumerate(solution):
+        qn = float(q_near[j])
+        k = round((qn - t) / _TWO_PI)
+        best: float | None = None
+        for kk in (k - 1, k, k + 1):
+            v = t + kk * _TWO_PI
+            if lower[j] - 1e-12 <= v <= upper[j] + 1e-12 and (
+                best is None or abs(v - qn) < abs(best - qn)
+            ):
+                best = v
+        if best is None:
+            return None
+        out.append(min(max(best, float(lower[j])), float(upper[j])))
+    return out
+
+
+def pose_error(T_a: FloatArray, T_b: FloatArray) -> tuple[float, float]:
+    """``(|p_a - p_b| [m], rotation angle between R_a and R_b [rad])``."""
+    dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+    R = T_a[:3, :3].T @ T_b[:3, :3]
+    c = 0.5 * (float(np.trace(R)) - 1.0)
+    s = 0.5 * float(np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]))
+    return dp, math.atan2(s, c)
+
+
+def rotation_error_vector(R_target: FloatArray, R_current: FloatArray) -> FloatArray:
+    """Rotation vector (3,) [rad], base frame, that takes ``R_current`` to ``R_target``."""
+    R = R_target @ R_current.T
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = float(np.linalg.norm(v))
+    c = 0.5 * (float(np.trace(R)) - 1.0)
+    angle = math.atan2(s, c)
+    if s < 1e-12:
+        if c > 0.0:
+            return v  # small angle: v is already the rotation vector
+        # angle near pi: axis from the symmetric part
+        M = 0.5 * (R + np.eye(3))
+        k = int(np.argmax(np.diag(M)))
+        axis = M[:, k] / math.sqrt(max(M[k, k], 1e-300))
+        return np.asarray(axis * math.pi, dtype=np.float64)
+    return np.asarray(v * (angle / s), dtype=np.float64)
+
+
+def dls_step(
+    geom: URGeometry,
+    q: FloatArray,
+    T_target: FloatArray,
+    damping: float = 0.05,
+    iterations: int = 1,
+) -> FloatArray:
+    """Damped least-squares IK iterations from ``q`` towards ``T_base_flange`` target.
+
+    ``dq = J^T (J J^T + lambda^2 I)^-1 e`` with ``e = [p_t - p; rotvec(R_t R^T)]``
+    (Wampler 1986; Nakamura & Hanafusa 1986). Smooth through singularities, where it
+    trades tracking accuracy for bounded joint speed. Returns new joints (6,) [rad].
+    """
+    qn = np.array(q, dtype=np.float64)
+    lam2 = damping * damping
+    for _ in range(iterations):
+        frames = fk_frames(geom, qn)
+        T6 = frames[-1]
+        e = np.empty(6)
+        e[:3] = T_target[:3, 3] - T6[:3, 3]
+        e[3:] = rotation_error_vector(T_target[:3, :3], T6[:3, :3])
+        J = np.empty((6, 6))
+        p = T6[:3, 3]
+        for i in range(6):
+            z = frames[i][:3, 2]
+            J[:3, i] = np.cross(z, p - frames[i][:3, 3])
+            J[3:, i] = z
+        qn = qn + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), e)
+    return qn
+
+
+# --- fast paths (plain floats) used at the control rate --------------------------------
+def _frames_fast(geom: URGeometry, q: FloatArray | list[float]) -> list[tuple[float, ...]]:
+    """DH frames 0..6 as 12-tuples ``(Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz, px, py, pz)``.
+
+    Same product as :func:`fk_frames`, unrolled for the UR's alphas (0, ±pi/2).
+    """
+    X = (1.0, 0.0, 0.0)
+    Y = (0.0, 1.0, 0.0)
+    Z = (0.0, 0.0, 1.0)
+    P = (0.0, 0.0, 0.0)
+    out: list[tuple[float, ...]] = [(*X, *Y, *Z, *P)]
+    a_s, d_s, al_s = geom.a, geom.d, geom.alpha
+    for i in range(6):
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        # columns of Rz(theta): X' = ct X + st Y, Y' = -st X + ct Y
+        Xn = (ct * X[0] + st * Y[0], ct * X[1] + st * Y[1], ct * X[2] + st * Y[2])
+        Yr = (-st * X[0] + ct * Y[0], -st * X[1] + ct * Y[1], -st * X[2] + ct * Y[2])
+        a, d, al = a_s[i], d_s[i], al_s[i]
+        P = (
+            P[0] + d * Z[0] + a * Xn[0],
+            P[1] + d * Z[1] + a * Xn[1],
+            P[2] + d * Z[2] + a * Xn[2],
+        )
+        if al == 0.0:
+            Yn, Zn = Yr, Z
+        elif al > 0.0:  # Rx(+pi/2): Y' = Z, Z' = -Y
+            Yn, Zn = Z, (-Yr[0], -Yr[1], -Yr[2])
+        else:  # Rx(-pi/2): Y' = -Z, Z' = Y
+            Yn, Zn = (-Z[0], -Z[1], -Z[2]), Yr
+        X, Y, Z = Xn, Yn, Zn
+        out.append((*X, *Y, *Z, *P))
+    return out
+
+
+def fk_fast(geom: URGeometry, q: FloatArray | list[float]) -> FloatArray:
+    """``T_base_flange`` (4x4) like :func:`fk_matrix`, computed on floats (faster)."""
+    f = _frames_fast(geom, q)[-1]
+    return np.array(
+        [
+            [f[0], f[3], f[6], f[9]],
+            [f[1], f[4], f[7], f[10]],
+            [f[2], f[5], f[8], f[11]],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def fk_and_jacobian_fast(
+    geom: URGeometry, q: FloatArray | list[float]
+) -> tuple[FloatArray, FloatArray]:
+    """``(T_base_flange (4x4), geometric Jacobian (6, 6) at the flange origin)``."""
+    fr = _frames_fast(geom, q)
+    f = fr[-1]
+    px, py, pz = f[9], f[10], f[11]
+    J = np.empty((6, 6))
+    cols = []
+    for i in range(6):
+        g = fr[i]
+        zx, zy, zz = g[6], g[7], g[8]
+        rx, ry, rz = px - g[9], py - g[10], pz - g[11]
+        cols.append((zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx, zx, zy, zz))
+    J[:, :] = np.array(cols).T
+    T = np.array(
+        [
+            [f[0], f[3], f[6], px],
+            [f[1], f[4], f[7], py],
+            [f[2], f[5], f[8], pz],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    return T, J
+
+
+def dls_step_fast(
+    geom: URGeometry,
+    q: FloatArray,
+    T_target: FloatArray,
+    damping: float = 0.05,
+) -> FloatArray:
+    """One damped least-squares iteration (same maths as :func:`dls_step`), fast path."""
+    T6, J = fk_and_jacobian_fast(geom, q)
+    e = np.empty(6)
+    e[:3] = T_target[:3, 3] - T6[:3, 3]
+    e[3:] = rotation_error_vector(T_target[:3, :3], T6[:3, :3])
+    A = J @ J.T
+    A[np.diag_indices(6)] += damping * damping
+    return np.asarray(q + J.T @ np.linalg.solve(A, e), dtype=np.float64)
