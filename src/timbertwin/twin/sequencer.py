@@ -1,0 +1,272 @@
+"""The sequencer: runs an assembly plan step by step through the twin's services.
+
+For each step, the cell opens a :class:`~timbertwin.twin.services.ServiceContext`,
+and the sequencer calls the step's services in order by name (``pick``,
+``approach``, ``insert_skill``, ``release``, ``screw``, ...), with requests that the
+cell builds from the step. A failed recoverable service (the skill, judged by the
+evaluation of section 6.2) goes through recovery:
+
+1. retry, at most ``policy.max_retries`` times: ``back_out`` along the reversed path,
+   ``regrasp`` the stud from the fixture, execute again;
+2. collaboration mode: the step is paused and the human is asked to assist (in the
+   simulated cell a simulated human realigns the receiving stud, as in the paper);
+   after the human's confirmation the stud is backed out, re-grasped, and the service
+   executed once more;
+3. otherwise the step fails (and the assembly stops, by default).
+
+Each finished step is written to the store; running the same assembly again resumes
+after its last completed step.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from timbertwin.errors import ConfigurationError
+from timbertwin.twin.evaluation import GroundTruth, classify
+from timbertwin.twin.services import ServiceContext, ServiceRegistry
+
+
+class StepStatus(enum.StrEnum):
+    DONE = "done"  # completed without help
+    ASSISTED = "assisted"  # completed in collaboration mode
+    FAILED = "failed"
+
+
+class StepLike(Protocol):
+    """What the sequencer needs of a plan step."""
+
+    @property
+    def index(self) -> int: ...
+
+    @property
+    def services(self) -> Sequence[str]: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class RetryPolicy:
+    """How failures are handled.
+
+    Attributes:
+        max_retries: automatic re-executions (back out, re-grasp, execute) per step.
+        collaboration: ask the human after the retries.
+        stop_on_failure: stop the assembly at a failed step (else go on to the next).
+        recoverable: services whose failure triggers recovery; a failure of any other
+            service fails the step at once.
+    """
+
+    max_retries: int = 1
+    collaboration: bool = True
+    stop_on_failure: bool = True
+    recoverable: frozenset[str] = frozenset({"insert_skill"})
+
+    def __post_init__(self) -> None:
+        if self.max_retries < 0:
+            raise ConfigurationError(f"max_retries must be >= 0, got {self.max_retries}")
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One call of a recoverable service."""
+
+    service: str
+    mode: str  # "first", "retry" or "collaboration"
+    ok: bool
+    verdict: dict[str, Any] = field(default_factory=dict)
+    ground_truth: dict[str, Any] | None = None
+    classification: str = "unknown"
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "service": self.service,
+            "mode": self.mode,
+            "ok": self.ok,
+            "verdict": self.verdict,
+            "ground_truth": self.ground_truth,
+            "classification": self.classification,
+            "message": self.message,
+        }
+
+
+@dataclass(frozen=True)
+class StepResult:
+    index: int
+    status: StepStatus
+    attempts: tuple[Attempt, ...] = ()
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "status": self.status.value,
+            "attempts": [a.to_dict() for a in self.attempts],
+            "message": self.message,
+        }
+
+
+class Cell(Protocol):
+    """A cell the sequencer can run steps in (the simulated cell, a real one)."""
+
+    registry: ServiceRegistry
+
+    def begin_step(self, step: Any) -> ServiceContext: ...
+
+    def request(self, service: str, step: Any, attempt: int) -> Any: ...
+
+    def ground_truth(self, step: Any) -> GroundTruth | None: ...
+
+    def end_step(self, step: Any) -> None: ...
+
+
+class Human(Protocol):
+    """The person in collaboration mode."""
+
+    def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
+        """Help with ``step`` (e.g. realign the receiving stud); True once confirmed."""
+        ...
+
+
+class StepStore(Protocol):
+    def completed_steps(self, assembly_id: int) -> set[int]: ...
+
+    def record_step(
+        self, assembly_id: int, step_index: int, status: str, attempts: int, data: dict[str, Any]
+    ) -> Any: ...
+
+    def add_event(
+        self, kind: str, message: str, data: dict[str, Any] | None = None, **kw: Any
+    ) -> Any: ...
+
+
+class Sequencer:
+    """Runs plan steps on a cell with evaluation, retries and collaboration mode."""
+
+    def __init__(
+        self,
+        cell: Cell,
+        *,
+        policy: RetryPolicy | None = None,
+        human: Human | None = None,
+        store: StepStore | None = None,
+        assembly_id: int | None = None,
+        on_step: Callable[[StepResult], None] | None = None,
+    ) -> None:
+        if (store is None) != (assembly_id is None):
+            raise ConfigurationError("give both store and assembly_id, or neither")
+        self.cell = cell
+        self.policy = policy or RetryPolicy()
+        if self.policy.collaboration and human is None:
+            raise ConfigurationError(
+                "collaboration mode needs a human (or policy.collaboration=False)"
+            )
+        self.human = human
+        self.store = store
+        self.assembly_id = assembly_id
+        self.on_step = on_step
+
+    def _emit(self, kind: str, message: str, data: dict[str, Any]) -> None:
+        if self.store is not None:
+            self.store.add_event(kind, message, data, assembly_id=self.assembly_id)
+
+    def run(self, steps: Sequence[Any]) -> list[StepResult]:
+        """Run the steps in order, skipping those the store has as completed."""
+        done: set[int] = set()
+        if self.store is not None and self.assembly_id is not None:
+            done = self.store.completed_steps(self.assembly_id)
+        results: list[StepResult] = []
+        for step in steps:
+            if step.index in done:
+                continue
+            result = self.run_step(step)
+            results.append(result)
+            if self.store is not None and self.assembly_id is not None:
+                self.store.record_step(
+                    self.assembly_id,
+                    step.index,
+                    result.status.value,
+                    len(result.attempts),
+                    result.to_dict(),
+                )
+            if self.on_step is not None:
+                self.on_step(result)
+            if result.status is StepStatus.FAILED and self.policy.stop_on_failure:
+                self._emit("assembly", f"stopped at step {step.index}", {"message": result.message})
+                break
+        return results
+
+    def run_step(self, step: Any) -> StepResult:
+        ctx = self.cell.begin_step(step)
+        ctx.emit = self._emit
+        attempts: list[Attempt] = []
+        assisted = False
+        try:
+            for name in step.services:
+                ok, msg = self._call(ctx, step, name, "first", attempts)
+                if ok:
+                    continue
+                if name not in self.policy.recoverable:
+                    return StepResult(
+                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}"
+                    )
+                for _ in range(self.policy.max_retries):
+                    self._recover(ctx, step)
+                    ok, msg = self._call(ctx, step, name, "retry", attempts)
+                    if ok:
+                        break
+                if not ok and self.policy.collaboration:
+                    assert self.human is not None
+                    self._emit(
+                        "collaboration", f"step {step.index}: asking the human", {"reason": msg}
+                    )
+                    self._back_out(ctx, step)
+                    if self.human.assist(ctx, step, msg):
+                        self._regrasp(ctx, step)
+                        ok, msg = self._call(ctx, step, name, "collaboration", attempts)
+                        assisted = ok
+                    else:
+                        msg = f"human did not confirm: {msg}"
+                if not ok:
+                    return StepResult(
+                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}"
+                    )
+        finally:
+            self.cell.end_step(step)
+        status = StepStatus.ASSISTED if assisted else StepStatus.DONE
+        return StepResult(step.index, status, tuple(attempts))
+
+    def _call(
+        self, ctx: ServiceContext, step: Any, name: str, mode: str, log: list[Attempt]
+    ) -> tuple[bool, str]:
+        request = self.cell.request(name, step, len(log))
+        resp = self.cell.registry.call(name, ctx, request)
+        ok = bool(getattr(resp, "ok", True))
+        msg = str(getattr(resp, "message", ""))
+        if name in self.policy.recoverable:
+            verdict = getattr(resp, "verdict", None)
+            truth = self.cell.ground_truth(step)
+            vdict = verdict.to_dict() if verdict is not None else {}
+            cls = classify(verdict, truth) if verdict is not None else "unknown"
+            if cls == "false_accept":
+                self._emit("false_accept", f"FALSE ACCEPT at step {step.index}", {"verdict": vdict})
+            log.append(
+                Attempt(
+                    name, mode, ok, vdict, truth.to_dict() if truth is not None else None, cls, msg
+                )
+            )
+        return ok, msg
+
+    def _back_out(self, ctx: ServiceContext, step: Any) -> None:
+        if "back_out" in self.cell.registry:
+            self.cell.registry.call("back_out", ctx, self.cell.request("back_out", step, 0))
+
+    def _regrasp(self, ctx: ServiceContext, step: Any) -> None:
+        if "regrasp" in self.cell.registry:
+            self.cell.registry.call("regrasp", ctx, self.cell.request("regrasp", step, 0))
+
+    def _recover(self, ctx: ServiceContext, step: Any) -> None:
+        self._back_out(ctx, step)
+        self._regrasp(ctx, step)

@@ -1,0 +1,165 @@
+"""Sequencer logic on a scripted cell: retries, collaboration mode, resume."""
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import pytest
+
+from timbertwin.errors import ConfigurationError
+from timbertwin.twin.evaluation import GroundTruth, Outcome, Verdict
+from timbertwin.twin.sequencer import RetryPolicy, Sequencer, StepStatus
+from timbertwin.twin.services import ServiceContext, ServiceRegistry, ServiceResponse
+
+
+@dataclass(frozen=True)
+class Step:
+    index: int
+    services: tuple[str, ...] = ("pick", "approach", "insert_skill", "release")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SkillResponse(ServiceResponse):
+    verdict: Verdict | None = None
+
+
+class ScriptedCell:
+    """Insertion outcomes scripted per step: a list of booleans, one per attempt."""
+
+    def __init__(self, script: dict[int, list[bool]], fixed_by_human: bool = True) -> None:
+        self.script = {k: list(v) for k, v in script.items()}
+        self.fixed_by_human = fixed_by_human
+        self.calls: list[tuple[int, str]] = []
+        self.helped: set[int] = set()
+        self.last_ok = False
+        self.registry = ServiceRegistry()
+        for name in ("pick", "approach", "release", "back_out", "regrasp"):
+            self.registry.register(self._plain(name), name)
+        self.registry.register(self._insert, "insert_skill")
+        self._current = -1
+
+    def _plain(self, name: str) -> Any:
+        def service(ctx: ServiceContext, request: Any) -> ServiceResponse:
+            self.calls.append((self._current, name))
+            return ServiceResponse(ok=True)
+
+        return service
+
+    def _insert(self, ctx: ServiceContext, request: Any) -> SkillResponse:
+        self.calls.append((self._current, "insert_skill"))
+        plan = self.script.get(self._current, [])
+        ok = plan.pop(0) if plan else (self._current in self.helped and self.fixed_by_human)
+        self.last_ok = ok
+        v = Verdict(Outcome.SUCCESS if ok else Outcome.FORCE_EXCEEDED)
+        return SkillResponse(ok=ok, message="" if ok else "force exceeded", verdict=v)
+
+    def begin_step(self, step: Step) -> ServiceContext:
+        self._current = step.index
+        return ServiceContext(robot=None)  # type: ignore[arg-type]
+
+    def request(self, service: str, step: Step, attempt: int) -> dict[str, Any]:
+        return {"service": service, "attempt": attempt}
+
+    def ground_truth(self, step: Step) -> GroundTruth:
+        return GroundTruth(seated=self.last_ok, locked=self.last_ok)
+
+    def end_step(self, step: Step) -> None:
+        self._current = -1
+
+
+class Human:
+    def __init__(self, cell: ScriptedCell, confirm: bool = True) -> None:
+        self.cell = cell
+        self.confirm = confirm
+        self.asked: list[int] = []
+
+    def assist(self, ctx: ServiceContext, step: Step, reason: str) -> bool:
+        self.asked.append(step.index)
+        self.cell.helped.add(step.index)
+        return self.confirm
+
+
+@dataclass
+class MemoryStore:
+    steps: dict[int, dict[str, Any]] = field(default_factory=dict)
+    events: list[tuple[str, str]] = field(default_factory=list)
+
+    def completed_steps(self, assembly_id: int) -> set[int]:
+        return {i for i, d in self.steps.items() if d["status"] != "failed"}
+
+    def record_step(self, assembly_id, step_index, status, attempts, data):
+        self.steps[step_index] = {"status": status, "attempts": attempts, "data": data}
+
+    def add_event(self, kind, message, data=None, **kw):
+        self.events.append((kind, message))
+
+
+def test_all_steps_succeed_first_time():
+    cell = ScriptedCell({0: [True], 1: [True]})
+    results = Sequencer(cell, human=Human(cell)).run([Step(0), Step(1)])
+    assert [r.status for r in results] == [StepStatus.DONE, StepStatus.DONE]
+    assert [n for _, n in cell.calls] == ["pick", "approach", "insert_skill", "release"] * 2
+
+
+def test_a_failure_is_retried_after_backing_out_and_regrasping():
+    cell = ScriptedCell({0: [False, True]})
+    (r,) = Sequencer(cell, human=Human(cell), policy=RetryPolicy(max_retries=1)).run([Step(0)])
+    assert r.status is StepStatus.DONE
+    assert [a.mode for a in r.attempts] == ["first", "retry"]
+    names = [n for _, n in cell.calls]
+    i = names.index("insert_skill")
+    assert names[i : i + 4] == ["insert_skill", "back_out", "regrasp", "insert_skill"]
+
+
+def test_forced_failure_goes_to_collaboration_and_the_assembly_resumes():
+    cell = ScriptedCell({0: [True], 1: [False, False], 2: [True]})
+    human = Human(cell)
+    store = MemoryStore()
+    seq = Sequencer(cell, human=human, store=store, assembly_id=1)
+    results = seq.run([Step(0), Step(1), Step(2)])
+    assert human.asked == [1]
+    assert [r.status for r in results] == [StepStatus.DONE, StepStatus.ASSISTED, StepStatus.DONE]
+    assert [a.mode for a in results[1].attempts] == ["first", "retry", "collaboration"]
+    assert ("collaboration", "step 1: asking the human") in store.events
+    assert store.steps[1]["status"] == "assisted"
+
+
+def test_unconfirmed_help_fails_the_step_and_stops_then_resume_continues():
+    cell = ScriptedCell({0: [True], 1: [False, False]})
+    human = Human(cell, confirm=False)
+    store = MemoryStore()
+    results = Sequencer(cell, human=human, store=store, assembly_id=1).run(
+        [Step(0), Step(1), Step(2)]
+    )
+    assert [r.status for r in results] == [StepStatus.DONE, StepStatus.FAILED]
+    assert "human did not confirm" in results[1].message
+    assert 2 not in store.steps  # stopped
+    # the operator fixes things; the assembly resumes after its last completed step
+    cell2 = ScriptedCell({1: [True], 2: [True]})
+    results2 = Sequencer(cell2, human=Human(cell2), store=store, assembly_id=1).run(
+        [Step(0), Step(1), Step(2)]
+    )
+    assert [r.index for r in results2] == [1, 2]
+    assert {i for i, _ in cell2.calls} == {1, 2}
+
+
+def test_a_non_recoverable_failure_fails_at_once():
+    cell = ScriptedCell({})
+    cell.registry.register(
+        lambda ctx, req: ServiceResponse(ok=False, message="no stud in the feed"),
+        "pick",
+        replace=True,
+    )
+    (r,) = Sequencer(cell, human=Human(cell)).run([Step(0)])
+    assert r.status is StepStatus.FAILED and r.message == "pick: no stud in the feed"
+
+
+def test_configuration_errors():
+    cell = ScriptedCell({})
+    with pytest.raises(ConfigurationError, match="needs a human"):
+        Sequencer(cell)
+    with pytest.raises(ConfigurationError, match="both store and assembly_id"):
+        Sequencer(cell, human=Human(cell), store=MemoryStore())
+    with pytest.raises(ConfigurationError, match="max_retries"):
+        RetryPolicy(max_retries=-1)
+    with pytest.raises(ConfigurationError, match="no service named 'screw'"):
+        Sequencer(cell, human=Human(cell)).run([Step(0, ("screw",))])
