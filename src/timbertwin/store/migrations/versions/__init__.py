@@ -1,0 +1,1 @@
+"""Ordered schema revisions (``r0001_initial`` creates the whole schema)."""
