@@ -167,7 +167,9 @@ def lowpass(demo: Demonstration, cutoff_hz: float, *, order: int = 2) -> Demonst
 
     The filter is ``scipy.signal.butter(order, cutoff_hz, fs=1/dt)`` applied forwards
     and backwards (``sosfiltfilt``, so the effective order is ``2 * order`` and there
-    is no phase lag). Positions, joints and the wrench are filtered per component.
+    is no phase lag), with odd padding of ``3 / cutoff_hz`` seconds at both ends so
+    that straight segments at the ends are kept. Positions, joints and the wrench
+    are filtered per component.
     Orientations are mapped to rotation vectors ``r_i = 2 log(q_i * conj(q_ref))``
     around the reference ``q_ref`` (the normalised mean of the continuous
     quaternions), filtered, and mapped back ``q_i = exp(r_i / 2) * q_ref``.
@@ -201,9 +203,10 @@ def lowpass(demo: Demonstration, cutoff_hz: float, *, order: int = 2) -> Demonst
             f"(sampling at {fs:.6g} Hz), got {cutoff:g}"
         )
     sos = butter(order, cutoff, btype="low", fs=fs, output="sos")
-    # scipy's default pad length, shortened for short demonstrations.
-    zeros = min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0)))
-    padlen = min(3 * (2 * len(sos) + 1 - zeros), demo.n_samples - 1)
+    # Odd extension at both ends (a straight continuation of the end slope), long
+    # enough (3 / cutoff_hz, about 20 filter time constants) for the start-up
+    # transient to die out before the data begin; shortened for short demonstrations.
+    padlen = min(max(3 * (2 * len(sos) + 1), math.ceil(3.0 * fs / cutoff)), demo.n_samples - 1)
 
     def filt(y: FloatArray) -> FloatArray:
         return np.asarray(sosfiltfilt(sos, y, axis=0, padlen=padlen), dtype=np.float64)
