@@ -40,10 +40,14 @@ def build_parser() -> argparse.ArgumentParser:
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as e:
-            if e.name is not None and e.name.startswith("timbertwin"):
+            if e.name == module_name:
                 continue  # sub-command not built yet
             # an optional dependency is missing: show the command, fail when run
             p = sub.add_parser(name, help=f"{help_text} (needs: pip install 'timbertwin[all]')")
+            p.set_defaults(_missing=str(e))
+            continue
+        except ImportError as e:
+            p = sub.add_parser(name, help=f"{help_text} (unavailable: {e})")
             p.set_defaults(_missing=str(e))
             continue
         p = module.add_parser(sub)
