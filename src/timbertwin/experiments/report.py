@@ -279,3 +279,39 @@ padding:4px 8px}}table{{border-collapse:collapse}}</style></head><body>
 <h2>summary (JSON)</h2><pre>{html.escape(json.dumps(summary, indent=2))}</pre></body></html>"""
     path.write_text(page, encoding="utf-8")
     return path
+
+
+def report_campaign(store: Any, name: str, out_dir: Path) -> tuple[dict[str, Any], dict[str, Path]]:
+    """Summary, figures and HTML page of the stored campaign ``name``.
+
+    The demonstration drawn beside the executions is the one whose id the campaign's
+    configuration names (``demonstration_id``), if any.
+
+    Returns:
+        ``(summary, paths)`` with paths of the figures, ``report.html`` and ``summary.json``.
+    """
+    from timbertwin.errors import StoreError
+    from timbertwin.experiments.summary import summarize
+
+    campaign = store.find_campaign(name)
+    if campaign is None:
+        names = ", ".join(c.name for c in store.campaigns()) or "none"
+        raise StoreError(f"no campaign named {name!r} in {store.url} (campaigns: {names})")
+    executions = store.executions(campaign.id)
+    if not executions:
+        raise StoreError(f"campaign {name!r} has no stored executions yet")
+    summary = summarize(executions)
+    summary["campaign"] = {"name": name, "id": campaign.id, "config": campaign.config}
+    demo = None
+    demo_id = campaign.config.get("demonstration_id")
+    if demo_id is not None:
+        rec = store.get_demonstration(int(demo_id))
+        demo = dict(rec.timeseries)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = write_figures(executions, out_dir, demonstration=demo)
+    paths["report"] = write_html(
+        summary, dict(paths), out_dir / "report.html", title=f"Campaign {name}"
+    )
+    paths["summary"] = out_dir / "summary.json"
+    paths["summary"].write_text(json.dumps(summary, indent=2, default=float), encoding="utf-8")
+    return summary, paths
