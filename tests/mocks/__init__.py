@@ -1,0 +1,1 @@
+"""Test doubles: a kinematic fake robot and simple contact models (no MuJoCo)."""
