@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 import sqlite3
 from pathlib import Path
 from typing import Any
@@ -66,9 +67,10 @@ def resolve_url(url: str | os.PathLike[str] | URL | None) -> URL:
         return URL.create("sqlite", database=text)
     try:
         return make_url(url)
-    except ArgumentError as exc:
+    except (ArgumentError, ValueError) as exc:
+        shown = re.sub(r"(://[^:/@]*:)[^@]*@", r"\1***@", url)
         raise StoreError(
-            f"store URL {url!r} cannot be parsed ({exc}); expected an SQLAlchemy URL such as "
+            f"store URL {shown!r} cannot be parsed ({exc}); expected an SQLAlchemy URL such as "
             "'sqlite:///timbertwin.db' or 'postgresql+psycopg://user@host/db', or a file path"
         ) from exc
 
