@@ -41,12 +41,17 @@ class Pose:
     quat_wxyz: FloatArray
 
     def __init__(self, position: ArrayLike = (0.0, 0.0, 0.0), quat_wxyz: ArrayLike = (1, 0, 0, 0)):
-        p = np.array(position, dtype=np.float64)
+        try:
+            p = np.array(position, dtype=np.float64)
+            q = np.asarray(quat_wxyz, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ConfigurationError(
+                f"Pose needs numeric position (3,) and quat_wxyz (4,): {e}"
+            ) from None
         if p.shape != (3,):
             raise ConfigurationError(f"Pose.position must have shape (3,), got {p.shape}")
         if not np.all(np.isfinite(p)):
             raise ConfigurationError(f"Pose.position must be finite, got {p.tolist()}")
-        q = np.asarray(quat_wxyz, dtype=np.float64)
         if q.shape != (4,):
             raise ConfigurationError(f"Pose.quat_wxyz must have shape (4,), got {q.shape}")
         q = check_quat_wxyz(q, name="Pose.quat_wxyz")
@@ -102,7 +107,7 @@ class Pose:
         x = x / nx
         y = y - x * float(x @ y)
         ny = np.linalg.norm(y)
-        if ny < 1e-9:
+        if ny < 1e-9 * max(float(np.linalg.norm(y_axis)), 1e-300):
             raise ConfigurationError("frame x and y axes must not be parallel")
         y = y / ny
         z = np.cross(x, y)

@@ -30,7 +30,10 @@ _SMALL = 1e-12
 
 
 def _as_array(x: ArrayLike, last: int, name: str) -> FloatArray:
-    a = np.asarray(x, dtype=np.float64)
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ConfigurationError(f"{name} must be numeric, shape (..., {last}): {e}") from None
     if a.ndim == 0 or a.shape[-1] != last:
         raise ConfigurationError(f"{name} must have shape (..., {last}), got shape {np.shape(a)}")
     return a
@@ -122,16 +125,21 @@ def quat_log(q: ArrayLike) -> FloatArray:
     ``log(q) = arccos(w) v / |v|``: half the rotation vector of ``q`` when ``w >= 0``.
     No sign canonicalisation is done here (``log(-q)`` differs from ``log(q)``);
     use :func:`quat_error` for the shortest rotation between two orientations.
+    ``log(-1)`` has no defined axis: it is returned as ``(pi, 0, 0)``.
     """
     a = _as_array(q, 4, "q")
-    w = np.clip(a[..., 0], -1.0, 1.0)
+    w = a[..., 0]
     v = a[..., 1:]
     nv = np.linalg.norm(v, axis=-1)
     theta = np.arctan2(nv, w)  # = arccos(w) for unit q, accurate near 0 and pi
-    # theta / sin(theta) -> 1 as nv -> 0; |v| = sin(theta) for unit q.
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(nv > _SMALL, theta / np.where(nv > _SMALL, nv, 1.0), 1.0)
-    return v * scale[..., None]
+    pos = nv > 0.0
+    # theta / |v| -> 1 as |v| -> 0 with w > 0 (|v| = sin(theta) for a unit q)
+    scale = np.where(pos, theta / np.where(pos, nv, 1.0), 1.0)
+    out = v * scale[..., None]
+    at_minus_one = ~pos & (w < 0.0)
+    if np.any(at_minus_one):
+        out = np.where(at_minus_one[..., None], np.array([np.pi, 0.0, 0.0]), out)
+    return np.asarray(out, dtype=np.float64)
 
 
 def quat_exp(r: ArrayLike) -> FloatArray:
@@ -159,11 +167,23 @@ def quat_error(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
 
 
 def quat_angle(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
-    """Angle in [rad], in ``[0, pi]``, of the rotation between two orientations."""
+    """Angle in [rad], in ``[0, pi]``, of the rotation between two orientations.
+
+    Two unit quaternions an arc ``phi`` apart on the sphere satisfy
+    ``|a - b| = 2 sin(phi/2)`` and ``|a + b| = 2 cos(phi/2)``; with ``b`` sign-aligned to
+    ``a`` the rotation angle is ``2 phi = 4 atan2(|a - b|, |a + b|)``. Unlike
+    ``2 arccos(|a . b|)`` this keeps full precision near zero, and it is exactly
+    symmetric in its arguments.
+    """
     a = quat_normalize(q1)
     b = quat_normalize(q2)
-    d = np.abs(np.sum(a * b, axis=-1))
-    return np.asarray(2.0 * np.arccos(np.clip(d, -1.0, 1.0)), dtype=np.float64)
+    a, b = np.broadcast_arrays(a, b)
+    sign = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0.0, -1.0, 1.0)
+    b = b * sign
+    return np.asarray(
+        4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1)),
+        dtype=np.float64,
+    )
 
 
 def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
@@ -249,9 +269,14 @@ def quat_wxyz_from_matrix(m: ArrayLike) -> FloatArray:
     Raises:
         ConfigurationError: the matrix is not a rotation (orthonormal, det +1) to 1e-6.
     """
-    a = np.asarray(m, dtype=np.float64)
+    try:
+        a = np.asarray(m, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ConfigurationError(f"rotation matrix must be numeric: {e}") from None
     if a.ndim < 2 or a.shape[-2:] != (3, 3):
         raise ConfigurationError(f"rotation matrix must have shape (..., 3, 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ConfigurationError("rotation matrix contains non-finite values")
     eye = np.eye(3)
     orth = np.abs(np.swapaxes(a, -1, -2) @ a - eye).max(axis=(-1, -2))
     det = np.linalg.det(a)
