@@ -276,3 +276,21 @@ def test_postgresql_smoke() -> None:
         assert np.array_equal(record.timeseries["wrench_ext"], ts["wrench_ext"])
         found = store.find_campaign(name)
         assert found is not None and np.isnan(found.config["nan"])
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_forked_child_does_not_share_the_parents_connections(tmp_path: Path) -> None:
+    with open_store(tmp_path / "fork.db") as store:
+        store.add_event("parent", "before fork")  # a pooled connection now exists
+        pid = os.fork()
+        if pid == 0:  # the child: the inherited store opens fresh connections
+            code = 1
+            try:
+                store.add_event("child", "from the child")
+                code = 0
+            finally:
+                os._exit(code)
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 0
+        store.add_event("parent", "after fork")
+        assert [e.kind for e in store.events()] == ["parent", "child", "parent"]
