@@ -16,10 +16,6 @@ from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_xyzw, random_qua
 
 poses = st.builds(Pose, positions, unit_quats)
 
-# Known bug of HEAD 927cdeb (quat_angle precision), probed so that the xfail lifts by
-# itself once the fix (in progress in the working tree when this was written) lands.
-_Q_PROBE = random_quat_wxyz(np.random.default_rng(0), (1000,))
-_ANGLE_BUG_NEAR_ZERO = bool(np.any(quat_angle(_Q_PROBE, _Q_PROBE) > 1e-9))
 points = hnp.arrays(np.float64, (5, 3), elements=st.floats(-10.0, 10.0))
 
 

@@ -37,14 +37,6 @@ from timbertwin.spatial import (
 
 vectors = hnp.arrays(np.float64, 3, elements=st.floats(-10.0, 10.0))
 
-# Known bugs of HEAD 927cdeb, probed so that the xfail markers lift by themselves once
-# the fix (in progress in the working tree at the time of writing) is committed.
-_LOG_BUG_NEAR_MINUS_ONE = bool(
-    np.allclose(quat_exp(quat_log(np.array([-1.0, 1e-13, 0.0, 0.0]))), [1.0, 1e-13, 0.0, 0.0])
-)
-_Q_PROBE = random_quat_wxyz(np.random.default_rng(0), (1000,))
-_ANGLE_BUG_NEAR_ZERO = bool(np.any(quat_angle(_Q_PROBE, _Q_PROBE) > 1e-12))
-
 
 def _scipy(q: np.ndarray) -> Rotation:
     return Rotation.from_quat(quat_xyzw_from_wxyz(q))
