@@ -242,6 +242,8 @@ def test_assembly_and_steps_round_trip(store: Store) -> None:
     store.record_step(assembly_id, 1, "done", 1)  # retried after a resume
     store.record_step(assembly_id, 3, "done", 1)
     store.record_step(assembly_id, 3, "failed", 1)  # the latest row decides
+    store.record_step(assembly_id, 4, "assisted", 2)
+    store.record_step(assembly_id, 5, "aborted", 1)  # unknown statuses are not complete
     steps = store.steps(assembly_id)
     assert [(s.step_index, s.status, s.attempts) for s in steps] == [
         (0, "done", 1),
@@ -250,9 +252,11 @@ def test_assembly_and_steps_round_trip(store: Store) -> None:
         (1, "done", 1),
         (3, "done", 1),
         (3, "failed", 1),
+        (4, "assisted", 2),
+        (5, "aborted", 1),
     ]
     assert steps[0].data == {"final_error_m": 1e-4} and steps[1].data == {}
-    assert store.completed_steps(assembly_id) == {0, 1, 2}
+    assert store.completed_steps(assembly_id) == {0, 1, 2, 4}
     assert store.completed_steps(assembly_id, statuses={"done"}) == {0, 1}
 
     store.finish_assembly(assembly_id, {"n_done": 3}, status="aborted")

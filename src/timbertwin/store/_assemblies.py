@@ -120,8 +120,8 @@ class AssembliesMixin(StoreCore):
         Args:
             assembly_id: the assembly.
             step_index: the step's index in the plan (>= 0).
-            status: ``"done"``, ``"failed"``, ``"handed_over"``, ``"skipped"``, ... (a
-                label of at most 64 characters).
+            status: ``"done"``, ``"assisted"``, ``"failed"``, ``"handed_over"``, ... (a
+                label of at most 64 characters; see ``COMPLETED_STEP_STATUSES``).
             attempts: how many attempts the step took (>= 0).
             data: anything else (final error, peak wrench, ...).
 
@@ -158,7 +158,7 @@ class AssembliesMixin(StoreCore):
         self, assembly_id: int, *, statuses: Iterable[str] = COMPLETED_STEP_STATUSES
     ) -> set[int]:
         """The step indices whose latest recorded status is in ``statuses``
-        (by default ``"done"`` and ``"handed_over"``); skip them to resume."""
+        (by default ``"done"``, ``"assisted"``, ``"handed_over"``); skip them to resume."""
         assembly_id = check_id(assembly_id, "assembly_id")
         wanted = {check_label(s, "status") for s in statuses}
         latest = (

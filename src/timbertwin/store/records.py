@@ -15,9 +15,11 @@ from typing import Any
 from timbertwin.errors import StoreError
 from timbertwin.store._timeseries import Timeseries, decode_timeseries
 
-COMPLETED_STEP_STATUSES = frozenset({"done", "handed_over"})
+COMPLETED_STEP_STATUSES = frozenset({"done", "assisted", "handed_over"})
 """Step statuses that :meth:`Store.completed_steps` counts as completed by default: the
-stud is in place, inserted by the robot or handed over to (and done by) the human."""
+stud is in place, inserted by the robot (``"done"``), with the human's help in
+collaboration mode (``"assisted"``), or handed over to the human (``"handed_over"``).
+Any other status (``"failed"``, ...) means the step is run again on resume."""
 
 
 def _check_id(name: str, value: int | None, *, optional: bool = False) -> None:
