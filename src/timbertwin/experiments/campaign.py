@@ -15,6 +15,7 @@ finished, and running the same campaign again resumes where it stopped.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import multiprocessing as mp
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -232,7 +233,7 @@ def run_campaign(
         )
     else:
         campaign_id = int(existing.id)
-        if dict(existing.config) != config.to_dict():
+        if dict(existing.config) != json.loads(json.dumps(config.to_dict())):
             raise StoreError(
                 f"campaign {config.name!r} already exists with a different configuration; "
                 "choose another name to start a new campaign"
