@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -261,12 +262,35 @@ def test_missing_file_and_bad_suffix(tmp_path: Path) -> None:
         load_demonstration(tmp_path / "d.txt")
 
 
-def test_csv_errors_in_documented_examples_are_real(tmp_path: Path) -> None:
-    """The messages quoted in docs/demonstration_format.md look like the real ones."""
-    doc = Path(__file__).parents[1] / "docs" / "demonstration_format.md"
-    text = doc.read_text(encoding="utf-8")
-    assert "cannot read 'abc' as a number" in text
-    assert "expected 8 values (as in the header on line 6), got 7" in text
+def test_csv_errors_quoted_in_the_docs_are_real(tmp_path: Path) -> None:
+    """Messages quoted in docs/demonstration_format.md, reproduced on a file like its example."""
+    d = _full_demo().with_metadata(DemoMetadata("kinesthetic", "UR10e", "world", {"a": 1, "b": 2}))
+    path = save_demonstration(d, tmp_path / "joint_A.csv")
+    lines = path.read_text(encoding="utf-8").splitlines()
+    assert lines[6].startswith("t_s,")  # header on line 7, sample i on line 8 + i
+    doc = (Path(__file__).parents[1] / "docs" / "demonstration_format.md").read_text("utf-8")
+
+    def message(edit: Callable[[list[str]], None]) -> str:
+        changed = list(lines)
+        edit(changed)
+        path.write_text("\n".join(changed) + "\n", encoding="utf-8")
+        with pytest.raises(DemonstrationFileError) as e:
+            load_demonstration(path)
+        text = str(e.value)
+        assert text.startswith(f"{path}: ")
+        return text[len(f"{path}: ") :]
+
+    def drop_value(ls: list[str]) -> None:
+        ls[8] = ls[8].rsplit(",", 1)[0]
+
+    def bad_number(ls: list[str]) -> None:
+        f = ls[13].split(",")
+        f[2] = "abc"
+        ls[13] = ",".join(f)
+
+    for edit in (drop_value, bad_number):
+        msg = message(edit)
+        assert f"joint_A.csv: {msg}" in doc, msg
 
 
 # --- every NPZ error ---------------------------------------------------------------------
