@@ -70,10 +70,15 @@ def test_zero_wrench_changes_nothing(skill: CartesianDMP) -> None:
 
 def test_stays_bounded_under_a_huge_wrench() -> None:
     fc = ForceCoupling(
-        kp_force=1.0, ki_force=10.0, kp_torque=1.0, ki_torque=10.0,
-        integral_limit_force=0.5, integral_limit_torque=0.2,
-        max_force_term=0.03, max_torque_term=0.01,
-    )  # fmt: skip
+        kp_force=1.0,
+        ki_force=10.0,
+        kp_torque=1.0,
+        ki_torque=10.0,
+        integral_limit_force=0.5,
+        integral_limit_torque=0.2,
+        max_force_term=0.03,
+        max_torque_term=0.01,
+    )
     for _ in range(5000):
         term = fc.update([1e4, -2e4, 3e4, 1e3, 0, -1e3], 0.002)
         assert np.linalg.norm(term[:3]) <= 0.03 + 1e-15

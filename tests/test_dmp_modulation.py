@@ -92,10 +92,12 @@ def test_modulating_a_modulated_skill_is_relative_to_the_demonstration(
 
 
 def test_rotation_between_constructed_cases() -> None:
-    np.testing.assert_allclose(rotation_between(np.array([1.0, 0, 0]), np.array([0, 2.0, 0])),
-                               rot_z(90), atol=1e-15)  # fmt: skip
-    np.testing.assert_allclose(rotation_between(np.array([1.0, 1, 0]), np.array([-1.0, 1, 0])),
-                               rot_z(90), atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        rotation_between(np.array([1.0, 0, 0]), np.array([0, 2.0, 0])), rot_z(90), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        rotation_between(np.array([1.0, 1, 0]), np.array([-1.0, 1, 0])), rot_z(90), atol=1e-15
+    )
     np.testing.assert_array_equal(rotation_between(np.zeros(3), np.array([1.0, 0, 0])), np.eye(3))
     np.testing.assert_array_equal(rotation_between(np.array([0, 0, 3.0]), np.zeros(3)), np.eye(3))
     np.testing.assert_array_equal(

@@ -81,7 +81,7 @@ def test_zero_forcing_matches_the_critically_damped_solution_to_second_order() -
     errors = []
     for dt in (0.004, 0.002, 0.001):
         t = np.arange(round(2 * tau / dt) + 1) * dt
-        p, z = rollout_position(
+        p, _ = rollout_position(
             p0, np.zeros(1), g, np.zeros((t.size, 1)), dt=dt, tau=tau, alpha=alpha, beta=alpha / 4
         )
         exact = g + (p0 - g) * ((1 + lam * t) * np.exp(-lam * t))[:, None]
