@@ -235,6 +235,8 @@ def test_metadata_extra_is_a_readonly_deep_copy() -> None:
     with pytest.raises(TypeError):
         m.extra["new"] = 1  # type: ignore[index]
     assert DemoMetadata.from_dict(m.to_dict()) == m
+    assert hash(DemoMetadata.from_dict(m.to_dict())) == hash(m)
+    assert m != DemoMetadata(extra={"list": [1, 2]})
     json.dumps(m.to_dict())
 
 

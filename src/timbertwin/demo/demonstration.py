@@ -113,6 +113,11 @@ class DemoMetadata:
             ) from e
         object.__setattr__(self, "extra", types.MappingProxyType(copied))
 
+    def __hash__(self) -> int:
+        return hash(
+            (self.source, self.robot, self.frame, json.dumps(dict(self.extra), sort_keys=True))
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict ``{"source", "robot", "frame", "extra"}``."""
         return {
