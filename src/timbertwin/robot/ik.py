@@ -128,9 +128,10 @@ def ik_all(
     singular_eps: float = 1e-9,
     tol: float = 1e-9,
 ) -> list[list[float]]:
-    """All closed-form solutions (up to 8) for ``T_base_flange`` ``T`` (4x4), angles in (-pi, pi].
+    """All closed-form solutions (up to 8) for ``T_base_flange`` ``T`` (4x4) [rad].
 
-    No joint limits, no wrapping, no FK check (see :func:`ik_nearest`). An empty list
+    Angles are not wrapped (each lies within about 2 pi of zero); no joint limits, no
+    FK check (see :func:`wrap_near` and ``ur10e.inverse_kinematics``). An empty list
     means the pose is outside the workspace (wrist centre inside the shoulder cylinder,
     or too far for the elbow).
     """
@@ -181,7 +182,7 @@ def ik_all(
                 s3 = math.sin(t3)
                 t2 = math.atan2(w, u) - math.atan2(a3 * s3, a2 + a3 * c3)
                 t4 = t234 - t2 - t3
-                out.append([_wrap_pi(t1), _wrap_pi(t2), t3, _wrap_pi(t4), t5, _wrap_pi(t6)])
+                out.append([t1, t2, t3, t4, t5, t6])
     return out
 
 
@@ -362,3 +363,40 @@ def dls_step_fast(
     A = J @ J.T
     A[np.diag_indices(6)] += damping * damping
     return np.asarray(q + J.T @ np.linalg.solve(A, e), dtype=np.float64)
+
+
+def homogeneous_from_pq(position: FloatArray, quat_wxyz: FloatArray) -> FloatArray:
+    """4x4 matrix from a position (3,) [m] and a unit quaternion (4,) wxyz (fast path)."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), position[0]],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), position[1]],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), position[2]],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def quat_wxyz_from_rotation(R: FloatArray) -> FloatArray:
+    """Unit quaternion wxyz (4,) of a rotation matrix (3x3) by Shepperd's method, w >= 0."""
+    m00, m01, m02 = float(R[0, 0]), float(R[0, 1]), float(R[0, 2])
+    m10, m11, m12 = float(R[1, 0]), float(R[1, 1]), float(R[1, 2])
+    m20, m21, m22 = float(R[2, 0]), float(R[2, 1]), float(R[2, 2])
+    tr = m00 + m11 + m22
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = (0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s)
+    elif m00 > m11 and m00 > m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
+    elif m11 > m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
+    a = np.array(q)
+    if a[0] < 0.0:
+        a = -a
+    return np.asarray(a / math.sqrt(float(a @ a)), dtype=np.float64)

@@ -1,0 +1,178 @@
+"""Cartesian servo at 500 Hz: closed-form IK, FK check, singularity blend, jump limit.
+
+Per tick (``servoL`` semantics), from the last commanded joints ``q_seed``:
+
+1. all closed-form solutions (:func:`timbertwin.robot.ik.ik_all`), each angle shifted
+   by 2 pi to be nearest ``q_seed``; the nearest branch inside the joint limits wins;
+2. its forward kinematics must reproduce the target (1e-6), else it is discarded;
+3. near the wrist singularity (``|sin q5|`` below ``singular_hi``) the result is blended
+   with one damped least-squares step from ``q_seed`` (weight 1 at ``singular_lo``), so
+   q4 / q6 stay smooth where the closed form would spin them;
+4. a solution more than ``branch_jump_rad`` away (a branch flip) is never used: the
+   DLS step is used instead;
+5. each joint's change is clamped to its speed limit times the period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from timbertwin.errors import UnreachableError
+from timbertwin.robot import ik
+from timbertwin.robot.ur10e import JOINT_LIMITS_RAD, MAX_JOINT_SPEED_RAD_S, UR10E_GEOMETRY
+from timbertwin.spatial import FloatArray
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class ServoStats:
+    """Counters of how the servo solved its ticks (for reports and tests)."""
+
+    ticks: int = 0
+    dls_blended: int = 0
+    branch_rejected: int = 0
+    speed_clamped: int = 0
+
+
+class ServoIK:
+    """The per-tick IK of :meth:`SimRobot.servo_cartesian` (see the module docstring)."""
+
+    def __init__(
+        self,
+        period_s: float = 0.002,
+        singular_lo: float = 0.02,
+        singular_hi: float = 0.10,
+        damping: float = 0.02,
+        branch_jump_rad: float = 0.2,
+    ) -> None:
+        self.geom = UR10E_GEOMETRY
+        self._lower = np.array(JOINT_LIMITS_RAD[:, 0])
+        self._upper = np.array(JOINT_LIMITS_RAD[:, 1])
+        self._lower_list = self._lower.tolist()
+        self._upper_list = self._upper.tolist()
+        self.max_step = MAX_JOINT_SPEED_RAD_S * period_s
+        self._max_step_list = self.max_step.tolist()
+        self.singular_lo = singular_lo
+        self.singular_hi = singular_hi
+        self.damping = damping
+        self.branch_jump_rad = branch_jump_rad
+        self.stats = ServoStats()
+
+    def nearest(self, T_base_flange: FloatArray, q_seed: FloatArray) -> FloatArray | None:
+        """The closed-form solution nearest ``q_seed`` inside the limits, FK-checked.
+
+        Each branch is compared by its shortest angular distance to ``q_seed``; the
+        winner is shifted by 2 pi where needed to respect the joint limits.
+        """
+        seed = q_seed.tolist()
+        sols = ik.ik_all(self.geom, T_base_flange, q6_if_singular=seed[5], singular_eps=1e-7)
+        best: list[float] | None = None
+        best_d = math.inf
+        pi, two_pi = math.pi, _TWO_PI
+        for s in sols:
+            dlist = [(s[j] - seed[j] + pi) % two_pi - pi for j in range(6)]
+            dd = sum(x * x for x in dlist)
+            if dd < best_d:
+                best_d, best = dd, dlist
+        if best is None:
+            return None
+        lo, hi = self._lower_list, self._upper_list
+        v = [seed[j] + best[j] for j in range(6)]
+        for j in range(6):
+            if v[j] > hi[j]:
+                v[j] -= two_pi
+            elif v[j] < lo[j]:
+                v[j] += two_pi
+            if not lo[j] <= v[j] <= hi[j]:
+                return None
+        q = np.array(v)
+        err = np.abs(ik.fk_fast(self.geom, v) - T_base_flange).max()
+        return q if err < 1e-6 else None
+
+    def solve(self, T_base_flange: FloatArray, q_seed: FloatArray) -> FloatArray:
+        """Joints (6,) [rad] to command this tick for the flange target (4x4, base frame).
+
+        Raises:
+            UnreachableError: the target has no closed-form solution at all (outside
+                the workspace); nothing is commanded.
+        """
+        self.stats.ticks += 1
+        sol = self.nearest(T_base_flange, q_seed)
+        if sol is None:
+            if not ik.ik_all(self.geom, T_base_flange):
+                p = T_base_flange[:3, 3]
+                raise UnreachableError(
+                    f"servo target flange position {np.round(p, 4).tolist()} m (base frame) "
+                    f"is outside the UR10e workspace"
+                )
+            q = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
+            self.stats.branch_rejected += 1
+        else:
+            q = sol
+            if max(abs(a - b) for a, b in zip(q.tolist(), q_seed.tolist(), strict=True)) > (
+                self.branch_jump_rad
+            ):
+                q = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
+                self.stats.branch_rejected += 1
+            else:
+                s5 = abs(math.sin(float(sol[4])))
+                if s5 < self.singular_hi:
+                    w = min(
+                        max((s5 - self.singular_lo) / (self.singular_hi - self.singular_lo), 0.0),
+                        1.0,
+                    )
+                    q_dls = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
+                    q = w * q + (1.0 - w) * q_dls
+                    self.stats.dls_blended += 1
+        # speed limit: clamp each joint's change to max speed x period
+        out = q.tolist()
+        seed = q_seed.tolist()
+        clamped = False
+        for j in range(6):
+            dq = out[j] - seed[j]
+            lim = self._max_step_list[j]
+            if dq > lim:
+                out[j], clamped = seed[j] + lim, True
+            elif dq < -lim:
+                out[j], clamped = seed[j] - lim, True
+            out[j] = min(max(out[j], self._lower_list[j]), self._upper_list[j])
+        if clamped:
+            self.stats.speed_clamped += 1
+        return np.array(out)
+
+
+def trapezoid_profile(distance: float, v_max: float, a_max: float, dt_s: float) -> FloatArray:
+    """Path parameter ``s`` in [0, 1] sampled every ``dt_s`` for a trapezoidal speed profile.
+
+    Travels ``distance`` (> 0, any unit) with speed <= ``v_max`` and acceleration
+    <= ``a_max`` (same unit per s, per s^2); the last sample is exactly 1.
+    """
+    if distance <= 0.0:
+        return np.ones(1)
+    t_acc = v_max / a_max
+    if a_max * t_acc * t_acc >= distance:  # triangular: never reaches v_max
+        t_acc = math.sqrt(distance / a_max)
+        v_peak = a_max * t_acc
+        t_flat = 0.0
+    else:
+        v_peak = v_max
+        t_flat = (distance - a_max * t_acc * t_acc) / v_max
+    T = 2 * t_acc + t_flat
+    n = max(1, math.ceil(T / dt_s))
+    t = np.arange(1, n + 1) * (T / n)
+    s = np.where(
+        t < t_acc,
+        0.5 * a_max * t**2,
+        np.where(
+            t < t_acc + t_flat,
+            0.5 * a_max * t_acc**2 + v_peak * (t - t_acc),
+            distance - 0.5 * a_max * np.maximum(T - t, 0.0) ** 2,
+        ),
+    )
+    out = np.clip(s / distance, 0.0, 1.0)
+    out[-1] = 1.0
+    return np.asarray(out, dtype=np.float64)
