@@ -90,7 +90,20 @@ class CartesianDMP:
             axis=1,
         )
         object.__setattr__(self, "_w_step", w)
-        object.__setattr__(self, "_neg_widths", -pos.rbf.widths)
+        # The exponent of eq. 8 as one product: -h (s - c)^2 = [s^2, s, 1] @ E.
+        c, h = pos.rbf.centers, pos.rbf.widths
+        object.__setattr__(self, "_exponent", np.stack([-h, 2.0 * h * c, -h * c * c]))
+        object.__setattr__(
+            self,
+            "_step_constants",
+            (
+                pos.alpha,
+                pos.alpha * pos.beta,
+                ori.alpha,
+                ori.alpha * ori.beta,
+                pos.canonical.alpha_s,
+            ),
+        )
 
     # --- construction -------------------------------------------------------------
     @classmethod
@@ -333,7 +346,7 @@ class CartesianDMP:
             self.goal_position.copy(),
             self.goal_quat_wxyz.copy(),
             self.forcing(1.0),
-            np.empty(self.basis.n_basis),
+            self.basis.n_basis,
         )
 
     def is_done(self, state: CartesianDMPState, settle: float = 0.0) -> bool:
