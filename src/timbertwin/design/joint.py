@@ -24,6 +24,7 @@ rotation releases it.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -276,9 +277,19 @@ class CrossLapJoint:
         return pieces
 
     def inserted_profile(self) -> list[FloatArray]:
-        """I's convex polygons (y, z) around the hole, in I's frame about the hole centre."""
-        n_seg, rh = self.n_arc_segments, self.hole_radius_m
-        d, m, w = self._d2, self._m2, self.channel_half_width_m
+        """I's convex polygons (y, z) around the hole, in I's frame about the hole centre.
+
+        The cut is the channel plus the region that the neck sweeps during the
+        interlocking rotation: the disk of the hole radius intersected with the union of
+        the neck's flat strips over the rotation. Outside the arcs, two V-shaped *teeth*
+        reach in towards the neck's flats: in the final pose one face of each tooth
+        faces a flat at the clearance (no lateral play, and a stop against rotating past
+        the final pose); the other face continues the channel wall. The profile is cut
+        into angular wedges about the hole centre, each one convex.
+        """
+        rh, w = self.hole_radius_m, self.channel_half_width_m
+        d, na = self._d2, self._m2  # na: flats normal at the approach tilt (I's frame)
+        n0 = jp.rotate2(np.array([1.0, 0.0]), self.approach_angle_rad)  # ... final pose
         y0, h = self.profile_half_length_m, 0.5 * self.height_m
         cp, cm = self._mouth_corners()
         cuts_p = jp.corner_cut(
@@ -287,24 +298,53 @@ class CrossLapJoint:
         cuts_m = jp.corner_cut(
             cm, -d, np.array([-1.0, 0.0]), self.lead_in_m, self.lead_in, self.n_lead_in_segments
         )
-        theta0 = float(np.arctan2(m[1], m[0]))
-        dtheta = 2.0 * np.pi / n_seg
+        g, a0, acw = self.approach_angle_rad, self.lock_angle_rad, float(np.arccos(w / rh))
+        th_m = float(np.arctan2(na[1], na[0]))
+        breaks = [th_m, th_m + np.pi, th_m - 0.5 * np.pi]  # the +-m split, the channel axis
+        for k in (0.0, np.pi):
+            breaks += [g - acw + k, g - a0 + acw + k, g - 0.5 * a0 + k, g - a0 - acw + k]
+        rel = np.unique(np.round(np.mod(np.array(breaks) - th_m, 2.0 * np.pi), 12))
+        rel = np.append(rel, 2.0 * np.pi) if rel[0] == 0.0 else np.r_[0.0, rel, 2.0 * np.pi]
+        d_max = 2.0 * np.pi / self.n_arc_segments
+        # All wedge boundary angles in one array, so that neighbours share rays exactly.
+        angles: list[float] = []
+        kinds: list[str] = []
+        for lo, hi in itertools.pairwise(rel):
+            mid = th_m + 0.5 * (lo + hi)
+            q = 0.999 * rh * np.array([np.cos(mid), np.sin(mid)])
+            if abs(q @ na) <= w and q @ d >= 0.0:
+                kind = "channel"
+            elif q @ n0 >= w and q @ na >= w:
+                kind = "tooth+"
+            elif q @ n0 <= -w and q @ na <= -w:
+                kind = "tooth-"
+            else:
+                kind = "arc"
+            n_sub = int(np.ceil((hi - lo) / d_max - 1e-9)) if kind == "arc" else 1
+            angles += [th_m + lo + (hi - lo) * j / n_sub for j in range(n_sub)]
+            kinds += [kind] * n_sub
+        angles.append(angles[0] + 2.0 * np.pi)
+        rays = [np.array([np.cos(t), np.sin(t)]) for t in angles]
+        rays[-1] = rays[0]
         rect = jp.rectangle((-y0, -h), (y0, h))
         polys = []
-        for k in range(n_seg):
-            a0, a1 = theta0 + k * dtheta, theta0 + (k + 1) * dtheta
-            e0 = np.array([np.cos(a0), np.sin(a0)])
-            e1 = np.array([np.cos(a1), np.sin(a1)])
-            em = np.array([np.cos(0.5 * (a0 + a1)), np.sin(0.5 * (a0 + a1))])
+        for i, kind in enumerate(kinds):
+            e0, e1 = rays[i], rays[i + 1]
+            em = (e0 + e1) / np.linalg.norm(e0 + e1)
             planes: list[jp.HalfPlane] = [
                 (np.array([e0[1], -e0[0]]), 0.0),
                 (np.array([-e1[1], e1[0]]), 0.0),
-                (-em, -rh),
             ]
+            if kind == "arc":
+                planes.append((-em, -rh))
+            elif kind == "tooth+":
+                planes += [(-n0, -w), (-na, -w)]
+            elif kind == "tooth-":
+                planes += [(n0, -w), (na, -w)]
             if em @ d > 0.0:  # the channel's half: stay outside its walls and lead-in
-                planes += [(-m, -w), *cuts_p] if em @ m > 0.0 else [(m, -w), *cuts_m]
+                planes += [(-na, -w), *cuts_p] if em @ na > 0.0 else [(na, -w), *cuts_m]
             poly = jp.clip_all(rect, planes)
-            if len(poly) >= 3 and jp.area(poly) > 1e-7:
+            if len(poly) >= 3 and jp.area(poly) > 1e-9:
                 polys.append(poly)
         return polys
 

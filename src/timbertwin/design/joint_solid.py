@@ -127,6 +127,8 @@ def pieces_to_manifold(pieces: list[ConvexPiece], weld_m: float = 1e-6) -> Any:
         cs = m3d.CrossSection.batch_boolean(
             [m3d.CrossSection([q.tolist()]) for q in polys], m3d.OpType.Add
         )
+        if weld_m > 0.0 and len(polys) > 1:  # close slivers between neighbours (morphological)
+            cs = cs.offset(weld_m, m3d.JoinType.Miter).offset(-weld_m, m3d.JoinType.Miter)
         lo_g, hi_g = lo - grow, hi + grow
         solid = m3d.Manifold.extrude(cs, hi_g - lo_g)
         R = _PRISM_AXES[axis]
