@@ -63,6 +63,8 @@ class CrossLapJoint:
         receiving_offset_m: crossing position along R from its centre (x) [m].
         inserted_offset_m: crossing position along I from its centre (y) [m].
         n_arc_segments: segments approximating the hole's circle (even, >= 12).
+        neck_corner_m: lead-in [m] on the neck's four flat-to-arc corners, so that the
+            interlocking rotation tolerates a stud short of its seat (about this much).
         n_lead_in_segments: segments approximating a fillet lead-in.
         approach_distance_m: length of the approach phase [m].
     """
@@ -82,6 +84,7 @@ class CrossLapJoint:
     inserted_offset_m: float = 0.0
     n_arc_segments: int = 32
     n_lead_in_segments: int = 4
+    neck_corner_m: float = 0.002
     approach_distance_m: float = 0.1
 
     def __post_init__(self) -> None:
@@ -117,6 +120,8 @@ class CrossLapJoint:
             raise bad("n_lead_in_segments", "must be an integer in [1, 16]")
         if not (np.isfinite(self.approach_distance_m) and 0.0 < self.approach_distance_m <= 1.0):
             raise bad("approach_distance_m", "must be in (0, 1] m")
+        if not (np.isfinite(self.neck_corner_m) and 0.0 <= self.neck_corner_m <= 0.005):
+            raise bad("neck_corner_m", "must be in [0, 0.005] m")
         r, a = self.neck_r, self.neck_a
         if not (np.isfinite(r) and r > 0):
             raise bad("neck_radius_m", "must be positive")
@@ -196,10 +201,23 @@ class CrossLapJoint:
 
     def neck_polygon(self) -> FloatArray:
         """R's neck cross-section (K, 2) in J's (y, z) plane [m] (inscribed arcs)."""
-        poly = jp.circle_polygon(self.neck_r, 96)
+        r, half = self.neck_r, 0.5 * self.neck_a
         n = jp.rotate2(np.array([1.0, 0.0]), self.approach_angle_rad)
-        half = 0.5 * self.neck_a
-        return jp.clip_all(poly, [(n, half), (-n, half)])
+        t = np.array([-n[1], n[0]])
+        poly = jp.clip_all(jp.circle_polygon(r, 96), [(n, half), (-n, half)])
+        # Lead-in on the four flat-to-arc corners: lets the rotation start with the neck
+        # off the hole centre (stud not fully inserted) without catching on the arcs.
+        s = float(np.sqrt(r * r - half * half))
+        cuts: list[jp.HalfPlane] = []
+        for sn in (1.0, -1.0):
+            for st in (1.0, -1.0):
+                corner = sn * half * n + st * s * t
+                tangent = np.array([-corner[1], corner[0]]) / r  # arc tangent, CCW
+                along_arc = tangent if tangent @ (sn * n) < 0 else -tangent
+                cuts += jp.corner_cut(
+                    corner, -st * t, along_arc, self.neck_corner_m, self.lead_in, 3
+                )
+        return jp.clip_all(poly, cuts)
 
     @property
     def lock_margin_m(self) -> float:
