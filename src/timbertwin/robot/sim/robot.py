@@ -8,7 +8,7 @@ real controller removes the sag under a payload), so pressing against an obstacl
 raises the contact force until the protective stop.
 
 Safety (UR-style default, :class:`WrenchLimit`): the noise-free external wrench at the
-TCP, low-passed at 20 Hz, must stay under 150 N and 10 N·m; a diverging step (MuJoCo
+TCP, low-passed at 20 Hz, must stay under 150 N and 25 N·m; a diverging step (MuJoCo
 bad qacc / qvel / qpos warning or non-finite state) is undone and also becomes a
 protective stop. The tick that detects it returns; the next motion command raises
 :class:`~timbertwin.errors.ProtectiveStopError` until :meth:`reset_protective_stop`.
@@ -40,12 +40,14 @@ class WrenchLimit:
 
     Attributes:
         force_n: limit on the force norm [N] (UR's default TCP force limit: 150 N).
-        torque_nm: limit on the torque norm [N·m].
+        torque_nm: limit on the torque norm [N·m]. UR has no TCP torque limit; 25 N·m
+            is 100 N at the end of a 0.5 m stud held at its middle (10 N·m tripped when
+            merely setting a slightly tilted stud down on the table).
         cutoff_hz: low-pass applied before the comparison [Hz].
     """
 
     force_n: float = 150.0
-    torque_nm: float = 10.0
+    torque_nm: float = 25.0
     cutoff_hz: float = 20.0
 
     def __post_init__(self) -> None:
@@ -322,7 +324,18 @@ class SimRobot(SceneMixin, Robot):
             self._tick()
             if self._status.protective_stop:
                 self._check_can_move()
-        self.step_idle(0.5, until_still=True)
+        self._settle()
+
+    def _settle(self, max_s: float = 1.0) -> None:
+        """Hold the last target until the arm is on it (1e-5 rad) and still, at most max_s."""
+        d = self._data
+        for _ in range(round(max_s / self.control_period_s)):
+            self._tick()
+            if self._status.protective_stop:
+                self._check_can_move()
+            err = float(np.max(np.abs(d.qpos[:6] - self._q_cmd)))
+            if err < 1e-5 and float(np.max(np.abs(d.qvel[:6]))) < 1e-3:
+                break
 
     def move_joints(
         self, joints: FloatArray, speed_rad_s: float = 1.05, acceleration_rad_s2: float = 1.4
