@@ -74,7 +74,7 @@ class RadialBasis:
 
     @classmethod
     def spaced_in_time(
-        cls, n_basis: int, canonical: CanonicalSystem, overlap: float = 0.5
+        cls, n_basis: int, canonical: CanonicalSystem, overlap: float = 0.8
     ) -> RadialBasis:
         """``n_basis`` Gaussians whose centres are equally spaced in time over [0, tau].
 

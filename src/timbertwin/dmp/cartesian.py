@@ -120,7 +120,7 @@ class CartesianDMP:
         beta_q: float = 6.25,
         alpha_s: float = 4.0,
         regularization: float = 1e-10,
-        overlap: float = 0.5,
+        overlap: float = 0.8,
     ) -> CartesianDMP:
         """Learn a skill from a kinesthetic demonstration (eq. 1) that starts and ends at rest.
 

@@ -84,7 +84,7 @@ class PositionDMP:
         beta: float = 6.25,
         alpha_s: float = 4.0,
         regularization: float = 1e-10,
-        overlap: float = 0.5,
+        overlap: float = 0.8,
     ) -> PositionDMP:
         """Learn from a demonstration that starts and ends at rest.
 

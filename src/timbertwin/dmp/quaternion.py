@@ -89,7 +89,7 @@ class QuaternionDMP:
         beta: float = 6.25,
         alpha_s: float = 4.0,
         regularization: float = 1e-10,
-        overlap: float = 0.5,
+        overlap: float = 0.8,
     ) -> QuaternionDMP:
         """Learn from a demonstrated orientation path that starts and ends at rest.
 
