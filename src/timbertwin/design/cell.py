@@ -1,0 +1,137 @@
+"""The execution cell: robots, their bases, the stock feeds and the truss placement.
+
+The paper's execution cell (section 4.2): two UR10e on three tables covering 4.6 m.
+The design layer knows no kinematics (it may import only ``spatial``): a plan asks
+an injected reachability check ``reach(T_base_tcp) -> bool`` per robot; the command
+wires in the UR10e inverse kinematics (:func:`timbertwin.robot.ur10e.inverse_kinematics`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from timbertwin.errors import DesignError
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+
+#: ``reach(T_base_tcp) -> bool``: can this robot put its TCP there within joint limits?
+ReachCheck = Callable[[Pose], bool]
+
+
+@dataclass(frozen=True, eq=False)
+class RobotSpec:
+    """One robot: ``name``, its base in the world, its stock feed (where studs are
+    picked: the stud frame of a stud waiting there) and its model name."""
+
+    name: str
+    T_world_base: Pose
+    T_world_feed: Pose
+    model: str = "UR10e"
+
+    def __post_init__(self) -> None:
+        if not self.name or not self.name.replace("_", "").isalnum():
+            raise DesignError(f"robot name must be alphanumeric (with _), got {self.name!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        from timbertwin.design.exchange import frame_dict
+
+        return {
+            "name": self.name,
+            "model": self.model,
+            "T_world_base": frame_dict(self.T_world_base),
+            "T_world_feed": frame_dict(self.T_world_feed),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RobotSpec:
+        from timbertwin.design.exchange import frame_from_dict
+
+        return cls(
+            name=str(d["name"]),
+            model=str(d.get("model", "UR10e")),
+            T_world_base=frame_from_dict(d["T_world_base"]),
+            T_world_feed=frame_from_dict(d["T_world_feed"]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CellSpec:
+    """Robots and tables of the execution cell, in the world frame (z up, metres).
+
+    Attributes:
+        robots: the robots, by preference when several reach a step.
+        tables_m: table tops as ``(x0, y0, x1, y1)`` rectangles [m] at ``z = table_height_m``.
+        table_height_m: height of the table tops [m] (the world frame is on the floor).
+    """
+
+    robots: tuple[RobotSpec, ...]
+    tables_m: tuple[tuple[float, float, float, float], ...] = ()
+    table_height_m: float = 0.0
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        names = [r.name for r in self.robots]
+        if not names or len(set(names)) != len(names):
+            raise DesignError(f"a cell needs at least one robot and unique names, got {names}")
+
+    def robot(self, name: str) -> RobotSpec:
+        """The robot of that name."""
+        for r in self.robots:
+            if r.name == name:
+                return r
+        raise DesignError(f"no robot {name!r} in the cell; robots: {[r.name for r in self.robots]}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "robots": [r.to_dict() for r in self.robots],
+            "tables_m": [list(t) for t in self.tables_m],
+            "table_height_m": self.table_height_m,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> CellSpec:
+        return cls(
+            robots=tuple(RobotSpec.from_dict(r) for r in d["robots"]),
+            tables_m=tuple(
+                (float(t[0]), float(t[1]), float(t[2]), float(t[3])) for t in d.get("tables_m", [])
+            ),
+            table_height_m=float(d.get("table_height_m", 0.0)),
+        )
+
+
+def paper_cell(table_height_m: float = 0.0) -> CellSpec:
+    """The paper's execution cell: three 1.53 m × 1.0 m tables in a row (4.6 m) and two
+    UR10e facing each other across them, each with a stock feed beside its base.
+
+    World frame: x along the tables, y across, z up from the table top (``table_height_m``
+    shifts everything up). Robot A stands on the near side (y = -0.15 m) at x = 1.5 m,
+    robot B on the far side (y = 2.15 m) at x = 3.1 m; a truss is built on y in [0, 2].
+    """
+    z = table_height_m
+    q_b = quat_wxyz_from_axis_angle(np.array([0.0, 0.0, 1.0]), math.pi)
+    return CellSpec(
+        robots=(
+            RobotSpec("ur10e_a", Pose((1.5, -0.15, z)), Pose((0.7, -0.55, z + 0.03))),
+            RobotSpec("ur10e_b", Pose((3.1, 2.15, z), q_b), Pose((3.9, 2.55, z + 0.03), q_b)),
+        ),
+        tables_m=((0.0, 0.0, 1.533, 2.0), (1.533, 0.0, 3.067, 2.0), (3.067, 0.0, 4.6, 2.0)),
+        table_height_m=z,
+    )
+
+
+def always_reachable(T_base_tcp: Pose) -> bool:
+    """A reach check that accepts every pose (no kinematics: plans without robots)."""
+    return True
+
+
+def within_sphere(radius_m: float = 1.3) -> ReachCheck:
+    """A crude reach check: TCP within ``radius_m`` of the base origin (tests, sketches)."""
+
+    def reach(T_base_tcp: Pose) -> bool:
+        return float(np.linalg.norm(T_base_tcp.position)) <= radius_m
+
+    return reach

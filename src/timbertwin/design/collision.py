@@ -1,0 +1,253 @@
+"""Collision tests between unions of convex pieces, along sampled rigid motions.
+
+Each piece is tested with GJK (Gilbert, Johnson & Keerthi 1988) on its vertex set,
+after an erosion by ``tolerance_m`` (exact for boxes, a scaling about the centroid
+by the inradius for hulls), so that faces that touch by design (a stud resting in
+its notch with zero clearance) do not count while a penetration deeper than the
+tolerance does. A broad phase on axis-aligned boxes per sample keeps the number of
+GJK calls small.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from timbertwin.design.geometry import Box, ConvexPiece
+from timbertwin.errors import DesignError
+from timbertwin.spatial import FloatArray, Pose, matrix_from_quat_wxyz
+
+_EPS = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedSolid:
+    """Eroded piece vertices in the solid's own frame, with a tag per piece.
+
+    Attributes:
+        vertices: one ``(k, 3)`` array [m] per piece.
+        tags: one label per piece (e.g. the feature it belongs to: ``"J03"``).
+        tolerance_m: the erosion applied.
+    """
+
+    vertices: tuple[FloatArray, ...]
+    tags: tuple[str, ...]
+    tolerance_m: float
+
+
+def _inradius(v: FloatArray, c: FloatArray) -> float:
+    from scipy.spatial import ConvexHull as _Hull
+
+    try:
+        eq = _Hull(v).equations
+    except Exception as e:  # degenerate (flat) hull
+        raise DesignError(f"a convex piece is degenerate (flat or collinear): {e}") from e
+    return float(np.min(-(eq[:, :3] @ c + eq[:, 3])))
+
+
+def prepare(
+    pieces: Sequence[ConvexPiece],
+    tags: Sequence[str] | None = None,
+    tolerance_m: float = 1e-4,
+    memo: dict[tuple[str, int, float], float] | None = None,
+) -> PreparedSolid:
+    """Erode each piece by ``tolerance_m`` [m] for collision tests.
+
+    Args:
+        pieces: the convex pieces, in the solid's frame.
+        tags: one label per piece (default: the pieces' names).
+        tolerance_m: erosion [m].
+        memo: optional cache of hull inradii, keyed by a rigid-motion invariant of
+            the vertex set (name, count, sum of squared centroid distances), so that
+            the same joint piece placed at many crossings is measured once.
+    """
+    out: list[FloatArray] = []
+    for p in pieces:
+        if isinstance(p, Box):
+            h = np.maximum(p.half_extents_m - tolerance_m, 1e-6)
+            out.append(Box(h, p.pose).vertices())
+            continue
+        v = p.vertices()
+        c = v.mean(axis=0)
+        key = (p.name, v.shape[0], round(float(np.sum((v - c) ** 2)), 12))
+        if memo is not None and key in memo:
+            r = memo[key]
+        else:
+            r = _inradius(v, c)
+            if memo is not None:
+                memo[key] = r
+        s = max(1.0 - tolerance_m / r, 0.05) if r > 0 else 1.0
+        out.append(np.asarray(c + (v - c) * s))
+    tg = tuple(tags) if tags is not None else tuple(p.name for p in pieces)
+    if len(tg) != len(out):
+        raise DesignError("prepare: one tag per piece is needed")
+    return PreparedSolid(tuple(out), tg, tolerance_m)
+
+
+Vec = tuple[float, float, float]
+
+
+def _sub(a: Vec, b: Vec) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _neg(a: Vec) -> Vec:
+    return (-a[0], -a[1], -a[2])
+
+
+def _triple(a: Vec, b: Vec, c: Vec) -> Vec:
+    """``(a x b) x c``."""
+    return _cross(_cross(a, b), c)
+
+
+def gjk_intersect(a: FloatArray, b: FloatArray, max_iter: int = 64) -> bool:
+    """True if the convex hulls of the point sets ``a`` (n, 3) and ``b`` (m, 3) intersect.
+
+    GJK on the Minkowski difference ``a - b``; the simplex logic runs on Python
+    floats (small-vector numpy calls cost more than the arithmetic).
+    """
+    al, bl = a.tolist(), b.tolist()
+
+    def support(d: Vec) -> Vec:
+        pa = al[int(np.argmax(a @ d))]
+        pb = bl[int(np.argmin(b @ d))]
+        return (pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2])
+
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    d: Vec = (float(ca[0] - cb[0]), float(ca[1] - cb[1]), float(ca[2] - cb[2]))
+    if _dot(d, d) < _EPS:
+        d = (1.0, 0.0, 0.0)
+    s = support(d)
+    simplex = [s]
+    d = _neg(s)
+    for _ in range(max_iter):
+        if _dot(d, d) < _EPS:
+            return True
+        p = support(d)
+        if _dot(p, d) <= 0.0:
+            return False
+        simplex.append(p)
+        hit, simplex, d = _do_simplex(simplex)
+        if hit:
+            return True
+    return True  # no separation found: treat as touching (conservative)
+
+
+def _do_simplex(s: list[Vec]) -> tuple[bool, list[Vec], Vec]:
+    a = s[-1]
+    ao = _neg(a)
+    if len(s) == 2:
+        b = s[0]
+        ab = _sub(b, a)
+        if _dot(ab, ao) > 0:
+            d = _triple(ab, ao, ab)
+            if _dot(d, d) < _EPS:  # origin on the segment
+                return True, s, d
+            return False, [b, a], d
+        return False, [a], ao
+    if len(s) == 3:
+        c, b = s[0], s[1]
+        ab, ac = _sub(b, a), _sub(c, a)
+        abc = _cross(ab, ac)
+        if _dot(_cross(abc, ac), ao) > 0:
+            if _dot(ac, ao) > 0:
+                return False, [c, a], _triple(ac, ao, ac)
+            return _do_simplex([b, a])
+        if _dot(_cross(ab, abc), ao) > 0:
+            return _do_simplex([b, a])
+        dist = _dot(abc, ao)
+        if abs(dist) < _EPS * max(1.0, _dot(abc, abc)):
+            return True, s, abc  # origin in the triangle's plane, inside it
+        if dist > 0:
+            return False, [c, b, a], abc
+        return False, [b, c, a], _neg(abc)
+    # tetrahedron: s = [d, c, b, a]
+    dd, c, b = s[0], s[1], s[2]
+    ab, ac, ad = _sub(b, a), _sub(c, a), _sub(dd, a)
+    if _dot(_cross(ab, ac), ao) > 0:
+        return _do_simplex([c, b, a])
+    if _dot(_cross(ac, ad), ao) > 0:
+        return _do_simplex([dd, c, a])
+    if _dot(_cross(ad, ab), ao) > 0:
+        return _do_simplex([b, dd, a])
+    return True, s, ao
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first collision found: sample index, piece tags of the two solids."""
+
+    sample: int
+    tag_moving: str
+    tag_static: str
+
+
+def poses_as_matrices(poses: Sequence[Pose]) -> FloatArray:
+    """Homogeneous matrices (K, 4, 4) of a pose sequence."""
+    out = np.zeros((len(poses), 4, 4))
+    out[:, :3, :3] = matrix_from_quat_wxyz(np.array([p.quat_wxyz for p in poses]))
+    out[:, :3, 3] = np.array([p.position for p in poses])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def swept_collision(
+    moving: PreparedSolid,
+    T_world_moving: Sequence[Pose] | FloatArray,
+    static: PreparedSolid,
+    T_world_static: Pose,
+    skip: Callable[[str, str], bool] | None = None,
+) -> Contact | None:
+    """The first collision of ``moving`` along its sampled poses with ``static``, or None.
+
+    Args:
+        moving: the solid that moves; its pieces are given in its own frame.
+        T_world_moving: its sampled poses (K,) in a common frame, or their
+            homogeneous matrices (K, 4, 4).
+        static: the solid at rest.
+        T_world_static: its pose in the same frame.
+        skip: ``skip(tag_moving, tag_static)`` is True for piece pairs checked
+            elsewhere (a joint's own pieces, checked in the joint frame).
+    """
+    M = (
+        T_world_moving
+        if isinstance(T_world_moving, np.ndarray)
+        else poses_as_matrices(T_world_moving)
+    )
+    R, t = M[:, :3, :3], M[:, :3, 3]
+    Rs, ts = T_world_static.rotation_matrix, T_world_static.position
+    st_v = [v @ Rs.T + ts for v in static.vertices]
+    st_lo = np.array([v.min(axis=0) for v in st_v])
+    st_hi = np.array([v.max(axis=0) for v in st_v])
+    all_lo, all_hi = st_lo.min(axis=0), st_hi.max(axis=0)
+    hits: list[tuple[int, int, int]] = []
+    moved: dict[int, FloatArray] = {}
+    for i, v in enumerate(moving.vertices):
+        w = np.einsum("kij,nj->kni", R, v) + t[:, None, :]  # (K, n, 3)
+        lo, hi = w.min(axis=1), w.max(axis=1)
+        near = np.all((lo <= all_hi) & (hi >= all_lo), axis=1)
+        if not np.any(near):
+            continue
+        moved[i] = w
+        ov = np.all(
+            (lo[:, None, :] <= st_hi[None, :, :]) & (hi[:, None, :] >= st_lo[None, :, :]), axis=2
+        )  # (K, S)
+        for k, j in zip(*np.nonzero(ov), strict=True):
+            hits.append((int(k), i, int(j)))
+    hits.sort()
+    for k, i, j in hits:
+        if skip is not None and skip(moving.tags[i], static.tags[j]):
+            continue
+        if gjk_intersect(moved[i][k], st_v[j]):
+            return Contact(k, moving.tags[i], static.tags[j])
+    return None

@@ -1,0 +1,172 @@
+"""Plan records and steps: world poses, operations and the robot that does each step."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from timbertwin.design.cell import CellSpec, ReachCheck, always_reachable
+from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
+from timbertwin.design.reciprocal import ReciprocalStructure
+from timbertwin.design.structure import stress_check
+from timbertwin.spatial import FloatArray, Pose
+
+if TYPE_CHECKING:
+    from timbertwin.design.placement import JointPlacement
+    from timbertwin.design.planner import PlanOptions
+    from timbertwin.design.stud_geometry import StudGeometry
+
+
+def default_T_world_truss(structure: ReciprocalStructure, cell: CellSpec) -> Pose:
+    """Centre the studs' plan on the cell's tables (truss x along world x)."""
+    pts = np.concatenate([s.corners_m() for s in structure.studs])
+    c_truss = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    if cell.tables_m:
+        t = np.array(cell.tables_m)
+        c_cell = np.array(
+            [0.5 * (t[:, 0].min() + t[:, 2].max()), 0.5 * (t[:, 1].min() + t[:, 3].max())]
+        )
+    else:
+        c_cell = np.zeros(2)
+    return Pose((*(c_cell - c_truss), cell.table_height_m))
+
+
+def _reach_for(reach: ReachCheck | Mapping[str, ReachCheck] | None, name: str) -> ReachCheck:
+    if reach is None:
+        return always_reachable
+    if isinstance(reach, Mapping):
+        return reach.get(name, always_reachable)
+    return reach
+
+
+def _assign(
+    cell: CellSpec,
+    reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    named: list[tuple[str, Pose]],
+    T_world_stud: Pose,
+    T_stud_tcp: Pose,
+) -> tuple[str | None, Pose, str]:
+    """First robot (nearest base first) reaching every pose; pick poses per robot feed."""
+    robots = sorted(
+        cell.robots,
+        key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
+    )
+    why: list[str] = []
+    first_pick = robots[0].T_world_feed @ T_stud_tcp
+    for r in robots:
+        check = _reach_for(reach, r.name)
+        pick = r.T_world_feed @ T_stud_tcp
+        above = Pose((0.0, 0.0, 0.15)) @ pick
+        poses = [("pick", pick), ("above pick", above), *named]
+        T_base_world = r.T_world_base.inverse()
+        bad = next((label for label, T in poses if not check(T_base_world @ T)), None)
+        if bad is None:
+            return r.name, pick, ""
+        why.append(f"{r.name} cannot reach the {bad} pose")
+    return None, first_pick, "; ".join(why)
+
+
+def make_plan(
+    structure: ReciprocalStructure,
+    decided: dict[int, JointPlacement],
+    geoms: list[StudGeometry],
+    modes: dict[int, str],
+    primary: dict[int, JointPlacement | None],
+    paths: dict[int, FloatArray],
+    edges: list[tuple[int, int]],
+    order: list[int],
+    cell: CellSpec,
+    T_world_truss: Pose | None,
+    reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    opt: PlanOptions,
+    design: dict[str, Any],
+    checks: dict[str, int],
+) -> AssemblyPlan:
+    """Build the frozen plan from the planner's decisions."""
+    from timbertwin.design.planner import grasp
+
+    studs = structure.studs
+    Tw = T_world_truss if T_world_truss is not None else default_T_world_truss(structure, cell)
+    chords = structure.net.member_lengths()[[s.member for s in studs]]
+    sc = stress_check(
+        np.array([s.force_n for s in studs]),
+        chords,
+        width_m=structure.width_m,
+        height_m=structure.height_m,
+        strength=opt.strength,
+    )
+    labels = structure.net.labels
+    records = tuple(
+        StudRecord(
+            name=s.name,
+            family=s.family,
+            length_m=s.length_m,
+            width_m=s.width_m,
+            height_m=s.height_m,
+            T_world_stud=Tw @ s.T_truss_stud,
+            force_n=s.force_n,
+            stress_ratio=float(sc.ratio[i]),
+            supports=tuple(f"support {labels[k]}" for k in s.on_support if k >= 0),
+        )
+        for i, s in enumerate(studs)
+    )
+    joints = tuple(
+        JointRecord(
+            name=jp.name,
+            kind=jp.kind,
+            receiving=studs[jp.receiving].name,
+            inserted=studs[jp.inserted].name,
+            T_world_joint=Tw @ jp.T_truss_joint,
+            angle_rad=jp.angle_rad,
+        )
+        for jp in (decided[c.index] for c in structure.crossings)
+    )
+    T_stud_tcp = grasp(structure.height_m)
+    steps = []
+    for k, i in enumerate(order):
+        mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
+        prim = primary[i]
+        T_world_stud = Tw @ studs[i].T_truss_stud
+        tcp_path = tuple(Tw @ Pose.from_matrix(T) @ T_stud_tcp for T in paths[i])
+        idx = np.unique(np.linspace(0, len(tcp_path) - 1, opt.reach_samples).round().astype(int))
+        named = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
+        robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp)
+        screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
+        ops = ["pick", "approach", "insert_skill" if modes[i] == "insert_skill" else "place"]
+        ops.append("release")
+        if screws:
+            ops.append("screw")
+        steps.append(
+            AssemblyStep(
+                index=k,
+                stud=studs[i].name,
+                robot=robot,
+                mode="insert_skill" if modes[i] == "insert_skill" else "place",
+                receiving=tuple(studs[jp.receiving].name for jp in mine),
+                joints=tuple(jp.name for jp in mine),
+                primary_joint=prim.name if prim is not None else None,
+                T_world_stud_target=T_world_stud,
+                T_stud_tcp=T_stud_tcp,
+                T_world_tcp_target=T_world_stud @ T_stud_tcp,
+                T_world_tcp_pick=pick,
+                T_world_tcp_approach=tcp_path[0],
+                T_world_tcp_path=tcp_path,
+                T_world_joints=tuple(Tw @ jp.T_truss_joint for jp in mine),
+                screws=screws,
+                services=tuple(ops),
+                unreachable=why,
+            )
+        )
+    return AssemblyPlan(
+        studs=records,
+        joints=joints,
+        steps=tuple(steps),
+        precedence=tuple((studs[a].name, studs[b].name) for a, b in edges),
+        order=tuple(studs[i].name for i in order),
+        cell=cell,
+        T_world_truss=Tw,
+        design=design,
+        checks=checks,
+    )
