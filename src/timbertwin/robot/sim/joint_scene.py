@@ -117,6 +117,8 @@ def joint_scene_xml(joint: CrossLapJoint, config: JointSceneConfig) -> str:
   <option timestep="{config.timestep_s}" cone="elliptic" impratio="10" integrator="implicitfast"/>
   <visual><global offwidth="1280" offheight="960"/></visual>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="1 1 1" rgb2="0.82 0.86 0.9"
+      width="32" height="32"/>
 {a_r}
 {a_i}
   </asset>
