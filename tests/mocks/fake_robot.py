@@ -136,6 +136,7 @@ class FakeRobot(Robot):
         self._filtered = np.zeros(6)
         self._zero = np.zeros(6)
         self._free_drive = False
+        self._operator = np.zeros(6)
         self._gripper_closed = True
         self._stop = SafetyStatus()
         self.connected = True
@@ -160,6 +161,7 @@ class FakeRobot(Robot):
         return self._filtered - self._zero
 
     def true_wrench_ext(self) -> FloatArray:
+        """Noise-free external wrench (contacts, plus the operator's hand in free drive)."""
         return self._true.copy()
 
     def zero_ft_sensor(self) -> None:
@@ -169,9 +171,12 @@ class FakeRobot(Robot):
         return self._stop
 
     # --- internals ------------------------------------------------------------------
-    def _check(self) -> None:
+    def _check_connected(self) -> None:
         if not self.connected:
             raise RobotError("FakeRobot is not connected: use it as a context manager")
+
+    def _check(self) -> None:
+        self._check_connected()
         if self._stop.protective_stop:
             raise ProtectiveStopError(f"protective stop: {self._stop.reason}")
 
@@ -237,18 +242,29 @@ class FakeRobot(Robot):
         self._cmd = self._pose
 
     def apply_operator_wrench(self, wrench: FloatArray) -> None:
-        """Free drive: integrate the tool under the operator's wrench for one period."""
-        self._check()
-        if not self._free_drive:
-            raise RobotError("apply_operator_wrench needs free drive")
-        w = np.asarray(wrench, dtype=np.float64)
+        """The operator's hand on the tool (6,), world frame, held until changed."""
+        self._check_connected()
+        self._operator = np.asarray(wrench, dtype=np.float64).copy()
+
+    def step_idle(self, duration_s: float) -> None:
+        """Advance time: free drive integrates the tool, position control holds."""
+        self._check_connected()
+        for _ in range(max(0, round(duration_s / self.control_period_s))):
+            if self._free_drive:
+                self._free_drive_tick()
+            else:
+                self._t += self.control_period_s
+                self._sense(self.control_period_s)
+
+    def _free_drive_tick(self) -> None:
+        w = self._operator
         n_sub = 4
         h = self.control_period_s / n_sub
         d_lin, d_rot = self.fd_damping
         v0 = self._vel.copy()
         for _ in range(n_sub):
             ext = self._contact(self._pose, self._vel)
-            self._true = ext
+            self._true = ext + w  # like SimRobot: contacts and the operator's wrench
             acc = (w[:3] + ext[:3] - d_lin * self._vel) / self.mass
             alpha = (w[3:] + ext[3:] - d_rot * self._omega) / self.inertia
             self._vel = self._vel + h * acc

@@ -12,8 +12,10 @@ Every control period (``robot.control_period_s``, 2 ms on a UR e-series) the loo
 The run lasts the skill's duration ``tau`` plus ``settle_s`` (the DMP converges to
 its goal while the coupling relaxes), or until ``max_duration_s``, a protective stop,
 or ``on_tick`` asks to stop. The executed time series is returned as an
-:class:`ExecutionResult`; :class:`AdaptationConfig` holds the coupling gains tuned for
-the simulated cell.
+:class:`ExecutionResult`. :class:`AdaptationConfig` (in
+:mod:`timbertwin.twin.execution_coupling`) gives the coupling's gains as a Cartesian
+admittance; its :class:`AdmittanceCoupling` also shapes the deviation from the nominal
+DMP motion, which runs alongside here, uncoupled.
 """
 
 from __future__ import annotations
@@ -24,136 +26,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from timbertwin.dmp import CartesianDMP, DesiredWrench, ForceCoupling
+from timbertwin.dmp import CartesianDMP, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose
+from timbertwin.twin.execution_coupling import AdaptationConfig, AdmittanceCoupling
 
-__all__ = ["AdaptationConfig", "ExecutionResult", "OnTick", "execute_skill"]
+__all__ = ["AdaptationConfig", "AdmittanceCoupling", "ExecutionResult", "OnTick", "execute_skill"]
 
 #: ``on_tick(tick_index, t_s, robot) -> stop?``: called after every control period;
 #: return True to end the execution (the result is then not ``stopped``).
 OnTick = Callable[[int, float, Robot], bool | None]
-
-
-@dataclass(frozen=True, kw_only=True)
-class AdaptationConfig:
-    """Gains of the force coupling (eqs. 16–17) in physical units, tuned for the cell.
-
-    **How the gains act.** Eq. 9 adds ``F_c`` to ``tau dz``, so a deviation ``e`` of the
-    commanded pose from the skill's nominal motion obeys
-    ``tau² ë + alpha tau ė + alpha beta e = F_c``: a constant ``F_c`` offsets the pose
-    by ``F_c / (alpha beta)`` whatever ``tau`` is, but the response is slowed by
-    ``tau²``. The gains are therefore given by what they do, and converted with the
-    skill's ``alpha beta`` and ``tau`` in :meth:`make_coupling`:
-
-    * ``compliance_m_per_n`` (``c``): steady offset per newton of the P term,
-      ``K_pF = c · alpha beta`` [m/N]. Against a contact of stiffness ``k`` the loop
-      becomes ``tau² ë + alpha tau ė + (alpha beta + K_pF k) e = ...``: the contact
-      force is divided by ``1 + c k`` and the damping ratio falls to
-      ``alpha / (2 sqrt(alpha beta (1 + c k)))``.
-    * ``integral_time_per_tau`` (``r``): the I term ``K_iF = K_pF / T_i`` with
-      ``T_i = r · tau`` [s]. It removes the steady force a misplaced stud exerts
-      sideways. With the integral the loop against a stiff contact is third order,
-      ``tau² s³ + alpha tau s² + (alpha beta + K_pF k) s + K_iF k``, stable (Routh)
-      only when ``T_i > tau / alpha`` for ``c k >> 1``; hence ``T_i`` scales with
-      ``tau`` and ``r`` must exceed ``1 / alpha`` (0.04 for the default alpha = 25).
-      ``r`` = 0.15 leaves a margin for the sensor's and the coupling's low-pass lag.
-    * ``max_yield_m``: saturation of the whole term, ``max_force_term = max_yield ·
-      alpha beta``, and the integral's bound (anti-windup) so that the integral alone
-      never asks for more than ``max_yield_m``; the same for rotation.
-
-    **Noise.** The wrist reading is 500 Hz, zeroed and low-pass filtered, with σ 1.5 N /
-    0.05 N·m white noise, a slow bias drift and the tool's own inertial forces (a loop
-    without filter and dead band diverged to 2.4 kN, SIM_NOTES.md). The coupling filters
-    again at ``cutoff_hz`` and ignores ``dead_band_*`` (about 2 σ of the raw noise).
-
-    Attributes:
-        compliance_m_per_n: translational compliance of the P term [m/N].
-        compliance_rad_per_nm: rotational compliance of the P term [rad/(N·m)].
-        integral_time_per_tau: integral time over the skill's ``tau`` (0: no I term).
-        cutoff_hz: low-pass of the measurement inside the coupling [Hz].
-        dead_band_force_n: force error below which nothing happens [N].
-        dead_band_torque_nm: torque error below which nothing happens [N·m].
-        max_yield_m: largest offset the coupling may command [m].
-        max_yield_rad: largest rotation the coupling may command [rad].
-    """
-
-    compliance_m_per_n: float = 2.0e-4
-    compliance_rad_per_nm: float = 1.0e-2
-    integral_time_per_tau: float = 0.15
-    cutoff_hz: float = 10.0
-    dead_band_force_n: float = 3.0
-    dead_band_torque_nm: float = 0.1
-    max_yield_m: float = 5.0e-3
-    max_yield_rad: float = math.radians(3.0)
-
-    def __post_init__(self) -> None:
-        for name in self.__dataclass_fields__:
-            v = getattr(self, name)
-            ok = math.isfinite(v) and (v > 0 if name in _POSITIVE else v >= 0)
-            if not ok:
-                allowed = "> 0" if name in _POSITIVE else ">= 0"
-                raise ConfigurationError(f"AdaptationConfig.{name} must be {allowed}, got {v}")
-        if 0 < self.integral_time_per_tau < 0.04:
-            raise ConfigurationError(
-                "AdaptationConfig.integral_time_per_tau must be 0 (no integral) or >= 0.04 "
-                f"(= 1/alpha: below it the loop against a stiff contact is unstable), "
-                f"got {self.integral_time_per_tau}"
-            )
-
-    @classmethod
-    def position_control(cls) -> AdaptationConfig:
-        """Zero gains: the coupling never acts (pure position control, for baselines)."""
-        return cls(compliance_m_per_n=0.0, compliance_rad_per_nm=0.0, integral_time_per_tau=0.0)
-
-    def make_coupling(
-        self,
-        cdmp: CartesianDMP | None = None,
-        *,
-        tau_s: float | None = None,
-        desired: DesiredWrench | None = None,
-    ) -> ForceCoupling:
-        """The :class:`~timbertwin.dmp.ForceCoupling` for a skill.
-
-        Args:
-            cdmp: the skill whose ``alpha beta`` and ``tau`` convert the gains (None:
-                the DMP defaults ``alpha`` = 25, ``beta`` = 6.25 and ``tau_s``).
-            tau_s: the run's time constant [s] if it differs from ``cdmp.tau``
-                (default: ``cdmp.tau``, or 10 s without a skill).
-            desired: desired wrench profile ``F_d`` (None: zero, pure compliance).
-        """
-        if cdmp is None:
-            k_p = k_q = 25.0 * 6.25
-            tau = 10.0 if tau_s is None else float(tau_s)
-        else:
-            k_p = cdmp.position.alpha * cdmp.position.beta
-            k_q = cdmp.orientation.alpha * cdmp.orientation.beta
-            tau = float(cdmp.tau) if tau_s is None else float(tau_s)
-        if not (math.isfinite(tau) and tau > 0):
-            raise ConfigurationError(f"tau_s must be > 0, got {tau_s}")
-        kp_f = self.compliance_m_per_n * k_p
-        kp_m = self.compliance_rad_per_nm * k_q
-        t_i = self.integral_time_per_tau * tau
-        ki_f = kp_f / t_i if t_i > 0 else 0.0
-        ki_m = kp_m / t_i if t_i > 0 else 0.0
-        return ForceCoupling(
-            kp_force=kp_f,
-            ki_force=ki_f,
-            kp_torque=kp_m,
-            ki_torque=ki_m,
-            cutoff_hz=self.cutoff_hz,
-            dead_band_force_n=self.dead_band_force_n,
-            dead_band_torque_nm=self.dead_band_torque_nm,
-            integral_limit_force=self.max_yield_m * k_p / ki_f if ki_f > 0 else math.inf,
-            integral_limit_torque=self.max_yield_rad * k_q / ki_m if ki_m > 0 else math.inf,
-            max_force_term=self.max_yield_m * k_p,
-            max_torque_term=self.max_yield_rad * k_q,
-            desired=desired,
-        )
-
-
-_POSITIVE = frozenset({"cutoff_hz", "max_yield_m", "max_yield_rad"})
 
 
 def _readonly(a: FloatArray) -> FloatArray:
@@ -314,6 +197,8 @@ def execute_skill(
     if coupling is not None:
         coupling.reset()
     state = cdmp.initial_state()
+    shaping = coupling if isinstance(coupling, AdmittanceCoupling) else None
+    nominal = cdmp.initial_state() if shaping is not None else None
     stopped = False
     reason = ""
     target = start
@@ -321,6 +206,18 @@ def execute_skill(
     for k in range(n_max):
         w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
         term = coupling.update(w, dt) if coupling is not None else None
+        if shaping is not None and nominal is not None and term is not None:
+            term = term + shaping.shaping(
+                state.position,
+                state.z,
+                state.quat_wxyz,
+                state.eta,
+                nominal.position,
+                nominal.z,
+                nominal.quat_wxyz,
+                nominal.eta,
+            )
+            cdmp.step(nominal, dt)
         state = cdmp.step(state, dt, coupling=term)
         p, q = state.position, state.quat_wxyz
         target = Pose(p, q)

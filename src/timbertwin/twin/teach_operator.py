@@ -69,6 +69,11 @@ class OperatorVariability:
         hand_damping_n_s_m: hand damper, translation [N·s/m].
         hand_stiffness_nm_rad: hand spring, rotation [N·m/rad].
         hand_damping_nm_s_rad: hand damper, rotation [N·m·s/rad].
+        hand_integral_per_s: rate [1/s] at which the operator removes a steady offset
+            (holding the part's weight, free-drive drift) by looking at it; only while
+            the felt contact is below ``contact_force_n``.
+        max_hold_force_n: bound of that correction's force [N].
+        max_hold_torque_nm: bound of that correction's torque [N·m].
         max_force_n: the hand never pushes harder than this [N].
         max_torque_nm: the hand never twists harder than this [N·m].
     """
@@ -89,6 +94,9 @@ class OperatorVariability:
     hand_damping_n_s_m: float = 250.0
     hand_stiffness_nm_rad: float = 150.0
     hand_damping_nm_s_rad: float = 12.0
+    hand_integral_per_s: float = 3.0
+    max_hold_force_n: float = 40.0
+    max_hold_torque_nm: float = 4.0
     max_force_n: float = 80.0
     max_torque_nm: float = 15.0
 
@@ -101,6 +109,8 @@ class OperatorVariability:
             "hand_damping_n_s_m",
             "hand_stiffness_nm_rad",
             "hand_damping_nm_s_rad",
+            "max_hold_force_n",
+            "max_hold_torque_nm",
             "max_force_n",
             "max_torque_nm",
         )
@@ -115,6 +125,7 @@ class OperatorVariability:
             "deviation_rad",
             "hold_start_s",
             "hold_end_s",
+            "hand_integral_per_s",
         )
         for name in non_negative:
             v = getattr(self, name)
@@ -236,6 +247,8 @@ class SimulatedOperator:
         self._pauses_done = 0
         self._correction = 1.0
         self._arrived_t: float | None = None
+        self._in_contact = False
+        self._hold = np.zeros(6)
         self.intended = self._path_pose(0.0)
 
     # --- geometry -------------------------------------------------------------------
@@ -253,6 +266,11 @@ class SimulatedOperator:
 
     # --- behaviour ------------------------------------------------------------------
     @property
+    def n_pauses(self) -> int:
+        """Number of pauses this operator will make."""
+        return len(self._pauses)
+
+    @property
     def done(self) -> bool:
         """True once the path's end was reached and the end hold is over."""
         return (
@@ -268,6 +286,7 @@ class SimulatedOperator:
         var = self.variability
         w = np.asarray(felt_wrench, dtype=np.float64)
         f = float(np.linalg.norm(w[:3]))
+        self._in_contact = f > var.contact_force_n
         self.t += dt
         t_move = self.t - var.hold_start_s
         # corrections: fade the deviation while the contact pushes back
@@ -313,20 +332,42 @@ class SimulatedOperator:
         return Pose(p + dp, q)
 
     def hand_wrench(
-        self, T_world_tcp: Pose, velocity: ArrayLike, angular_velocity: ArrayLike
+        self,
+        T_world_tcp: Pose,
+        velocity: ArrayLike,
+        angular_velocity: ArrayLike,
+        dt: float = 0.002,
     ) -> FloatArray:
-        """The hand's spring-damper wrench on the gripper (6,) [N, N·m], world frame.
+        """The hand's wrench on the gripper (6,) [N, N·m], world frame.
+
+        A spring-damper to the intended pose plus a slow, bounded correction of the
+        steady offset (``hand_integral_per_s``), updated here by ``dt`` [s].
 
         Args:
             T_world_tcp: measured TCP pose.
             velocity: TCP linear velocity (3,) [m/s], world frame.
             angular_velocity: TCP angular velocity (3,) [rad/s], world frame.
+            dt: time since the previous call [s].
         """
         var = self.variability
         p_int, q_int = self.intended
-        force = var.hand_stiffness_n_m * (p_int - T_world_tcp.position)
+        e_p = p_int - T_world_tcp.position
+        e_r = quat_error(q_int, T_world_tcp.quat_wxyz)
+        if not self._in_contact:
+            k_i = var.hand_integral_per_s * dt
+            h = self._hold
+            h[:3] += k_i * var.hand_stiffness_n_m * e_p
+            h[3:] += k_i * var.hand_stiffness_nm_rad * e_r
+            for sl, bound in (
+                (slice(0, 3), var.max_hold_force_n),
+                (slice(3, 6), var.max_hold_torque_nm),
+            ):
+                n = float(np.linalg.norm(h[sl]))
+                if n > bound:
+                    h[sl] *= bound / n
+        force = var.hand_stiffness_n_m * e_p + self._hold[:3]
         force -= var.hand_damping_n_s_m * np.asarray(velocity, dtype=np.float64)
-        torque = var.hand_stiffness_nm_rad * quat_error(q_int, T_world_tcp.quat_wxyz)
+        torque = var.hand_stiffness_nm_rad * e_r + self._hold[3:]
         torque -= var.hand_damping_nm_s_rad * np.asarray(angular_velocity, dtype=np.float64)
         nf = float(np.linalg.norm(force))
         if nf > var.max_force_n:

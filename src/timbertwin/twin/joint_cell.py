@@ -1,0 +1,305 @@
+"""The simulated cell for one cross-lap joint, with the disturbance hooks of a campaign.
+
+The robot (and the skill) know only the nominal joint pose ``T_world_joint``; the
+physics gets the disturbed one:
+
+* **placement error** ``placement_error`` (in the joint frame): the receiving stud R
+  lies at ``T_world_joint @ placement_error @ T_joint_receiving``;
+* **grasp offset** ``grasp_offset`` (in the inserted stud's frame): the inserted stud I
+  sits in the gripper at ``T_world_tcp @ inv(T_inserted_tcp) @ grasp_offset`` instead
+  of ``T_world_tcp @ inv(T_inserted_tcp)``;
+* **clearance** ``clearance_m``: the joint's geometry is rebuilt with it (the
+  manufacturing tolerance of this pair of studs), the nominal path is unchanged;
+* **friction** ``friction``: wood on wood, both studs.
+
+Sensor noise and bias are the sensor's (``SimRobot(sensor=SensorSpec(...))``).
+
+:func:`open_joint_cell` opens a :class:`~timbertwin.robot.sim.SimRobot` on such a cell
+with I already in the gripper at the path's start; :func:`joint_state` is the ground
+truth (seated and locked) read from the physics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.errors import ConfigurationError
+from timbertwin.robot.sim.cell import CellSpec, SceneStud
+from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
+from timbertwin.spatial import FloatArray, Pose, quat_error
+
+if TYPE_CHECKING:
+    from timbertwin.robot.sim import SensorSpec, SimRobot, WrenchLimit
+
+__all__ = [
+    "INSERTED_STUD",
+    "RECEIVING_STUD",
+    "JointCellSpec",
+    "joint_state",
+    "make_joint_cell",
+    "open_joint_cell",
+    "tcp_goal_for_joint",
+    "tcp_path_for_joint",
+    "tcp_start_for_joint",
+]
+
+#: Stud names in a joint cell.
+RECEIVING_STUD = "receiving"
+INSERTED_STUD = "inserted"
+
+#: Ground-truth tolerance of "seated" (paper: CNC tolerance 0.5 mm; a seated stud is
+#: within the clearance of its final pose, plus margin).
+SEATED_TOLERANCE_M = 1.0e-3
+SEATED_TOLERANCE_RAD = math.radians(1.0)
+
+
+def tcp_path_for_joint(
+    joint: CrossLapJoint, T_world_joint: Pose, n: int = 400
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The ideal TCP path of the joint: ``T_world_joint @ path(u) @ T_inserted_tcp``.
+
+    Returns:
+        ``(position (n, 3) [m], quat_wxyz (n, 4), phase (n,) ints of JointPhase)``,
+        world frame.
+    """
+    path = joint.insertion_path(n)
+    T_tcp = joint.T_inserted_tcp
+    pos = np.empty((n, 3))
+    quat = np.empty((n, 4))
+    for i, T in enumerate(path.poses):
+        P = T_world_joint @ T @ T_tcp
+        pos[i], quat[i] = P.position, P.quat_wxyz
+    return pos, quat, np.asarray(path.phase)
+
+
+def tcp_goal_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
+    """``T_world_tcp`` at the final pose.
+
+    ``T_world_joint @ T_joint_inserted_final @ T_inserted_tcp``.
+    """
+    return T_world_joint @ joint.T_joint_inserted_final @ joint.T_inserted_tcp
+
+
+def tcp_start_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
+    """``T_world_tcp`` at the start of the insertion path (clear of the joint)."""
+    return T_world_joint @ joint.insertion_path(8).poses[0] @ joint.T_inserted_tcp
+
+
+@dataclass(frozen=True, eq=False)
+class JointCellSpec:
+    """A joint cell: the :class:`CellSpec` plus what was put into it.
+
+    Attributes:
+        cell: the MuJoCo cell (R fixed at the disturbed pose, I at the grasp pose).
+        joint: the joint as built (clearance applied).
+        T_world_joint: the nominal joint pose (what the robot knows).
+        placement_error: R's error in the joint frame.
+        grasp_offset: I's offset in the gripper, in I's frame.
+        start_joints: arm joints (6,) [rad] with the TCP at the path's start.
+    """
+
+    cell: CellSpec
+    joint: CrossLapJoint
+    T_world_joint: Pose
+    placement_error: Pose
+    grasp_offset: Pose
+    start_joints: FloatArray
+
+    @property
+    def T_world_joint_true(self) -> Pose:
+        """The joint frame where R really is."""
+        return self.T_world_joint @ self.placement_error
+
+    @property
+    def start_tcp(self) -> Pose:
+        """Nominal ``T_world_tcp`` at the path's start."""
+        return tcp_start_for_joint(self.joint, self.T_world_joint)
+
+    @property
+    def goal_tcp(self) -> Pose:
+        """Nominal ``T_world_tcp`` at the final pose."""
+        return tcp_goal_for_joint(self.joint, self.T_world_joint)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "T_world_joint": self.T_world_joint.to_dict(),
+            "placement_error": self.placement_error.to_dict(),
+            "grasp_offset": self.grasp_offset.to_dict(),
+            "clearance_m": self.joint.clearance_m,
+            "friction": self.cell.stud(RECEIVING_STUD).friction,
+        }
+
+
+def joint_cell_spec(
+    joint: CrossLapJoint,
+    T_world_joint: Pose,
+    *,
+    placement_error: Pose | None = None,
+    grasp_offset: Pose | None = None,
+    clearance_m: float | None = None,
+    friction: float | None = None,
+    base: CellSpec | None = None,
+    stud_mass_kg: float | None = None,
+) -> JointCellSpec:
+    """Build the cell for one joint (see the module docstring for the disturbances).
+
+    Args:
+        joint: the joint (its clearance is replaced by ``clearance_m`` if given).
+        T_world_joint: nominal joint pose; the joint frame's z must point up.
+        placement_error: R's pose error in the joint frame (default none).
+        grasp_offset: I's pose error in the gripper, in I's frame (default none).
+        clearance_m: this pair's clearance [m] (default: the joint's).
+        friction: wood-on-wood friction (default: the ``SceneStud`` default).
+        base: the cell to add the studs to (its own studs are dropped).
+        stud_mass_kg: mass of I (default: pine at 500 kg/m³ of its bounding box).
+
+    Raises:
+        ConfigurationError: unreachable start pose, a stud into the table, bad values.
+    """
+    placement_error = Pose() if placement_error is None else placement_error
+    grasp_offset = Pose() if grasp_offset is None else grasp_offset
+    if clearance_m is not None:
+        if not (math.isfinite(clearance_m) and clearance_m > 0):
+            raise ConfigurationError(f"clearance_m must be > 0, got {clearance_m}")
+        joint = replace(joint, clearance_m=float(clearance_m))
+    base = CellSpec() if base is None else base
+    kw: dict[str, Any] = {}
+    if friction is not None:
+        if not (math.isfinite(friction) and friction >= 0):
+            raise ConfigurationError(f"friction must be >= 0, got {friction}")
+        kw["friction"] = float(friction)
+    T_world_r = T_world_joint @ placement_error @ joint.T_joint_receiving
+    receiving = SceneStud(
+        RECEIVING_STUD, tuple(joint.receiving_pieces()), T_world_r, fixed=True, **kw
+    )
+    start_tcp = tcp_start_for_joint(joint, T_world_joint)
+    T_world_i = start_tcp @ joint.T_inserted_tcp.inverse() @ grasp_offset
+    if stud_mass_kg is None:
+        stud_mass_kg = 500.0 * joint.width_m * joint.height_m * joint.inserted_length_m
+    inserted = SceneStud(
+        INSERTED_STUD,
+        tuple(joint.inserted_pieces()),
+        T_world_i,
+        fixed=False,
+        mass_kg=float(stud_mass_kg),
+        rgba=(0.62, 0.74, 0.86, 1.0),
+        **kw,
+    )
+    T_base_flange = base.base_pose.inverse() @ start_tcp @ base.tool.tcp_in_flange.inverse()
+    q0 = inverse_kinematics(T_base_flange, READY_JOINTS_RAD)
+    cell = replace(base, studs=(receiving, inserted), initial_joints=q0)
+    return JointCellSpec(cell, joint, T_world_joint, placement_error, grasp_offset, q0)
+
+
+def make_joint_cell(
+    joint: CrossLapJoint,
+    T_world_joint: Pose,
+    *,
+    placement_error: Pose | None = None,
+    grasp_offset: Pose | None = None,
+    clearance_m: float | None = None,
+    friction: float | None = None,
+    base: CellSpec | None = None,
+) -> CellSpec:
+    """The :class:`CellSpec` of :func:`joint_cell_spec` (open it with :func:`open_joint_cell`)."""
+    return joint_cell_spec(
+        joint,
+        T_world_joint,
+        placement_error=placement_error,
+        grasp_offset=grasp_offset,
+        clearance_m=clearance_m,
+        friction=friction,
+        base=base,
+    ).cell
+
+
+def open_joint_cell(
+    cell: CellSpec | JointCellSpec,
+    *,
+    rng: np.random.Generator | None = None,
+    sensor: SensorSpec | None = None,
+    wrench_limit: WrenchLimit | None = None,
+    **kwargs: Any,
+) -> SimRobot:
+    """Connect a :class:`SimRobot` on a joint cell and grasp I where it lies.
+
+    The stud is held up against gravity (``apply_stud_wrench``) while the fingers
+    close, so it is welded to the tool exactly at its (offset) grasp pose; then the F/T
+    sensor is zeroed. The caller closes the robot (use it as a context manager).
+    """
+    from timbertwin.robot.sim import SimRobot
+    from timbertwin.robot.sim.robot import WrenchLimit as _WrenchLimit
+
+    spec = cell.cell if isinstance(cell, JointCellSpec) else cell
+    robot = SimRobot(
+        cell=spec,
+        rng=rng,
+        sensor=sensor,
+        wrench_limit=_WrenchLimit() if wrench_limit is None else wrench_limit,
+        **kwargs,
+    )
+    robot.connect()
+    stud = spec.stud(INSERTED_STUD)
+    T0 = stud.pose
+    g = 9.81  # MuJoCo's default gravity [m/s²]; the cell does not change it
+    robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, stud.mass_kg * g, 0.0, 0.0, 0.0])
+    robot.set_stud_pose(INSERTED_STUD, T0)
+    robot.set_gripper(True)
+    robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
+    if robot.grasped_stud() != INSERTED_STUD:
+        robot.disconnect()
+        raise ConfigurationError(
+            "the inserted stud could not be grasped at the path's start: the grasp offset "
+            "is larger than the gripper's grasp tolerance"
+        )
+    robot.step_idle(0.05)
+    robot.zero_ft_sensor()
+    return robot
+
+
+def joint_state(
+    robot: Any,
+    joint: CrossLapJoint,
+    T_world_joint: Pose | None = None,
+    *,
+    tolerance_m: float = SEATED_TOLERANCE_M,
+    tolerance_rad: float = SEATED_TOLERANCE_RAD,
+) -> tuple[bool, bool]:
+    """Ground truth from the physics: ``(seated, locked)``.
+
+    Both are judged on I's pose *relative to R* (so a misplaced R does not count
+    against the stud), ``T_R_I`` against its design value
+    ``inv(T_joint_receiving) @ T_joint_inserted_final``:
+
+    * **seated**: within ``tolerance_m`` and ``tolerance_rad`` of the final pose;
+    * **locked**: the interlocking rotation is done: the hole's centre is on R's neck
+      axis (within the clearance + 0.5 mm, in the joint's y-z plane) and the remaining
+      rotation about the neck axis is below half the lock angle, where the channel is
+      turned away from the flats and no translation can pull I out.
+
+    Args:
+        robot: a connected SimRobot of a joint cell (``stud_pose`` is used).
+        joint: the joint (with the cell's clearance).
+        T_world_joint: unused (kept for symmetry with the other functions).
+    """
+    del T_world_joint
+    T_w_r = robot.stud_pose(RECEIVING_STUD)
+    T_w_i = robot.stud_pose(INSERTED_STUD)
+    T_r_i = T_w_r.inverse() @ T_w_i
+    T_r_i_goal = joint.T_joint_receiving.inverse() @ joint.T_joint_inserted_final
+    d_m, d_rad = T_r_i.distance(T_r_i_goal)
+    seated = d_m <= tolerance_m and d_rad <= tolerance_rad
+    # In the joint frame (R's frame is J shifted along x): I's hole centre and tilt.
+    T_j_i = joint.T_joint_receiving @ T_r_i
+    hole = T_j_i @ Pose((0.0, joint.inserted_offset_m, 0.0))  # hole centre in J
+    off_axis = float(np.hypot(hole.position[1], hole.position[2]))
+    rot = quat_error(T_j_i.quat_wxyz, joint.T_joint_inserted_final.quat_wxyz)
+    locked = (
+        off_axis <= joint.clearance_m + 0.5e-3 and abs(float(rot[0])) < 0.5 * joint.lock_angle_rad
+    )
+    return seated, locked

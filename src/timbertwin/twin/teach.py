@@ -1,0 +1,314 @@
+"""Kinesthetic teaching in the simulated cell (paper section 5.1, eqs. 1–2).
+
+1. **Eq. 1, free drive.** The arm is gravity compensated and back-drivable; a
+   :class:`~timbertwin.twin.teach_operator.SimulatedOperator` guides the gripper by a
+   wrench on it (``apply_operator_wrench``) along the joint's ideal insertion path, with
+   human variability drawn from a seeded ``rng``. Time, TCP pose and joint angles are
+   recorded every control period (500 Hz).
+2. **Eq. 2, replay.** The recorded *joint* trajectory is replayed in position control
+   from the same start (a fresh cell, or the robot after retracing the recording
+   backwards) and the measured, zeroed ``wrench_ext`` is recorded on the same time
+   vector.
+
+Both go into one :class:`~timbertwin.demo.Demonstration` (``joints`` and ``wrench``
+filled), which :func:`~timbertwin.demo.save_demonstration` writes.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from timbertwin.demo import DemoMetadata, Demonstration
+from timbertwin.design.joint import CrossLapJoint, JointPhase
+from timbertwin.errors import ConfigurationError, DemonstrationError, ProtectiveStopError
+from timbertwin.robot.base import Robot
+from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.twin.joint_cell import tcp_path_for_joint
+from timbertwin.twin.teach_operator import OperatorVariability, SimulatedOperator
+
+if TYPE_CHECKING:
+    from timbertwin.robot.sim import CellSpec
+
+__all__ = [
+    "OperatorVariability",
+    "SimulatedOperator",
+    "operator_for_joint",
+    "record_free_drive",
+    "replay_wrench",
+    "retrace",
+    "teach_demonstration",
+]
+
+#: Relative operator speed per path phase: people slow down where parts touch.
+PHASE_SPEED: dict[JointPhase, float] = {
+    JointPhase.APPROACH: 1.0,
+    JointPhase.ALIGNMENT: 0.3,
+    JointPhase.INTERLOCKING: 0.4,
+    JointPhase.FINAL: 0.4,
+}
+#: Distance before the end of the approach over which the operator slows down to the
+#: alignment speed [m] (the parts may touch there: the lead-ins start before the entry).
+SLOW_DOWN_M = 0.03
+
+
+def phase_speed_for_path(position: FloatArray, phase: FloatArray) -> FloatArray:
+    """Relative speed (n,) along a TCP path: :data:`PHASE_SPEED`, ramped down before contact."""
+    speed = np.array([PHASE_SPEED[JointPhase(int(k))] for k in phase])
+    approach = np.flatnonzero(np.asarray(phase) == int(JointPhase.APPROACH))
+    if approach.size:
+        end = position[approach[-1]]
+        d = np.linalg.norm(position[approach] - end, axis=1)
+        slow = PHASE_SPEED[JointPhase.ALIGNMENT]
+        ramp = np.clip(d / SLOW_DOWN_M, 0.0, 1.0)
+        speed[approach] = slow + (speed[approach] - slow) * ramp
+    return speed
+
+
+def operator_for_joint(
+    joint: CrossLapJoint,
+    T_world_joint: Pose,
+    *,
+    rng: np.random.Generator,
+    variability: OperatorVariability | None = None,
+    n_path: int = 400,
+) -> SimulatedOperator:
+    """A simulated operator whose intended path is the joint's ideal TCP path.
+
+    The intended ``T_world_tcp`` is ``T_world_joint @ path.pose(u) @ T_inserted_tcp``
+    (the nominal joint pose: the operator sees the real parts, but aims for the design),
+    at the relative speeds of :func:`phase_speed_for_path`.
+    """
+    position, quat_wxyz, phase = tcp_path_for_joint(joint, T_world_joint, n_path)
+    return SimulatedOperator(
+        position,
+        quat_wxyz,
+        rng=rng,
+        variability=variability,
+        phase_speed=phase_speed_for_path(position, phase),
+    )
+
+
+def _felt_wrench(robot: Robot, applied: FloatArray) -> FloatArray:
+    """What the operator's hand feels of the contact.
+
+    The noise-free external wrench where the robot has one (``true_wrench_ext``, which
+    includes the hand's own wrench ``applied``: subtracted), else the measured one.
+    """
+    true = getattr(robot, "true_wrench_ext", None)
+    if callable(true):
+        return np.asarray(true(), dtype=np.float64) - applied
+    return np.asarray(robot.get_wrench_ext(), dtype=np.float64)
+
+
+def record_free_drive(
+    robot: Robot, operator: SimulatedOperator, *, max_duration_s: float | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Eq. 1: guide the robot in free drive by the operator's hand and record at 500 Hz.
+
+    Args:
+        robot: a connected robot with ``apply_operator_wrench(w6)`` and
+            ``step_idle(duration_s)`` (the simulated cell; a real UR is guided by a real
+            person), holding the part at the operator's start.
+        operator: the simulated operator (stepped here).
+        max_duration_s: give up after this long [s] (default: 4 × the nominal
+            duration + 10 s).
+
+    Returns:
+        ``(t (T,) [s], position (T, 3) [m], quat_wxyz (T, 4), joints (T, 6) [rad])``,
+        ``t`` starting at 0, one sample per control period.
+
+    Raises:
+        ConfigurationError: the robot cannot be driven by an operator wrench.
+        DemonstrationError: the operator did not reach the end of the path in time.
+    """
+    apply = getattr(robot, "apply_operator_wrench", None)
+    idle = getattr(robot, "step_idle", None)
+    if not (callable(apply) and callable(idle)):
+        raise ConfigurationError(
+            f"{type(robot).__name__} has no apply_operator_wrench / step_idle: simulated "
+            "teaching needs the simulated cell (SimRobot); on a real robot a person guides it"
+        )
+    dt = float(robot.control_period_s)
+    var = operator.variability
+    if max_duration_s is None:
+        max_duration_s = 4.0 * var.duration_s + 10.0
+    n_max = round(max_duration_s / dt)
+    t = np.empty(n_max + 1)
+    pos = np.empty((n_max + 1, 3))
+    quat = np.empty((n_max + 1, 4))
+    joints = np.empty((n_max + 1, 6))
+    robot.set_free_drive(True)
+    try:
+        prev = robot.get_tcp_pose()
+        applied = np.zeros(6)
+        felt = _felt_wrench(robot, applied)
+        n = 0
+        for k in range(n_max + 1):
+            pose = robot.get_tcp_pose()
+            t[k] = k * dt
+            pos[k] = pose.position
+            quat[k] = pose.quat_wxyz
+            joints[k] = robot.get_joint_positions()
+            n = k + 1
+            if operator.done:
+                break
+            velocity = (pose.position - prev.position) / dt
+            omega = quat_error(pose.quat_wxyz, prev.quat_wxyz) / dt
+            prev = pose
+            operator.step(dt, felt)
+            applied = operator.hand_wrench(pose, velocity, omega, dt)
+            apply(applied)
+            idle(dt)
+            felt = _felt_wrench(robot, applied)
+    finally:
+        apply(np.zeros(6))
+        robot.set_free_drive(False)
+    if not operator.done:
+        raise DemonstrationError(
+            f"the simulated operator did not finish the path within {max_duration_s:.1f} s "
+            f"(progress {operator.progress_m / operator.length:.0%}): the part is stuck; "
+            "check the cell (placement, clearance) or lower the operator's variability"
+        )
+    return t[:n], pos[:n], quat[:n], joints[:n]
+
+
+def _servo_joints(robot: Robot, q: FloatArray, pose: Pose) -> None:
+    servo = getattr(robot, "servo_joints", None)
+    if callable(servo):
+        servo(q)
+    else:
+        robot.servo_cartesian(pose)
+
+
+def replay_wrench(robot: Robot, demo: Demonstration, *, zero_ft_sensor: bool = True) -> FloatArray:
+    """Eq. 2: replay the recorded joint trajectory in position control, record the wrench.
+
+    The robot is moved to the first recorded joints (``move_joints``), the F/T sensor
+    zeroed there, and the joints are sent one control period each (``servo_joints``
+    where the backend has it, else ``servo_cartesian`` of the recorded TCP pose).
+
+    Args:
+        robot: a connected robot holding the part at the demonstration's start, the
+            parts in the same places as during the recording.
+        demo: a demonstration sampled at the control rate (joints used if present).
+        zero_ft_sensor: zero the sensor at the start pose (removes the part's weight).
+
+    Returns:
+        ``wrench_ext`` (T, 6) [N, N·m], world frame, one row per sample of ``demo``.
+
+    Raises:
+        DemonstrationError: the demonstration is not sampled at the control period.
+        ProtectiveStopError: the replay was stopped (the message says when).
+    """
+    dt = float(robot.control_period_s)
+    steps = np.diff(demo.t)
+    if not np.allclose(steps, dt, rtol=1e-6, atol=1e-9):
+        raise DemonstrationError(
+            f"replay needs a demonstration sampled every {dt * 1e3:.1f} ms (the control "
+            f"period); got steps of {steps.min() * 1e3:.3f}–{steps.max() * 1e3:.3f} ms: "
+            "use demo.resampled(1 / dt) first"
+        )
+    if demo.joints is not None:
+        robot.move_joints(np.asarray(demo.joints[0]))
+    else:
+        robot.move_linear(demo.pose_at(0))
+    if zero_ft_sensor:
+        robot.zero_ft_sensor()
+    n = demo.n_samples
+    wrench = np.empty((n, 6))
+    wrench[0] = robot.get_wrench_ext()
+    for i in range(1, n):
+        q = demo.joints[i] if demo.joints is not None else np.zeros(6)
+        try:
+            _servo_joints(robot, np.asarray(q), demo.pose_at(i))
+        except ProtectiveStopError as e:
+            raise ProtectiveStopError(
+                f"the replay of the demonstration stopped at t = {demo.t[i]:.2f} s: {e}"
+            ) from e
+        wrench[i] = robot.get_wrench_ext()
+    return wrench
+
+
+def retrace(robot: Robot, demo: Demonstration, *, stride: int = 1) -> None:
+    """Drive the recorded trajectory backwards in position control (disassembly).
+
+    Brings a robot that has just been taught back to the demonstration's start with the
+    part, so that the same cell can be used for the replay.
+    """
+    if stride < 1:
+        raise ConfigurationError(f"stride must be >= 1, got {stride}")
+    for i in range(demo.n_samples - 1, -1, -stride):
+        q = demo.joints[i] if demo.joints is not None else np.zeros(6)
+        _servo_joints(robot, np.asarray(q), demo.pose_at(i))
+
+
+def teach_demonstration(
+    robot_or_cell: Robot | CellSpec,
+    joint: CrossLapJoint,
+    T_world_joint: Pose,
+    *,
+    rng: np.random.Generator,
+    variability: OperatorVariability | None = None,
+    n_path: int = 400,
+    replay: bool = True,
+    robot_kwargs: dict[str, Any] | None = None,
+) -> Demonstration:
+    """Teach one joint assembly kinesthetically (eq. 1) and replay it for the wrench (eq. 2).
+
+    Args:
+        robot_or_cell: a connected robot holding the inserted stud at the path's start
+            (it is retraced back there before the replay), or a
+            :class:`~timbertwin.robot.sim.CellSpec` from
+            :func:`~timbertwin.twin.joint_cell.make_joint_cell` (a fresh
+            :class:`~timbertwin.robot.sim.SimRobot` is opened for the recording and
+            another one for the replay).
+        joint: the joint being demonstrated.
+        T_world_joint: its nominal pose in the world (what the operator aims for).
+        rng: generator for the operator's habits (and the simulated sensor's noise
+            when a cell is given).
+        variability: the operator's habits (default :class:`OperatorVariability`).
+        n_path: samples of the ideal path.
+        replay: record eq. 2 (else the demonstration has no wrench).
+        robot_kwargs: extra keyword arguments for ``SimRobot`` (e.g. ``sensor=``).
+
+    Returns:
+        The demonstration: ``t``, TCP ``position``/``quat_wxyz`` (world), ``joints`` and,
+        with ``replay``, the replayed ``wrench`` (world, at the TCP).
+    """
+    operator = operator_for_joint(
+        joint, T_world_joint, rng=rng, variability=variability, n_path=n_path
+    )
+    var = operator.variability
+    meta = DemoMetadata(
+        source="simulated-operator",
+        robot="UR10e",
+        frame="world",
+        extra={
+            "nominal_duration_s": var.duration_s,
+            "n_pauses": operator.n_pauses,
+            "tremor_mm": var.tremor_m * 1e3,
+            "deviation_mm": var.deviation_m * 1e3,
+            "T_world_joint": T_world_joint.to_dict(),
+        },
+    )
+    if isinstance(robot_or_cell, Robot):
+        robot = robot_or_cell
+        t, p, q, j = record_free_drive(robot, operator)
+        demo = Demonstration(t, p, q, joints=j, metadata=meta)
+        if not replay:
+            return demo
+        retrace(robot, demo)
+        return demo.with_wrench(replay_wrench(robot, demo))
+    from timbertwin.robot.sim import SimRobot  # heavy (MuJoCo): only when a cell is given
+
+    kwargs = dict(robot_kwargs or {})
+    with SimRobot(cell=robot_or_cell, rng=rng, **kwargs) as sim:
+        t, p, q, j = record_free_drive(sim, operator)
+    demo = Demonstration(t, p, q, joints=j, metadata=meta)
+    if not replay:
+        return demo
+    with SimRobot(cell=robot_or_cell, rng=rng, **kwargs) as sim:
+        wrench = replay_wrench(sim, demo)
+    return demo.with_wrench(wrench)
