@@ -156,3 +156,25 @@ def test_dls_step_reduces_error_and_limits_are_sane() -> None:
     assert all(b < a for a, b in itertools.pairwise(errs))
     assert errs[-1] < 1e-8
     assert MAX_JOINT_SPEED_RAD_S.shape == MAX_JOINT_TORQUE_NM.shape == (6,)
+
+
+def test_ik_near_is_the_seed_branch_of_the_closed_form() -> None:
+    """The servo fast path picks, for a seed near a solution, that very solution."""
+    rng = np.random.default_rng(4)
+    checked = 0
+    for _ in range(200):
+        q = rng.uniform(-3.0, 3.0, 6)
+        T = ik.fk_matrix(UR10E_GEOMETRY, q)
+        seed = (q + rng.normal(0.0, 0.01, 6)).tolist()
+        near = ik.ik_near(UR10E_GEOMETRY, T, seed)
+        assert near is not None
+        np.testing.assert_allclose(ik.fk_matrix(UR10E_GEOMETRY, np.array(near)), T, atol=1e-9)
+        others = [np.array(s) for s in ik.ik_all(UR10E_GEOMETRY, T)]
+        gaps = [np.max(np.abs((s - q + np.pi) % (2 * np.pi) - np.pi)) for s in others]
+        if sorted(gaps)[1] > 0.2:  # branches well separated (away from singularities)
+            np.testing.assert_allclose(near, q, atol=1e-8)
+            checked += 1
+    assert checked > 150
+    far = np.eye(4)
+    far[0, 3] = 3.0
+    assert ik.ik_near(UR10E_GEOMETRY, far, [0.0] * 6) is None

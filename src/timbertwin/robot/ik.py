@@ -400,3 +400,72 @@ def quat_wxyz_from_rotation(R: FloatArray) -> FloatArray:
     if a[0] < 0.0:
         a = -a
     return np.asarray(a / math.sqrt(float(a @ a)), dtype=np.float64)
+
+
+def _nearest_angle(a: float, b: float, ref: float) -> float:
+    """Of the angles ``a`` and ``b``, the one angularly nearest ``ref``, shifted next to it."""
+    da = (a - ref + math.pi) % _TWO_PI - math.pi
+    db = (b - ref + math.pi) % _TWO_PI - math.pi
+    return ref + (da if abs(da) <= abs(db) else db)
+
+
+def ik_near(
+    geom: URGeometry, T: FloatArray, seed: list[float], tol: float = 1e-9
+) -> list[float] | None:
+    """The closed-form solution on the branch of ``seed``: at each of the three binary
+    choices (shoulder, wrist, elbow) the root nearest the seed's angle is taken.
+
+    Same formulas as :func:`ik_all` but one branch (a fast path for a servo whose
+    target moves little per tick); angles are shifted next to ``seed``. None when the
+    pose is outside the workspace. No joint limits or FK check.
+    """
+    d1, a2, a3, d4, d5, d6 = geom.d1, geom.a2, geom.a3, geom.d4, geom.d5, geom.d6
+    x6x, x6y, x6z = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
+    y6x, y6y, y6z = float(T[0, 1]), float(T[1, 1]), float(T[2, 1])
+    z6x, z6y, z6z = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
+    px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    wx, wy, wz = px - d6 * z6x, py - d6 * z6y, pz - d6 * z6z
+    r = math.hypot(wx, wy)
+    if r < 1e-12:
+        return None
+    c = _clamp_unit(d4 / r, tol)
+    if c is None:
+        return None
+    psi = math.atan2(wy, wx)
+    phi = math.acos(c)
+    t1 = _nearest_angle(psi + phi + 0.5 * math.pi, psi - phi + 0.5 * math.pi, seed[0])
+    s1, c1 = math.sin(t1), math.cos(t1)
+    c5 = _clamp_unit((px * s1 - py * c1 - d4) / d6, tol)
+    if c5 is None:
+        return None
+    a5 = math.acos(c5)
+    t5 = _nearest_angle(a5, -a5, seed[4])
+    s5 = math.sin(t5)
+    if abs(s5) < 1e-7:
+        t6 = seed[5]
+    else:
+        vx = x6x * s1 - x6y * c1
+        vy = y6x * s1 - y6y * c1
+        t6 = math.atan2(-vy / s5, vx / s5)
+    t6 = seed[5] + (t6 - seed[5] + math.pi) % _TWO_PI - math.pi
+    s6, c6 = math.sin(t6), math.cos(t6)
+    x5x, x5y, x5z = c6 * x6x - s6 * y6x, c6 * x6y - s6 * y6y, c6 * x6z - s6 * y6z
+    y5x, y5y, y5z = s6 * x6x + c6 * y6x, s6 * x6y + c6 * y6y, s6 * x6z + c6 * y6z
+    p4x, p4y, p4z = wx + d5 * y5x, wy + d5 * y5y, wz + d5 * y5z
+    x4x, x4z = c5 * x5x - s5 * z6x, c5 * x5z - s5 * z6z
+    x4y = c5 * x5y - s5 * z6y
+    u = c1 * p4x + s1 * p4y
+    w = p4z - d1
+    c3 = _clamp_unit((u * u + w * w - a2 * a2 - a3 * a3) / (2.0 * a2 * a3), tol)
+    if c3 is None:
+        return None
+    a3ang = math.acos(c3)
+    t3 = _nearest_angle(a3ang, -a3ang, seed[2])
+    s3 = math.sin(t3)
+    c3v = math.cos(t3)
+    t2 = math.atan2(w, u) - math.atan2(a3 * s3, a2 + a3 * c3v)
+    t2 = seed[1] + (t2 - seed[1] + math.pi) % _TWO_PI - math.pi
+    t234 = math.atan2(x4z, c1 * x4x + s1 * x4y)
+    t4 = t234 - t2 - t3
+    t4 = seed[3] + (t4 - seed[3] + math.pi) % _TWO_PI - math.pi
+    return [t1, t2, t3, t4, t5, t6]

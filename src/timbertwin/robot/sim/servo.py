@@ -2,8 +2,10 @@
 
 Per tick (``servoL`` semantics), from the last commanded joints ``q_seed``:
 
-1. all closed-form solutions (:func:`timbertwin.robot.ik.ik_all`), each angle shifted
-   by 2 pi to be nearest ``q_seed``; the nearest branch inside the joint limits wins;
+1. the closed-form solution on ``q_seed``'s own branch (:func:`timbertwin.robot.ik.ik_near`);
+   if it is outside the limits or fails its check, all solutions
+   (:func:`timbertwin.robot.ik.ik_all`), each angle shifted by 2 pi to be nearest
+   ``q_seed``: the nearest branch inside the joint limits wins;
 2. its forward kinematics must reproduce the target (1e-6), else it is discarded;
 3. near the wrist singularity (``|sin q5|`` below ``singular_hi``) the result is blended
    with one damped least-squares step from ``q_seed`` (weight 1 at ``singular_lo``), so
@@ -69,6 +71,14 @@ class ServoIK:
         winner is shifted by 2 pi where needed to respect the joint limits.
         """
         seed = q_seed.tolist()
+        near = ik.ik_near(self.geom, T_base_flange, seed)
+        if near is not None:  # fast path: the seed's own branch
+            v = near
+            lo, hi = self._lower_list, self._upper_list
+            if all(lo[j] <= v[j] <= hi[j] for j in range(6)):
+                err = np.abs(ik.fk_fast(self.geom, v) - T_base_flange).max()
+                if err < 1e-6:
+                    return np.array(v)
         sols = ik.ik_all(self.geom, T_base_flange, q6_if_singular=seed[5], singular_eps=1e-7)
         best: list[float] | None = None
         best_d = math.inf
