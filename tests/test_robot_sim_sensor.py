@@ -152,3 +152,23 @@ def test_stud_wrench_pulls_a_free_stud() -> None:
         robot.apply_stud_wrench("inserted", [0, 0, 20.0, 0, 0, 0])  # more than its weight
         robot.step_idle(0.1)
         assert robot.stud_pose("inserted").position[2] > p0[2] + 0.01
+
+
+def test_bias_drift_grows_linearly_after_zeroing() -> None:
+    spec = SensorSpec(
+        noise_force_n=0.0,
+        noise_torque_nm=0.0,
+        cutoff_hz=None,
+        bias_drift_force_n_s=(0.0, 0.0, 0.5),
+        bias_drift_torque_nm_s=(0.0, 0.0, 0.0),
+    )
+    with SimRobot(sensor=spec) as robot:
+        robot.zero_ft_sensor()
+        robot.step_idle(1.0)
+        w1 = robot.get_wrench_ext()
+        robot.step_idle(1.0)
+        w2 = robot.get_wrench_ext()
+    # the sensor z axis points down (see above): +0.5 N/s of bias reads as +0.5 N/s in z
+    assert w1[2] == pytest.approx(0.5, abs=0.02)
+    assert w2[2] == pytest.approx(1.0, abs=0.02)
+    np.testing.assert_allclose(w2[:2], 0.0, atol=1e-6)

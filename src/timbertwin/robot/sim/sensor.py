@@ -7,7 +7,8 @@ and the contact forces on it (verified for mujoco 4.0.1 in ``test_robot_sim_sens
 
 Pipeline at every control tick (500 Hz), ``S`` = MuJoCo reading in the sensor frame:
 
-1. ``m = S + bias + n``, ``n ~ N(0, diag(noise^2))`` (white, per sample);
+1. ``m = S + bias + drift * t + n``, ``n ~ N(0, diag(noise^2))`` (white, per sample),
+   ``t`` the time since connect (a linear bias drift, as a warming strain gauge);
 2. ``y = Butterworth_2(m)`` at ``cutoff_hz`` (bilinear transform, pre-warped);
 3. ``z = y - y0`` where ``y0`` is the filtered reading at the last ``zero_ft_sensor``
    (as UR's ``zeroFtSensor``: the tool's weight at that orientation is removed);
@@ -44,6 +45,8 @@ class SensorSpec:
         noise_torque_nm: standard deviation per torque axis [N·m].
         bias_force_n: constant offset in the sensor frame [N], (3,).
         bias_torque_nm: constant offset in the sensor frame [N·m], (3,).
+        bias_drift_force_n_s: linear drift of the bias, sensor frame [N/s], (3,).
+        bias_drift_torque_nm_s: linear drift of the torque bias [N·m/s], (3,).
         cutoff_hz: -3 dB frequency of the 2nd-order Butterworth low-pass [Hz]; None
             disables the filter.
     """
@@ -53,13 +56,20 @@ class SensorSpec:
     bias_force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     bias_torque_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     cutoff_hz: float | None = 20.0
+    bias_drift_force_n_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bias_drift_torque_nm_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for n in ("noise_force_n", "noise_torque_nm"):
             v = float(getattr(self, n))
             if not math.isfinite(v) or v < 0:
                 raise ConfigurationError(f"SensorSpec.{n} must be >= 0, got {v}")
-        for n in ("bias_force_n", "bias_torque_nm"):
+        for n in (
+            "bias_force_n",
+            "bias_torque_nm",
+            "bias_drift_force_n_s",
+            "bias_drift_torque_nm_s",
+        ):
             b = np.asarray(getattr(self, n), dtype=float)
             if b.shape != (3,) or not np.all(np.isfinite(b)):
                 raise ConfigurationError(f"SensorSpec.{n} must be 3 finite numbers")
@@ -130,6 +140,12 @@ class FTSensor:
         self._bias = np.concatenate([spec.bias_force_n, spec.bias_torque_nm]).astype(float)
         self._sigma = np.array([spec.noise_force_n] * 3 + [spec.noise_torque_nm] * 3)
         self._noisy = bool(np.any(self._sigma > 0))
+        self._drift = np.concatenate(
+            [spec.bias_drift_force_n_s, spec.bias_drift_torque_nm_s]
+        ).astype(float)
+        self._drifting = bool(np.any(self._drift != 0))
+        self._dt = dt_s
+        self._t = 0.0
         self.filter = LowPass(spec.cutoff_hz, dt_s)
         self.zero = np.zeros(6)
 
@@ -140,6 +156,9 @@ class FTSensor:
     def update(self, raw_sensor_frame: FloatArray) -> FloatArray:
         """One 500 Hz sample: returns the filtered reading in the sensor frame (6,)."""
         m = raw_sensor_frame + self._bias
+        if self._drifting:
+            self._t += self._dt
+            m = m + self._drift * self._t
         if self._noisy:
             m = m + self._sigma * self._rng.standard_normal(6)
         return self.filter.update(m)
