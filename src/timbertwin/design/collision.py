@@ -20,6 +20,8 @@ from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, matrix_from_quat_wxyz
 
 _EPS = 1e-12
+#: Geometric tolerance [m] of GJK's degenerate cases (origin on a segment or triangle).
+_TAU = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,11 +112,13 @@ def _triple(a: Vec, b: Vec, c: Vec) -> Vec:
     return _cross(_cross(a, b), c)
 
 
-def gjk_intersect(a: FloatArray, b: FloatArray, max_iter: int = 64) -> bool:
+def gjk_intersect(a: FloatArray, b: FloatArray, max_iter: int = 40) -> bool:
     """True if the convex hulls of the point sets ``a`` (n, 3) and ``b`` (m, 3) intersect.
 
     GJK on the Minkowski difference ``a - b``; the simplex logic runs on Python
-    floats (small-vector numpy calls cost more than the arithmetic).
+    floats (small-vector numpy calls cost more than the arithmetic). The boolean
+    GJK can cycle when the pieces nearly touch; after ``max_iter`` iterations the
+    question is settled exactly by a feasibility linear programme.
     """
     al, bl = a.tolist(), b.tolist()
 
@@ -130,8 +134,10 @@ def gjk_intersect(a: FloatArray, b: FloatArray, max_iter: int = 64) -> bool:
     s = support(d)
     simplex = [s]
     d = _neg(s)
+    if _dot(d, d) < _TAU * _TAU:
+        return True  # the support point is the origin
     for _ in range(max_iter):
-        if _dot(d, d) < _EPS:
+        if _dot(d, d) == 0.0:
             return True
         p = support(d)
         if _dot(p, d) <= 0.0:
@@ -140,7 +146,18 @@ def gjk_intersect(a: FloatArray, b: FloatArray, max_iter: int = 64) -> bool:
         hit, simplex, d = _do_simplex(simplex)
         if hit:
             return True
-    return True  # no separation found: treat as touching (conservative)
+    return _lp_intersect(a, b)  # GJK cycles on near-touching pieces: decide exactly
+
+
+def _lp_intersect(a: FloatArray, b: FloatArray) -> bool:
+    """Exact test: is there a point that is a convex combination of both vertex sets?"""
+    from scipy.optimize import linprog
+
+    n, m = len(a), len(b)
+    A = np.zeros((5, n + m))
+    A[:3, :n], A[:3, n:], A[3, :n], A[4, n:] = a.T, -b.T, 1.0, 1.0
+    res = linprog(np.zeros(n + m), A_eq=A, b_eq=[0, 0, 0, 1, 1], bounds=(0, None), method="highs")
+    return bool(res.status == 0)
 
 
 def _do_simplex(s: list[Vec]) -> tuple[bool, list[Vec], Vec]:
@@ -150,10 +167,13 @@ def _do_simplex(s: list[Vec]) -> tuple[bool, list[Vec], Vec]:
         b = s[0]
         ab = _sub(b, a)
         if _dot(ab, ao) > 0:
-            d = _triple(ab, ao, ab)
-            if _dot(d, d) < _EPS:  # origin on the segment
+            d = _triple(ab, ao, ab)  # |d| = dist(origin, line) * |ab|^2
+            ab2 = _dot(ab, ab)
+            if _dot(d, d) <= _TAU * _TAU * ab2 * ab2:  # origin on the segment
                 return True, s, d
             return False, [b, a], d
+        if _dot(ao, ao) <= _TAU * _TAU:
+            return True, [a], ao
         return False, [a], ao
     if len(s) == 3:
         c, b = s[0], s[1]
@@ -166,7 +186,7 @@ def _do_simplex(s: list[Vec]) -> tuple[bool, list[Vec], Vec]:
         if _dot(_cross(ab, abc), ao) > 0:
             return _do_simplex([b, a])
         dist = _dot(abc, ao)
-        if abs(dist) < _EPS * max(1.0, _dot(abc, abc)):
+        if dist * dist <= _TAU * _TAU * _dot(abc, abc):
             return True, s, abc  # origin in the triangle's plane, inside it
         if dist > 0:
             return False, [c, b, a], abc

@@ -133,8 +133,20 @@ def fabrication_table(design: PlannedDesign) -> list[dict[str, Any]]:
 def write_fabrication_table(path: str | Path, design: PlannedDesign) -> Path:
     """The fabrication table as CSV."""
     rows = fabrication_table(design)
-    keys = ["stud", "family", "length_mm", "section_mm", "force_kN", "stress_ratio", "joint",
-            "notch", "position_mm", "from_mm", "to_mm", "angle_deg"]
+    keys = [
+        "stud",
+        "family",
+        "length_mm",
+        "section_mm",
+        "force_kN",
+        "stress_ratio",
+        "joint",
+        "notch",
+        "position_mm",
+        "from_mm",
+        "to_mm",
+        "angle_deg",
+    ]
     p = Path(path)
     with p.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
@@ -158,7 +170,9 @@ def write_meshes(folder: str | Path, design: PlannedDesign) -> dict[str, Any]:
     offset = 0
     volume = 0.0
     tight = True
-    for g, st, rec in zip(design.geometries, design.structure.studs, design.plan.studs, strict=True):
+    for g, st, rec in zip(
+        design.geometries, design.structure.studs, design.plan.studs, strict=True
+    ):
         solid = stud_solid(g)
         volume += float(solid.volume())
         v, f = mesh_arrays(solid)

@@ -1,0 +1,239 @@
+"""``timbertwin design``: a Michell truss of timber studs, its joints and assembly plan.
+
+Generates the net (``hencky``: two pins on a wall; ``spiral``: a circular support),
+its reciprocal stud structure, the cross-lap joints, a collision-checked assembly
+plan for the paper's two-UR10e cell (reachability by the UR10e inverse kinematics),
+and writes to the output folder: ``plan.json`` (schema in docs/design.md),
+``fabrication.csv``, ``meshes/S??.stl`` + ``meshes/assembly.stl``, ``truss.png`` and
+``truss.svg``. Prints a summary (``--json``: one JSON object).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from timbertwin.design.cell import ReachCheck, paper_cell
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.design.michell import fan_angle_for_span, hencky_net, spiral_net
+from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
+from timbertwin.design.reciprocal import reciprocal_structure
+from timbertwin.design.structure import stress_check
+from timbertwin.errors import ConfigurationError, UnreachableError
+from timbertwin.spatial import Pose
+
+_DEFAULTS = {
+    "hencky": {"size": 2.2, "fan_angle_deg": 50.0, "subdivisions": 4},
+    "spiral": {"size": 0.8, "fan_angle_deg": 75.0, "subdivisions": 3},
+}
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "design",
+        help="generate a Michell truss, its joints and assembly plan",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--layout",
+        choices=("hencky", "spiral"),
+        default="hencky",
+        help="hencky: two pins on a wall; spiral: circular support (default hencky)",
+    )
+    p.add_argument(
+        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 2.2)"
+    )
+    p.add_argument(
+        "--support-radius",
+        type=float,
+        default=None,
+        help="support circle radius [m] (spiral; default 0.8)",
+    )
+    p.add_argument(
+        "--fan-angle",
+        type=float,
+        default=None,
+        help="fan angle [deg] (default 50 hencky, 75 spiral)",
+    )
+    p.add_argument(
+        "--span",
+        type=float,
+        default=None,
+        help="span [m]: solve the fan angle for it (overrides --fan-angle)",
+    )
+    p.add_argument(
+        "--subdivisions",
+        type=int,
+        default=None,
+        help="chords per net line n (default 4 hencky, 3 spiral)",
+    )
+    p.add_argument("--load-kn", type=float, default=1.0, help="tip load [kN], downwards")
+    p.add_argument("--strength", default="C24", help="timber strength class (C16 C24 C30 GL24h)")
+    p.add_argument("--offset-mm", type=float, default=55.0, help="sideways stud offset [mm]")
+    p.add_argument("--overhang-mm", type=float, default=150.0, help="stud overhang [mm]")
+    p.add_argument("--clearance-mm", type=float, default=0.5, help="joint clearance [mm]")
+    p.add_argument(
+        "--tool-offset-m",
+        type=float,
+        default=0.20,
+        help="TCP along the flange z axis [m] (default 0.20)",
+    )
+    p.add_argument("--no-robots", action="store_true", help="skip the reachability check")
+    p.add_argument("--no-meshes", action="store_true", help="do not write STL meshes")
+    p.add_argument("--no-drawing", action="store_true", help="do not draw the truss")
+    p.add_argument("--out", type=Path, default=Path("timbertwin_out/design"), help="output folder")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    return p
+
+
+def ur10e_reach(tool_offset_m: float = 0.20) -> ReachCheck:
+    """``reach(T_base_tcp)`` by the UR10e closed-form IK (joint limits included), with
+    the TCP ``tool_offset_m`` along the flange z axis."""
+    from timbertwin.robot.ur10e import inverse_kinematics
+
+    T_tcp_flange = Pose((0.0, 0.0, -tool_offset_m))
+
+    def reach(T_base_tcp: Pose) -> bool:
+        try:
+            inverse_kinematics(T_base_tcp @ T_tcp_flange)
+        except UnreachableError:
+            return False
+        return True
+
+    return reach
+
+
+def build(args: argparse.Namespace) -> PlannedDesign:
+    """Net, structure and plan from the command's arguments."""
+    d = _DEFAULTS[args.layout]
+    size = args.depth if args.layout == "hencky" else args.support_radius
+    size = float(size if size is not None else d["size"])
+    n = int(args.subdivisions if args.subdivisions is not None else d["subdivisions"])
+    if args.span is not None:
+        gamma = fan_angle_for_span(args.layout, float(args.span), size, n)
+    else:
+        gamma = math.radians(args.fan_angle if args.fan_angle is not None else d["fan_angle_deg"])
+    net = hencky_net(size, gamma, n) if args.layout == "hencky" else spiral_net(size, gamma, n)
+    if not args.load_kn > 0:
+        raise ConfigurationError(f"--load-kn must be > 0, got {args.load_kn}")
+    load = (0.0, -1000.0 * float(args.load_kn))
+    structure = reciprocal_structure(
+        net,
+        tip_force_n=load,
+        offset_m=args.offset_mm / 1000.0,
+        overhang_m=args.overhang_mm / 1000.0,
+    )
+    joint = CrossLapJoint(clearance_m=args.clearance_mm / 1000.0)
+    cell = paper_cell()
+    reach = None if args.no_robots else ur10e_reach(args.tool_offset_m)
+    design = {
+        "layout": args.layout,
+        "size_m": size,
+        "fan_angle_rad": gamma,
+        "subdivisions": n,
+        "tip_force_n": list(load),
+        "strength": args.strength,
+        "offset_m": args.offset_mm / 1000.0,
+        "overhang_m": args.overhang_mm / 1000.0,
+        "clearance_m": args.clearance_mm / 1000.0,
+        "tool_offset_m": args.tool_offset_m,
+    }
+    return plan_design(
+        structure,
+        joint,
+        cell=cell,
+        reach=reach,
+        options=PlanOptions(strength=args.strength),
+        design=design,
+    )
+
+
+def summarize(pd: PlannedDesign, strength: str) -> dict[str, Any]:
+    """The summary numbers of a planned design (SI units in the keys)."""
+    st = pd.structure
+    chords = st.net.member_lengths()[[s.member for s in st.studs]]
+    sc = stress_check(
+        np.array([s.force_n for s in st.studs]),
+        chords,
+        width_m=st.width_m,
+        height_m=st.height_m,
+        strength=strength,
+    )
+    plan = pd.plan
+    per_robot: dict[str, int] = {}
+    for s in plan.steps:
+        key = s.robot or "unreachable"
+        per_robot[key] = per_robot.get(key, 0) + 1
+    return {
+        "layout": st.net.kind,
+        "span_m": round(st.net.span_m, 4),
+        "studs": len(st.studs),
+        "joints": len(st.crossings),
+        "interlocking_joints": sum(1 for j in pd.placements if j.kind == "interlocking"),
+        "layered_joints": sum(1 for j in pd.placements if j.kind == "layered"),
+        "total_length_m": round(st.total_length_m, 4),
+        "total_volume_m3": round(st.total_volume_m3, 6),
+        "stud_length_range_m": [
+            round(min(s.length_m for s in st.studs), 4),
+            round(max(s.length_m for s in st.studs), 4),
+        ],
+        "max_stress_ratio": round(sc.max_ratio, 4),
+        "failing_studs": [st.studs[i].name for i in sc.failing],
+        "strength_class": strength,
+        "steps_insert_skill": sum(1 for s in plan.steps if s.mode == "insert_skill"),
+        "steps_place": sum(1 for s in plan.steps if s.mode == "place"),
+        "steps_per_robot": per_robot,
+        "unreachable_steps": [s.stud for s in plan.unreachable_steps],
+        "precedence_edges": len(plan.precedence),
+        "checks": plan.checks,
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    from timbertwin.design.drawing import draw_truss
+    from timbertwin.design.fabrication import write_fabrication_table, write_meshes
+
+    t0 = time.perf_counter()
+    pd = build(args)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plan.json").write_text(pd.plan.to_json())
+    write_fabrication_table(out / "fabrication.csv", pd)
+    summary = summarize(pd, args.strength)
+    if not args.no_meshes:
+        m = write_meshes(out / "meshes", pd)
+        summary["meshes_watertight"] = m["watertight"]
+        summary["net_volume_m3"] = round(m["volume_m3"], 6)
+    if not args.no_drawing:
+        draw_truss(pd, [out / "truss.png", out / "truss.svg"])
+    summary["out"] = str(out)
+    summary["time_s"] = round(time.perf_counter() - t0, 3)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{summary['layout']} Michell truss, span {summary['span_m']:.2f} m -> {out}")
+    print(
+        f"  studs {summary['studs']} ({summary['stud_length_range_m'][0]:.2f}-"
+        f"{summary['stud_length_range_m'][1]:.2f} m), joints {summary['joints']} "
+        f"({summary['interlocking_joints']} interlocking, {summary['layered_joints']} layered)"
+    )
+    print(f"  timber {summary['total_length_m']:.2f} m, {summary['total_volume_m3']:.4f} m3")
+    print(
+        f"  max stress ratio {summary['max_stress_ratio']:.3f} ({args.strength}); failing: "
+        f"{', '.join(summary['failing_studs']) or 'none'}"
+    )
+    print(
+        f"  steps: {summary['steps_insert_skill']} insert skill, {summary['steps_place']} "
+        f"place; per robot {summary['steps_per_robot']}"
+    )
+    if summary["unreachable_steps"]:
+        print(f"  unreachable: {', '.join(summary['unreachable_steps'])}")
+    print(f"  done in {summary['time_s']:.2f} s")
+    return 0

@@ -1,0 +1,132 @@
+"""A drawing of the truss (PNG and SVG): studs coloured by axial force, joints
+numbered, the assembly order written on every stud. matplotlib (Agg) is imported
+only inside :func:`draw_truss`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from timbertwin.errors import DesignError
+
+if TYPE_CHECKING:
+    from timbertwin.design.planner import PlannedDesign
+
+
+def draw_truss(
+    design: PlannedDesign,
+    paths: Sequence[str | Path],
+    *,
+    title: str | None = None,
+    dpi: int = 200,
+) -> list[Path]:
+    """Write the drawing to each path (format from the suffix: ``.png``, ``.svg``).
+
+    Studs are drawn to scale in the truss frame, coloured by axial force (red
+    tension, blue compression, white zero); a white disc on each stud carries its
+    step number; joints are labelled with their number (``J`` omitted), interlocking
+    ones with a filled marker, layered ones with a hollow one; supports are black.
+    """
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.collections import PolyCollection
+        from matplotlib.colors import TwoSlopeNorm
+        from matplotlib.patches import Circle
+    except ImportError as e:  # pragma: no cover - optional dependency
+        raise DesignError("the drawing needs matplotlib: pip install 'timbertwin[plot]'") from e
+    st = design.structure
+    forces = np.array([s.force_n for s in st.studs]) / 1000.0
+    fmax = max(float(np.max(np.abs(forces))), 1e-9)
+    norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
+    cmap = plt.get_cmap("coolwarm")
+    pts = np.concatenate([s.corners_m() for s in st.studs])
+    span = pts.max(axis=0) - pts.min(axis=0)
+    fig_w = 12.0
+    fig_h = max(4.0, fig_w * span[1] / max(span[0], 1e-9) * 0.92 + 1.2)
+    fig, ax = plt.subplots(figsize=(fig_w, fig_h))
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.07, top=0.95)
+    polys = [s.corners_m() for s in st.studs]
+    pc = PolyCollection(polys, facecolors=cmap(norm(forces)), edgecolors="0.25", linewidths=0.4)
+    ax.add_collection(pc)
+    step_of = {name: k for k, name in enumerate(design.plan.order)}
+    for s in st.studs:
+        c = s.centre_m
+        ax.text(
+            c[0],
+            c[1],
+            str(step_of[s.name] + 1),
+            ha="center",
+            va="center",
+            fontsize=6.5,
+            fontweight="bold",
+            zorder=5,
+            bbox={"boxstyle": "circle,pad=0.18", "fc": "white", "ec": "0.2", "lw": 0.5},
+        )
+    kinds = {jp.crossing: jp.kind for jp in design.placements}
+    xy = np.array([c.point_m for c in st.crossings])
+    inter = np.array([kinds[c.index] == "interlocking" for c in st.crossings])
+    ax.scatter(xy[inter, 0], xy[inter, 1], s=9, c="k", zorder=6, linewidths=0.5)
+    ax.scatter(
+        xy[~inter, 0], xy[~inter, 1], s=9, c="white", edgecolors="k", zorder=6, linewidths=0.5
+    )
+    off = 0.006 * max(span)
+    for cr in st.crossings:
+        ax.text(
+            float(cr.point_m[0] + off),
+            float(cr.point_m[1] + off),
+            str(cr.index),
+            fontsize=4.5,
+            color="0.1",
+            zorder=7,
+        )
+    net = st.net
+    sup = net.nodes_m[net.supports]
+    ax.plot(sup[:, 0], sup[:, 1], "k^", ms=7, zorder=4, label="support")
+    for k, r in st.hub_radius_m.items():
+        ax.add_patch(Circle(net.nodes_m[k], r, fill=False, ls=":", lw=0.6, ec="0.3"))
+    tip = net.nodes_m[net.load_node]
+    f = st.tip_force_n
+    scale = 0.12 * max(span) / max(float(np.hypot(*f)), 1e-9)
+    ax.annotate("", xy=tip + f * scale, xytext=tip, arrowprops={"arrowstyle": "-|>", "lw": 1.5})
+    label_at = tip + f * scale * 1.1
+    ax.text(
+        float(label_at[0]),
+        float(label_at[1]),
+        f"{np.hypot(*f) / 1000:.2g} kN",
+        fontsize=7,
+        ha="center",
+        va="top",
+    )
+    ax.plot([], [], "o", ms=4, mfc="k", mec="k", ls="", label="interlocking joint (number)")
+    ax.plot([], [], "o", ms=4, mfc="white", mec="k", ls="", label="layered joint, screwed")
+    ax.plot([], [], "o", ms=7, mfc="white", mec="0.2", ls="", label="assembly step")
+    ax.set_aspect("equal")
+    pad = 0.06 * max(span)
+    ax.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
+    ax.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+    ax.set_xlabel("x [m] (span)")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    cb = fig.colorbar(sm, ax=ax, shrink=0.8, pad=0.01)
+    cb.set_label("axial force [kN] (tension +)")
+    n_int = sum(1 for k in kinds.values() if k == "interlocking")
+    ax.set_title(
+        title
+        or f"{net.kind} Michell truss: {len(st.studs)} studs, {len(st.crossings)} joints "
+        f"({n_int} interlocking); numbers on studs = assembly order",
+        fontsize=9,
+    )
+    out = []
+    for p in paths:
+        path = Path(p)
+        fig.savefig(path, dpi=dpi)
+        out.append(path)
+    plt.close(fig)
+    return out
