@@ -255,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
             b = fmt.format(peer[key]) if key in peer else "-"
             ratio = "-"
             if key in ours and key in peer and ours[key] > 0:
-                ratio = f"{peer[key] / ours[key]:.1f}×"
+                x = peer[key] / ours[key]
+                ratio = f"{x:.1f}×" if x < 1000 else f"{x:.0e}×"
             elif key == "rollout_python_ms" and key in peer:
                 ratio = f"{peer[key] / ours['rollout_ms']:.1f}×"
             print(row(label, a, b, ratio))

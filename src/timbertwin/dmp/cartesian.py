@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -53,6 +53,10 @@ class CartesianDMP:
     goal_quat_wxyz: FloatArray
     rotation_position: FloatArray
     rotation_orientation: FloatArray
+    # Derived in __post_init__ for the step-wise API (not part of the value).
+    _w_step: FloatArray = field(init=False, repr=False)
+    _exponent: FloatArray = field(init=False, repr=False)
+    _step_constants: tuple[float, float, float, float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         pos, ori = self.position, self.orientation
@@ -74,7 +78,11 @@ class CartesianDMP:
             object.__setattr__(self, name, _checks.unit_quat(getattr(self, name), name))
         for name in ("rotation_position", "rotation_orientation"):
             r = np.array(getattr(self, name), dtype=np.float64)
-            if r.shape != (3, 3) or not np.allclose(r.T @ r, np.eye(3), atol=1e-9):
+            if (
+                r.shape != (3, 3)
+                or not np.allclose(r.T @ r, np.eye(3), atol=1e-9)
+                or np.linalg.det(r) < 0.0
+            ):
                 raise ConfigurationError(f"{name} must be a 3x3 rotation matrix")
             object.__setattr__(self, name, r)
         for name in serialization.ARRAY_FIELDS:

@@ -29,17 +29,17 @@ def step(
     """Advance ``state`` in place by ``dt`` [s]; see :meth:`CartesianDMP.step`."""
     if not dt > 0.0:
         raise ConfigurationError(f"dt must be > 0, got {dt!r}")
-    alpha_p, k_p, alpha_q, k_q, alpha_s = dmp._step_constants  # type: ignore[attr-defined]
+    alpha_p, k_p, alpha_q, k_q, alpha_s = dmp._step_constants
     tau = state.tau
     t1 = state.t + dt
     s1 = math.exp(-alpha_s * t1 / tau)
     # Forcing at the end of the step (eqs. 6-8), rotated (eq. 9): exponent, exp, product.
     buf = state.buffer
-    np.dot((s1 * s1, s1, 1.0), dmp._exponent, out=buf)  # type: ignore[attr-defined]
+    np.dot((s1 * s1, s1, 1.0), dmp._exponent, out=buf)
     if t1 > tau:  # past the last centre: shift to avoid underflow (cancels in eq. 6)
         np.subtract(buf, buf[-1], out=buf)
     np.exp(buf, out=buf)
-    num = (buf @ dmp._w_step).tolist()  # type: ignore[attr-defined]
+    num = (buf @ dmp._w_step).tolist()
     sc = s1 / num[6]
     v = state.vector.tolist()
     px, py, pz, zx, zy, zz, qw, qx, qy, qz, hx, hy, hz, gpx, gpy, gpz, gw, gx, gy, gz = v[:20]
