@@ -26,13 +26,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from timbertwin.dmp import CartesianDMP, ForceCoupling
+from timbertwin.dmp import CartesianDMP, CartesianDMPState, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose
-from timbertwin.twin.execution_coupling import AdaptationConfig, AdmittanceCoupling
+from timbertwin.twin.execution_coupling import (
+    AdaptationConfig,
+    AdmittanceCoupling,
+    desired_from_replay,
+)
 
-__all__ = ["AdaptationConfig", "AdmittanceCoupling", "ExecutionResult", "OnTick", "execute_skill"]
+__all__ = [
+    "AdaptationConfig",
+    "AdmittanceCoupling",
+    "ExecutionResult",
+    "OnTick",
+    "desired_from_replay",
+    "execute_skill",
+]
 
 #: ``on_tick(tick_index, t_s, robot) -> stop?``: called after every control period;
 #: return True to end the execution (the result is then not ``stopped``).
@@ -131,6 +142,21 @@ class ExecutionResult:
         return cols
 
 
+def _settle(state: CartesianDMPState) -> FloatArray | None:
+    """Past ``tau``: a term cancelling the forcing, so the DMP settles on its goal.
+
+    Beyond the demonstration's duration the learned forcing term (eq. 6) is an
+    extrapolation: with the last basis function dominating, ``f = s w_K`` stays large
+    (measured: a taught 13.6 s skill drifted 7 mm from its goal 0.5 s after ``tau`` and
+    20 mm after 1 s, pushing a seated stud into a protective stop). During
+    ``settle_s`` the loop therefore runs the attractor and the coupling only. When the
+    DMP's forcing is zero past ``tau`` this is a no-op.
+    """
+    if state.t < state.tau:
+        return None
+    return -np.asarray(state.forcing, dtype=np.float64)
+
+
 def execute_skill(
     robot: Robot,
     cdmp: CartesianDMP,
@@ -217,7 +243,10 @@ def execute_skill(
                 nominal.quat_wxyz,
                 nominal.eta,
             )
-            cdmp.step(nominal, dt)
+            cdmp.step(nominal, dt, coupling=_settle(nominal))
+        hold = _settle(state)
+        if hold is not None:
+            term = hold if term is None else term + hold
         state = cdmp.step(state, dt, coupling=term)
         p, q = state.position, state.quat_wxyz
         target = Pose(p, q)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,7 +42,10 @@ from timbertwin.dmp import CartesianDMP, DesiredWrench, ForceCoupling
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial import FloatArray, quat_error
 
-__all__ = ["AdaptationConfig", "AdmittanceCoupling"]
+if TYPE_CHECKING:
+    from timbertwin.demo import Demonstration
+
+__all__ = ["AdaptationConfig", "AdmittanceCoupling", "desired_from_replay"]
 
 
 class AdmittanceCoupling(ForceCoupling):
@@ -213,3 +216,30 @@ class AdaptationConfig:
             max_torque_term=sat_m,
             desired=desired,
         )
+
+
+def desired_from_replay(demo: Demonstration, cdmp: CartesianDMP) -> DesiredWrench:
+    """``F_d`` (eqs. 16–17) = the demonstration's replayed wrench (eq. 2), re-posed.
+
+    The replay wrench was recorded in the teaching frame; a rigidly re-posed skill
+    (``modulated(..., method="rigid")``) runs the same motion rotated by ``R_p``, so the
+    profile is rotated by the skill's ``rotation_position`` (forces and torques alike).
+    Besides the demonstration's own contact forces it holds what the zeroed sensor reads
+    when the tool turns with its load (the payload's weight seen from the turned sensor),
+    so the coupling does not yield to that.
+
+    Args:
+        demo: a demonstration with ``wrench`` (eq. 2), ``t`` from 0 at the skill's start.
+        cdmp: the skill as executed (learned from ``demo``, possibly re-posed).
+
+    Raises:
+        ConfigurationError: the demonstration has no wrench.
+    """
+    if demo.wrench is None:
+        raise ConfigurationError(
+            "the demonstration has no replay wrench (eq. 2): teach with replay=True"
+        )
+    R = np.asarray(cdmp.rotation_position)
+    w = np.asarray(demo.wrench, dtype=np.float64)
+    rotated = np.concatenate([w[:, :3] @ R.T, w[:, 3:] @ R.T], axis=1)
+    return DesiredWrench(np.asarray(demo.t) - float(demo.t[0]), rotated)

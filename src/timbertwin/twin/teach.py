@@ -25,7 +25,7 @@ from timbertwin.design.joint import CrossLapJoint, JointPhase
 from timbertwin.errors import ConfigurationError, DemonstrationError, ProtectiveStopError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_error
-from timbertwin.twin.joint_cell import tcp_path_for_joint
+from timbertwin.twin.joint_cell import JointCellSpec, open_joint_cell, tcp_path_for_joint
 from timbertwin.twin.teach_operator import OperatorVariability, SimulatedOperator
 
 if TYPE_CHECKING:
@@ -245,7 +245,7 @@ def retrace(robot: Robot, demo: Demonstration, *, stride: int = 1) -> None:
 
 
 def teach_demonstration(
-    robot_or_cell: Robot | CellSpec,
+    robot_or_cell: Robot | CellSpec | JointCellSpec,
     joint: CrossLapJoint,
     T_world_joint: Pose,
     *,
@@ -259,11 +259,12 @@ def teach_demonstration(
 
     Args:
         robot_or_cell: a connected robot holding the inserted stud at the path's start
-            (it is retraced back there before the replay), or a
-            :class:`~timbertwin.robot.sim.CellSpec` from
-            :func:`~timbertwin.twin.joint_cell.make_joint_cell` (a fresh
-            :class:`~timbertwin.robot.sim.SimRobot` is opened for the recording and
-            another one for the replay).
+            (it is retraced back there before the replay), or a joint cell from
+            :func:`~timbertwin.twin.joint_cell.joint_cell_spec` /
+            :func:`~timbertwin.twin.joint_cell.make_joint_cell`: a fresh
+            :class:`~timbertwin.robot.sim.SimRobot` is opened by
+            :func:`~timbertwin.twin.joint_cell.open_joint_cell` for the recording and
+            another one for the replay.
         joint: the joint being demonstrated.
         T_world_joint: its nominal pose in the world (what the operator aims for).
         rng: generator for the operator's habits (and the simulated sensor's noise
@@ -301,14 +302,12 @@ def teach_demonstration(
             return demo
         retrace(robot, demo)
         return demo.with_wrench(replay_wrench(robot, demo))
-    from timbertwin.robot.sim import SimRobot  # heavy (MuJoCo): only when a cell is given
-
     kwargs = dict(robot_kwargs or {})
-    with SimRobot(cell=robot_or_cell, rng=rng, **kwargs) as sim:
+    with open_joint_cell(robot_or_cell, rng=rng, **kwargs) as sim:
         t, p, q, j = record_free_drive(sim, operator)
     demo = Demonstration(t, p, q, joints=j, metadata=meta)
     if not replay:
         return demo
-    with SimRobot(cell=robot_or_cell, rng=rng, **kwargs) as sim:
+    with open_joint_cell(robot_or_cell, rng=rng, **kwargs) as sim:
         wrench = replay_wrench(sim, demo)
     return demo.with_wrench(wrench)

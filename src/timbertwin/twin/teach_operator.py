@@ -321,10 +321,12 @@ class SimulatedOperator:
         p, q = self._path_pose(self.progress_m)
         # deviation (slow, corrected in contact, zero at the start and at the end)
         envelope = self._correction * min(1.0, max(t_move, 0.0) / 1.5)
-        if self._arrived_t is not None:
-            envelope *= math.exp(-(self.t - self._arrived_t) / 0.2)
+        still = 1.0 if t_move > 0 else 0.0
+        if self._arrived_t is not None:  # arrived: the hand comes to rest on the part
+            still = math.exp(-(self.t - self._arrived_t) / 0.15)
+            envelope *= still
         dev = _eval(self.t, *self._deviation) * envelope
-        trem = _eval(self.t, *self._tremor) * (1.0 if t_move > 0 else 0.0)
+        trem = _eval(self.t, *self._tremor) * still
         dp = var.deviation_m * dev[:3] + var.tremor_m * trem[:3]
         dr = var.deviation_rad * dev[3:] + var.tremor_rad * trem[3:]
         q = quat_mul(quat_exp(0.5 * dr), q)
