@@ -6,6 +6,7 @@ follows the frame names: ``T_a_c = T_a_b @ T_b_c``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,7 @@ from numpy.typing import ArrayLike
 
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial.quaternion import (
+    UNIT_NORM_TOLERANCE,
     FloatArray,
     check_quat_wxyz,
     matrix_from_quat_wxyz,
@@ -50,11 +52,17 @@ class Pose:
             ) from None
         if p.shape != (3,):
             raise ConfigurationError(f"Pose.position must have shape (3,), got {p.shape}")
-        if not np.all(np.isfinite(p)):
+        x, y, z = p.tolist()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise ConfigurationError(f"Pose.position must be finite, got {p.tolist()}")
         if q.shape != (4,):
             raise ConfigurationError(f"Pose.quat_wxyz must have shape (4,), got {q.shape}")
-        q = check_quat_wxyz(q, name="Pose.quat_wxyz")
+        # scalar fast path of check_quat_wxyz (poses are built at the control rate)
+        qw, qx, qy, qz = q.tolist()
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        if not (math.isfinite(n) and abs(n - 1.0) <= UNIT_NORM_TOLERANCE):
+            q = check_quat_wxyz(q, name="Pose.quat_wxyz")  # raises with the message
+        q = np.array([qw / n, qx / n, qy / n, qz / n]) if n != 1.0 else q.copy()
         p.setflags(write=False)
         q.setflags(write=False)
         object.__setattr__(self, "position", p)

@@ -15,6 +15,8 @@ Cartesian space dynamic movement primitives", ICRA:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -89,6 +91,17 @@ def quat_mul(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     """Hamilton product ``q1 * q2`` (apply ``q2`` first, then ``q1``). Shapes ``(..., 4)``."""
     a = _as_array(q1, 4, "q1")
     b = _as_array(q2, 4, "q2")
+    if a.ndim == 1 and b.ndim == 1:  # scalar fast path (control loops)
+        w1, x1, y1, z1 = a.tolist()
+        w2, x2, y2, z2 = b.tolist()
+        return np.array(
+            [
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            ]
+        )
     w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
     w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
     return np.stack(
@@ -128,6 +141,13 @@ def quat_log(q: ArrayLike) -> FloatArray:
     ``log(-1)`` has no defined axis: it is returned as ``(pi, 0, 0)``.
     """
     a = _as_array(q, 4, "q")
+    if a.ndim == 1:  # scalar fast path (control loops), same arithmetic
+        w0, x0, y0, z0 = a.tolist()
+        n0 = math.hypot(x0, y0, z0)
+        if n0 > 0.0:
+            k = math.atan2(n0, w0) / n0
+            return np.array([x0 * k, y0 * k, z0 * k])
+        return np.array([math.pi, 0.0, 0.0]) if w0 < 0.0 else np.zeros(3)
     w = a[..., 0]
     v = a[..., 1:]
     nv = np.linalg.norm(v, axis=-1)

@@ -1,0 +1,221 @@
+"""One campaign execution in the simulated cell (the default campaign executor).
+
+For one :class:`~timbertwin.experiments.campaign.ExecutionSpec`: build the joint cell
+with the drawn disturbances (the receiving stud misplaced, the inserted stud offset in
+the gripper, this pair's clearance and friction, the F/T sensor's noise and bias drift),
+re-pose the skill rigidly to the *nominal* joint pose (the robot knows nothing else),
+execute it with the force coupling (arm ``adaptive``) or without (arm ``position``),
+judge it as the twin does (pose and force, section 6.2), then release the stud and ask
+the physics whether it is seated and locked (the ground truth).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.errors import TimbertwinError
+from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
+from timbertwin.spatial import FloatArray, Pose
+from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
+from timbertwin.twin.execution_coupling import AdaptationConfig
+from timbertwin.twin.skill import Skill
+
+
+@dataclass(frozen=True)
+class SimExecutionSettings:
+    """Everything a worker needs besides the spec (plain dicts: cheap to pickle).
+
+    Attributes:
+        skill: :meth:`Skill.to_dict` of the learned skill.
+        adaptation: :meth:`AdaptationConfig.to_dict` (the adaptive arm's compliance).
+        thresholds: :meth:`EvaluationThresholds.to_dict` of the verdict.
+        settle_s: time after the skill's duration for the DMP to converge [s].
+        timeseries_hz: rate at which the executed series are stored [Hz].
+        release_s: time the released stud is left alone before the ground truth [s].
+    """
+
+    skill: dict[str, Any]
+    adaptation: dict[str, float] = field(default_factory=lambda: AdaptationConfig().to_dict())
+    thresholds: dict[str, float] = field(default_factory=lambda: EvaluationThresholds().to_dict())
+    settle_s: float = 0.5
+    timeseries_hz: float = 50.0
+    release_s: float = 0.3
+
+
+def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
+    """The joint a skill was taught on, from its stored parameters."""
+    return CrossLapJoint(**params)
+
+
+def _downsample(a: FloatArray, step: int) -> FloatArray:
+    return np.ascontiguousarray(a[::step])
+
+
+def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> ExecutionOutcome:
+    """Run one execution in a fresh simulated cell; never raises for a failed insertion."""
+    from timbertwin.robot.sim import SensorSpec
+    from timbertwin.twin.execution import execute_skill
+    from timbertwin.twin.joint_cell import (
+        INSERTED_STUD,
+        joint_cell_spec,
+        joint_state,
+        open_joint_cell,
+        tcp_goal_for_joint,
+    )
+
+    skill = Skill.from_dict(settings.skill)
+    joint = joint_from_params(skill.joint)
+    d = spec.disturbance
+    rng = np.random.default_rng(spec.seed)
+    goal = tcp_goal_for_joint(joint, spec.T_world_joint)
+    moved = skill.dmp.modulated(goal=goal, method="rigid")
+    thresholds = EvaluationThresholds(**settings.thresholds)
+    sensor = SensorSpec(
+        noise_force_n=d.noise_force_n,
+        noise_torque_nm=d.noise_torque_nm,
+        bias_drift_force_n_s=tuple(float(v) for v in d.bias_drift_per_s[:3]),  # type: ignore[arg-type]
+        bias_drift_torque_nm_s=tuple(float(v) for v in d.bias_drift_per_s[3:]),  # type: ignore[arg-type]
+    )
+    cell = joint_cell_spec(
+        joint,
+        spec.T_world_joint,
+        placement_error=d.placement_error,
+        grasp_offset=d.grasp_offset,
+        clearance_m=d.clearance_m,
+        friction=d.friction,
+    )
+    built = cell.joint
+    request_metrics: dict[str, Any] = {"goal_tcp": goal.to_dict()}
+    try:
+        robot = open_joint_cell(cell, rng=rng, sensor=sensor)
+    except TimbertwinError as e:
+        return ExecutionOutcome(
+            verdict={
+                "outcome": "setup_error",
+                "accepted": False,
+                "reasons": [str(e)],
+                "metrics": {},
+            },
+            ground_truth={
+                "seated": False,
+                "locked": False,
+                "placed": False,
+                "cause": "setup_error",
+            },
+            metrics={**request_metrics, "error": str(e)},
+        )
+    with robot:
+        coupling = None
+        if spec.arm == "adaptive":
+            coupling = AdaptationConfig(**settings.adaptation).make_coupling(moved)
+        result = execute_skill(robot, moved, coupling, settle_s=settings.settle_s)
+        verdict = evaluate_execution(
+            final_tcp=result.final_pose,
+            goal_tcp=goal,
+            T_world_joint=spec.T_world_joint,
+            wrench_ext=result.wrench_ext,
+            thresholds=thresholds,
+            protective_stop=result.stopped,
+        )
+        held_seated, held_locked = joint_state(robot, built)
+        if robot.get_safety_status().protective_stop:
+            robot.step_idle(0.1)
+            robot.reset_protective_stop()
+        robot.set_gripper(False)
+        robot.step_idle(settings.release_s)
+        seated, locked = joint_state(robot, built)
+        T_r = robot.stud_pose("receiving")
+        T_i = robot.stud_pose(INSERTED_STUD)
+        T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
+        err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
+        true_peak = (
+            float(np.max(np.linalg.norm(result.wrench_ext[:, :3], axis=1)))
+            if result.n_samples
+            else 0.0
+        )
+    placed = bool(seated and locked)
+    if placed:
+        cause = ""
+    elif result.stopped:
+        cause = "protective_stop"
+    elif not seated:
+        cause = (
+            "jammed"
+            if verdict.metrics.get("peak_force_n", 0.0) > thresholds.force_n
+            else "not_seated"
+        )
+    else:
+        cause = "not_locked"
+    step = max(1, round(1.0 / (settings.timeseries_hz * robot.control_period_s)))
+    ts = {
+        "t": _downsample(result.t, step),
+        "commanded_position": _downsample(result.commanded_position, step),
+        "measured_position": _downsample(result.measured_position, step),
+        "measured_quat_wxyz": _downsample(result.measured_quat_wxyz, step),
+        "wrench_ext": _downsample(result.wrench_ext, step),
+        "coupling": _downsample(result.coupling, step),
+    }
+    metrics = {
+        **request_metrics,
+        **verdict.metrics,
+        "duration_s": float(result.t[-1]) if result.n_samples else 0.0,
+        "protective_stop": bool(result.stopped),
+        "stop_reason": result.stop_reason,
+        "peak_force_n": result.peak_force_n,
+        "peak_torque_nm": result.peak_torque_nm,
+        "measured_peak_force_n": true_peak,
+    }
+    truth = {
+        "seated": bool(seated),
+        "locked": bool(locked),
+        "placed": placed,
+        "seated_while_held": bool(held_seated),
+        "locked_while_held": bool(held_locked),
+        "position_error_mm": float(err_m * 1e3),
+        "angle_error_deg": float(math.degrees(err_rad)),
+        "cause": cause,
+    }
+    return ExecutionOutcome(verdict.to_dict(), truth, metrics, ts)
+
+
+def make_sim_executor(settings: SimExecutionSettings) -> Executor:
+    """A picklable executor for :func:`~timbertwin.experiments.campaign.run_campaign`."""
+    return functools.partial(run_sim_execution, settings)
+
+
+def reachable_filter(skill: Skill, *, n_checks: int = 12) -> Any:
+    """A pose filter: every sampled pose of the re-posed skill has an IK solution."""
+    from timbertwin.robot.sim.cell import ToolSpec
+    from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
+    from timbertwin.twin.joint_cell import tcp_goal_for_joint
+
+    joint = joint_from_params(skill.joint)
+    T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
+    traj = skill.dmp.rollout(dt=0.01)
+    idx = np.linspace(0, len(traj.t) - 1, n_checks).round().astype(int)
+    T_goal_taught = skill.dmp.goal
+
+    def ok(T_world_joint: Pose) -> bool:
+        goal = tcp_goal_for_joint(joint, T_world_joint)
+        T = goal @ T_goal_taught.inverse()
+        q = READY_JOINTS_RAD
+        try:
+            for i in idx:
+                p = Pose(traj.position[i], traj.quat_wxyz[i])
+                q = inverse_kinematics(T @ p @ T_tcp_flange, q)
+        except TimbertwinError:
+            return False
+        return True
+
+    return ok
+
+
+def with_profile_thresholds(settings: SimExecutionSettings, **kw: float) -> SimExecutionSettings:
+    """A copy with some thresholds replaced."""
+    return replace(settings, thresholds={**settings.thresholds, **kw})
