@@ -108,7 +108,7 @@ def test_no_insertion_path_collides_in_the_plan_order_nor_in_random_topological_
     rng = np.random.default_rng(0)
     edges = [(idx[a], idx[b]) for a, b in planned.plan.precedence]
     for _ in range(3):  # Kahn's algorithm with random tie breaks
-        indeg = {i: 0 for i in range(len(names))}
+        indeg = dict.fromkeys(range(len(names)), 0)
         for _, b in edges:
             indeg[b] += 1
         ready = [i for i, d in indeg.items() if d == 0]

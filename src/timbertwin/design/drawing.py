@@ -88,6 +88,17 @@ def draw_truss(
     net = st.net
     sup = net.nodes_m[net.supports]
     ax.plot(sup[:, 0], sup[:, 1], "k^", ms=7, zorder=4, label="support")
+    if net.kind == "spiral":
+        ax.add_patch(
+            Circle(
+                (float(net.support_centre_m[0]), float(net.support_centre_m[1])),
+                net.support_radius_m,
+                fill=False,
+                ls="--",
+                lw=0.8,
+                ec="0.2",
+            )
+        )
     for k, r in st.hub_radius_m.items():
         ax.add_patch(Circle(net.nodes_m[k], r, fill=False, ls=":", lw=0.6, ec="0.3"))
     tip = net.nodes_m[net.load_node]

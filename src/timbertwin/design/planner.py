@@ -381,23 +381,16 @@ def _precedence(
     checks = 0
     for s in range(n):
         for b in range(n):
-            if b == s or (s, b) in partners:
-                continue  # b is inserted into s later: never in s's way
+            if b == s or (s, b) in partners or (b, s) in partners:
+                # (s, b): b is inserted into s later, never in s's way; (b, s): checked when
+                # s was placed, against b with fewer notches (a superset of its final solid)
+                continue
             if np.any(swept[s][0] > final[b][1]) or np.any(swept[s][1] < final[b][0]):
                 continue
-            jp = partners.get((b, s))
-            skip = _skip_for(jp) if jp is not None and primary[s] is jp else None
-            hit = swept_collision(prepared[s], paths[s], prepared[b], studs[b].T_truss_stud, skip)
+            hit = swept_collision(prepared[s], paths[s], prepared[b], studs[b].T_truss_stud)
             checks += 1
-            if hit is None:
-                continue
-            if jp is not None:
-                raise DesignError(
-                    f"stud {studs[s].name} collides with its receiving stud {studs[b].name} at "
-                    f"joint {jp.name} ({hit.tag_moving} hits {hit.tag_static}, path sample "
-                    f"{hit.sample})"
-                )
-            edges.add((s, b))
+            if hit is not None:
+                edges.add((s, b))
     return sorted(edges), checks
 
 
