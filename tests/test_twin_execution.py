@@ -53,7 +53,8 @@ def test_coupling_is_silent_in_free_space(insertion: CartesianDMP) -> None:
     with FakeRobot(insertion.start) as robot:
         res = execute_skill(robot, insertion, AdaptationConfig().make_coupling(insertion))
     np.testing.assert_allclose(res.commanded_position, ref.commanded_position, atol=1e-12)
-    np.testing.assert_allclose(res.coupling, 0.0, atol=1e-12)
+    during = res.t < insertion.tau  # past tau the term also holds the settle (attractor only)
+    np.testing.assert_allclose(res.coupling[during], 0.0, atol=1e-12)
 
 
 def _constant(wrench: FloatArray):  # type: ignore[no-untyped-def]

@@ -29,7 +29,7 @@ import numpy as np
 from timbertwin.dmp import CartesianDMP, CartesianDMPState, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_wxyz_from_matrix
 from timbertwin.twin.execution_coupling import (
     AdaptationConfig,
     AdmittanceCoupling,
@@ -70,7 +70,8 @@ class ExecutionResult:
         measured_quat_wxyz: measured TCP orientation ``(N, 4)``.
         wrench_ext: the measured wrench the controller used ``(N, 6)`` [N, N·m].
         coupling: coupling terms ``[F_c, M_c]`` added to eq. 9 ``(N, 6)`` (DMP units:
-            m for the position system, rad for the orientation system).
+            m for the position system, rad for the orientation system); past ``tau``
+            they include the term that cancels the forcing while settling.
         final_pose: measured ``T_world_tcp`` at the end.
         final_commanded: last commanded ``T_world_tcp``.
         stopped: True if the robot made a protective stop (or refused a command).
@@ -217,6 +218,10 @@ def execute_skill(
     meas_q = np.empty((n_max, 4))
     wrench = np.empty((n_max, 6))
     terms = np.zeros((n_max, 6))
+    # SimRobot's T_world_tcp as a 4x4 matrix skips a Pose per tick
+    tcp_matrix = getattr(robot, "get_tcp_matrix", None)
+    tcp_matrix = tcp_matrix if callable(tcp_matrix) else None
+    meas_m = np.empty((n_max, 4, 4)) if tcp_matrix is not None else np.empty((0, 4, 4))
 
     if zero_ft_sensor:
         robot.zero_ft_sensor()
@@ -258,18 +263,24 @@ def execute_skill(
             )
             reason = str(e) or type(e).__name__
             break
-        meas = robot.get_tcp_pose()
         t[k] = (k + 1) * dt
         cmd_p[k] = p
         cmd_q[k] = q
-        meas_p[k] = meas.position
-        meas_q[k] = meas.quat_wxyz
+        if tcp_matrix is not None:  # fast path: orientations converted once, at the end
+            meas_m[k] = tcp_matrix()
+        else:
+            meas = robot.get_tcp_pose()
+            meas_p[k] = meas.position
+            meas_q[k] = meas.quat_wxyz
         wrench[k] = w
         if term is not None:
             terms[k] = term
         n = k + 1
         if on_tick is not None and on_tick(k, t[k], robot):
             break
+    if tcp_matrix is not None and n > 0:
+        meas_p[:n] = meas_m[:n, :3, 3]
+        meas_q[:n] = quat_make_continuous(quat_wxyz_from_matrix(meas_m[:n, :3, :3]))
     final = robot.get_tcp_pose()
     return ExecutionResult(
         t=t[:n],

@@ -40,7 +40,7 @@ import numpy as np
 
 from timbertwin.dmp import CartesianDMP, DesiredWrench, ForceCoupling
 from timbertwin.errors import ConfigurationError
-from timbertwin.spatial import FloatArray, quat_error
+from timbertwin.spatial import FloatArray
 
 if TYPE_CHECKING:
     from timbertwin.demo import Demonstration
@@ -78,7 +78,7 @@ class AdmittanceCoupling(ForceCoupling):
     def shaping(
         self,
         position: FloatArray,
-        z: FloatArray,
+        z_state: FloatArray,
         quat_wxyz: FloatArray,
         eta: FloatArray,
         nominal_position: FloatArray,
@@ -89,12 +89,25 @@ class AdmittanceCoupling(ForceCoupling):
         """The shaping term (6,) from the coupled and the nominal DMP states (world frame)."""
         kx, kq = self.shaping_stiffness
         dx, dq = self.shaping_damping
-        e_p = position - nominal_position
-        e_q = quat_error(quat_wxyz, nominal_quat_wxyz)
-        out = np.empty(6)
-        out[:3] = -kx * e_p - dx * (z - nominal_z)
-        out[3:] = -kq * e_q - dq * (eta - nominal_eta)
-        return out
+        # e_q = 2 log(q * conj(q_nom)) on floats (called every control period)
+        aw, ax, ay, az = quat_wxyz.tolist()
+        bw, bx, by, bz = nominal_quat_wxyz.tolist()
+        w = aw * bw + ax * bx + ay * by + az * bz
+        x = -aw * bx + ax * bw - ay * bz + az * by
+        y = -aw * by + ax * bz + ay * bw - az * bx
+        z = -aw * bz - ax * by + ay * bx + az * bw
+        if w < 0.0:
+            w, x, y, z = -w, -x, -y, -z
+        nv = math.sqrt(x * x + y * y + z * z)
+        sc = 2.0 * math.atan2(nv, w) / nv if nv > 1e-12 else 2.0
+        p, pn = position.tolist(), nominal_position.tolist()
+        zz, zn = z_state.tolist(), nominal_z.tolist()
+        h, hn = eta.tolist(), nominal_eta.tolist()
+        e_q = (sc * x, sc * y, sc * z)
+        return np.array(
+            [-kx * (p[i] - pn[i]) - dx * (zz[i] - zn[i]) for i in range(3)]
+            + [-kq * e_q[i] - dq * (h[i] - hn[i]) for i in range(3)]
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
