@@ -17,7 +17,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import json
 import multiprocessing as mp
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -204,7 +204,13 @@ class CampaignStore(Protocol):
     def add_execution(self, campaign_id: int, index: int, arm: str, **kw: Any) -> int: ...
 
     def add_event(
-        self, kind: str, message: str, data: dict[str, Any] | None = None, **kw: Any
+        self,
+        kind: str,
+        message: str,
+        data: Mapping[str, Any] | None = None,
+        campaign_id: int | None = None,
+        execution_id: int | None = None,
+        assembly_id: int | None = None,
     ) -> Any: ...
 
 

@@ -21,7 +21,7 @@ after its last completed step.
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -138,7 +138,13 @@ class StepStore(Protocol):
     ) -> Any: ...
 
     def add_event(
-        self, kind: str, message: str, data: dict[str, Any] | None = None, **kw: Any
+        self,
+        kind: str,
+        message: str,
+        data: Mapping[str, Any] | None = None,
+        campaign_id: int | None = None,
+        execution_id: int | None = None,
+        assembly_id: int | None = None,
     ) -> Any: ...
 
 

@@ -137,3 +137,20 @@ def load_skill(path: str | os.PathLike[str]) -> Skill:
             f"{p}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})"
         ) from None
     return Skill.from_dict(d, source=str(p))
+
+
+def joint_params(joint: Any) -> dict[str, Any]:
+    """The constructor parameters of a :class:`~timbertwin.design.joint.CrossLapJoint`."""
+    import dataclasses
+
+    return {f.name: getattr(joint, f.name) for f in dataclasses.fields(joint) if f.init}
+
+
+def joint_of(skill: Skill) -> Any:
+    """The :class:`~timbertwin.design.joint.CrossLapJoint` the skill was taught on."""
+    from timbertwin.design.joint import CrossLapJoint
+
+    try:
+        return CrossLapJoint(**skill.joint)
+    except TypeError as e:
+        raise SkillError(f"the skill's joint parameters are not a CrossLapJoint's: {e}") from None

@@ -1,0 +1,288 @@
+"""Running a design's assembly plan in the simulated cell, step by step.
+
+What is simulated, and what is not (honest scope):
+
+* an **interlocking** step (``insert_skill``) is simulated in full physics: a fresh
+  simulated cell for the robot the plan assigned, in that robot's base frame, holding
+  the receiving stud of the step's primary joint at its design pose, disturbed by one
+  draw of the disturbance profile (misplacement, grasp offset, clearance, friction,
+  sensor noise and drift); the stud to insert is handed into the gripper by the stock
+  feed at the re-posed skill's start (``pick`` and ``approach`` are that hand-over); the
+  skill runs with force adaptation, is judged, and the ground truth is read; ``release``
+  opens the gripper and the released stud must stay seated and locked;
+* the studs placed in earlier steps are not carried into later steps' physics (each
+  interlocking step sees only its own receiving stud);
+* a **place** step (layered joints, first studs) is checked kinematically: every pose
+  of the step must have an IK solution for the assigned robot (no stud physics);
+* ``screw`` is the simulated screwdriver (no screw physics).
+
+Retries re-grasp the stud with a new grasp offset from the profile (the stud put back
+into the fixture and taken again); the simulated human of collaboration mode realigns
+the receiving stud to its design pose, as the paper's operator did.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from timbertwin.errors import ConfigurationError, SkillError, TimbertwinError, UnreachableError
+from timbertwin.experiments.profiles import DisturbanceProfile
+from timbertwin.spatial import Pose
+from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
+from timbertwin.twin.execution_coupling import AdaptationConfig
+from timbertwin.twin.services import (
+    GripperRequest,
+    ScrewRequest,
+    ServiceContext,
+    ServiceRegistry,
+    ServiceResponse,
+    default_registry,
+)
+from timbertwin.twin.skill import Skill, joint_of
+from timbertwin.twin.skill_service import (
+    BackOutRequest,
+    BackOutService,
+    InsertSkillRequest,
+    InsertSkillService,
+    thresholds_for,
+)
+
+
+@dataclass(frozen=True, kw_only=True)
+class HandOverRequest:
+    """``pick``/``approach`` in the simulated cell: the feed hands the stud over."""
+
+    note: str = ""
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class KinematicCheckRequest:
+    """``place`` (and moves of place steps): every pose must have an IK solution."""
+
+    poses_base: tuple[Pose, ...]
+    labels: tuple[str, ...]
+
+
+class HandOverService:
+    """The stock feed of the simulated cell: the stud is already in the gripper."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __call__(self, ctx: ServiceContext, request: HandOverRequest) -> ServiceResponse:
+        robot: Any = ctx.robot
+        if robot is None:
+            return ServiceResponse(ok=True, message="kinematic step")
+        grasped = getattr(robot, "grasped_stud", lambda: None)()
+        ok = grasped is not None
+        return ServiceResponse(ok=ok, message="" if ok else "no stud in the gripper")
+
+
+class KinematicCheckService:
+    """IK check of a place step's poses (UR10e, TCP 0.20 m along flange z)."""
+
+    name = "kinematic_check"
+
+    def __call__(self, ctx: ServiceContext, request: KinematicCheckRequest) -> ServiceResponse:
+        from timbertwin.robot.sim.cell import ToolSpec
+        from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
+
+        T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
+        q = READY_JOINTS_RAD
+        for label, T in zip(request.labels, request.poses_base, strict=True):
+            try:
+                q = inverse_kinematics(T @ T_tcp_flange, q)
+            except UnreachableError as e:
+                return ServiceResponse(ok=False, message=f"{label}: {e}")
+        return ServiceResponse(ok=True, message="checked kinematically (no stud physics)")
+
+
+class SimulatedHuman:
+    """Collaboration mode in the simulated cell: realign the receiving stud, confirm."""
+
+    def __init__(self, cell: SimAssemblyCell) -> None:
+        self.cell = cell
+        self.assisted: list[int] = []
+
+    def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
+        self.assisted.append(int(step.index))
+        return self.cell.realign_receiving(ctx)
+
+
+class ConsoleHuman:
+    """Collaboration mode on a real cell: ask the operator at the console."""
+
+    def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
+        answer = input(
+            f"step {step.index} ({getattr(step, 'stud', '')}) needs help: {reason}\n"
+            "Realign the stud by hand, then type 'ok' (anything else aborts): "
+        )
+        return answer.strip().lower() == "ok"
+
+
+@dataclass
+class _StepState:
+    robot: Any = None
+    built: Any = None  # the joint as built in this step's cell
+    T_world_joint: Pose | None = None  # nominal, in the robot's base frame
+
+
+class SimAssemblyCell:
+    """The :class:`~timbertwin.twin.sequencer.Cell` of a design's plan in simulation."""
+
+    def __init__(
+        self,
+        plan: Any,
+        skill: Skill,
+        *,
+        profile: DisturbanceProfile,
+        rng: np.random.Generator,
+        adaptation: AdaptationConfig | None = None,
+        thresholds: EvaluationThresholds | None = None,
+    ) -> None:
+        self.plan = plan
+        self.skill = skill
+        self.joint = joint_of(skill)
+        self.profile = profile
+        self.rng = rng
+        self.adaptation = adaptation or AdaptationConfig()
+        self.thresholds = thresholds or thresholds_for(skill)
+        self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
+        self._state = _StepState()
+        self.registry: ServiceRegistry = default_registry()
+        self.insert = InsertSkillService()
+        self.registry.register(self.insert)
+        self.registry.register(BackOutService(self.insert))
+        self.registry.register(self._regrasp, "regrasp")
+        self.registry.register(HandOverService("pick"))
+        self.registry.register(HandOverService("approach"))
+        self.registry.register(KinematicCheckService(), "place")
+        self.registry.register(self._release, "release", replace=True)
+        design_joint = plan.design.get("joint") if isinstance(plan.design, dict) else None
+        if isinstance(design_joint, dict):
+            ok, why = skill.fits(design_joint)
+            if not ok:
+                raise SkillError(f"the skill does not fit the plan's joint: {why}")
+
+    # --- cell protocol --------------------------------------------------------------
+    def begin_step(self, step: Any) -> ServiceContext:
+        if step.robot is None:
+            raise UnreachableError(f"step {step.index} ({step.stud}): {step.unreachable}")
+        T_base_world = self._bases[step.robot].inverse()
+        self._state = _StepState()
+        if step.mode != "insert_skill":
+            return ServiceContext(robot=None)  # type: ignore[arg-type]
+        from timbertwin.robot.sim import SensorSpec
+        from timbertwin.twin.joint_cell import joint_cell_spec, open_joint_cell
+
+        k = step.joints.index(step.primary_joint)
+        T_world_joint = T_base_world @ step.T_world_joints[k]
+        d = self.profile.draw(self.rng)
+        spec = joint_cell_spec(
+            self.joint,
+            T_world_joint,
+            placement_error=d.placement_error,
+            grasp_offset=d.grasp_offset,
+            clearance_m=d.clearance_m,
+            friction=d.friction,
+        )
+        drift = [float(v) for v in d.bias_drift_per_s]
+        sensor = SensorSpec(
+            noise_force_n=d.noise_force_n,
+            noise_torque_nm=d.noise_torque_nm,
+            bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
+            bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
+        )
+        robot = open_joint_cell(spec, rng=self.rng, sensor=sensor)
+        self._state = _StepState(robot, spec.joint, T_world_joint)
+        return ServiceContext(robot=robot)
+
+    def request(self, service: str, step: Any, attempt: int) -> Any:
+        st = self._state
+        if service == "insert_skill":
+            assert st.T_world_joint is not None
+            return InsertSkillRequest(
+                skill=self.skill,
+                T_world_joint=st.T_world_joint,
+                adaptation=self.adaptation,
+                thresholds=self.thresholds,
+            )
+        if service == "back_out":
+            return BackOutRequest(result=None)
+        if service == "release":
+            return GripperRequest(closed=False)
+        if service == "screw":
+            T = step.T_world_joints[0] if step.T_world_joints else step.T_world_stud_target
+            return ScrewRequest(T_world_screw=T)
+        if service == "place":
+            T_base_world = self._bases[step.robot].inverse()
+            poses = (step.T_world_tcp_pick, step.T_world_tcp_approach, step.T_world_tcp_target)
+            return KinematicCheckRequest(
+                poses_base=tuple(T_base_world @ T for T in poses),
+                labels=("pick", "approach", "target"),
+            )
+        return HandOverRequest(note=service)
+
+    def ground_truth(self, step: Any) -> GroundTruth | None:
+        st = self._state
+        if st.robot is None:
+            return None
+        from timbertwin.twin.joint_cell import joint_state
+
+        seated, locked = joint_state(st.robot, st.built)
+        return GroundTruth(seated=seated, locked=locked)
+
+    def end_step(self, step: Any) -> None:
+        if self._state.robot is not None:
+            self._state.robot.disconnect()
+        self._state = _StepState()
+
+    # --- simulated recovery and help ------------------------------------------------
+    def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
+        """Put the stud in the fixture and take it again: a new grasp offset is drawn."""
+        from timbertwin.twin.joint_cell import INSERTED_STUD
+
+        robot: Any = ctx.robot
+        if robot is None:
+            return ServiceResponse(ok=True)
+        d = self.profile.draw(self.rng)
+        T_tcp = robot.get_tcp_pose()
+        T_stud = T_tcp @ self.joint.T_inserted_tcp.inverse() @ d.grasp_offset
+        mass = robot.cell.stud(INSERTED_STUD).mass_kg
+        robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, mass * 9.81, 0.0, 0.0, 0.0])
+        robot.set_gripper(False)
+        robot.set_stud_pose(INSERTED_STUD, T_stud)
+        robot.set_gripper(True)
+        robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
+        robot.zero_ft_sensor()
+        ok = robot.grasped_stud() == INSERTED_STUD
+        return ServiceResponse(ok=ok, message="" if ok else "re-grasp failed")
+
+    def _release(self, ctx: ServiceContext, request: GripperRequest) -> ServiceResponse:
+        robot: Any = ctx.robot
+        if robot is None:
+            return ServiceResponse(ok=True, message="kinematic step")
+        try:
+            if robot.get_safety_status().protective_stop:
+                robot.reset_protective_stop()
+            robot.set_gripper(False)
+            robot.step_idle(0.3)
+        except TimbertwinError as e:
+            return ServiceResponse(ok=False, message=str(e))
+        return ServiceResponse(ok=True)
+
+    def realign_receiving(self, ctx: ServiceContext) -> bool:
+        """The simulated human puts the receiving stud exactly at its design pose."""
+        st = self._state
+        if st.robot is None or st.T_world_joint is None:
+            return True
+        from timbertwin.twin.joint_cell import RECEIVING_STUD
+
+        try:
+            st.robot.set_stud_pose(RECEIVING_STUD, st.T_world_joint @ st.built.T_joint_receiving)
+        except ConfigurationError:
+            return False
+        return True

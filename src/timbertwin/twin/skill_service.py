@@ -1,0 +1,133 @@
+"""The learning-by-demonstration service and its recovery services (any Robot backend).
+
+* ``insert_skill``: the demonstrated insertion re-posed to the joint pose from the
+  design (rigid modulation, eqs. 9–15), executed with the PI force coupling
+  (eqs. 16–17), judged by the evaluation of section 6.2. Its response carries the
+  executed positional and dynamic signals and the verdict.
+* ``back_out``: the last execution's commanded path replayed backwards in position
+  control (the retry of section 6.2 starts by backing out along the reversed path).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from timbertwin.errors import ProtectiveStopError, RobotError
+from timbertwin.spatial import Pose
+from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
+from timbertwin.twin.execution import ExecutionResult, execute_skill
+from timbertwin.twin.execution_coupling import AdaptationConfig
+from timbertwin.twin.services import ServiceContext, ServiceResponse
+from timbertwin.twin.skill import Skill
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class InsertSkillRequest:
+    """Insert the grasped stud into the joint at ``T_world_joint`` with ``skill``.
+
+    Attributes:
+        skill: the learned skill (and the joint it was taught on).
+        T_world_joint: the joint's nominal pose from the design.
+        adaptation: the force coupling's compliance; None = pure position control.
+        thresholds: the verdict's tolerances (default: from the skill's replay wrench).
+        settle_s: time after the skill's duration for the DMP to converge [s].
+    """
+
+    skill: Skill
+    T_world_joint: Pose
+    adaptation: AdaptationConfig | None = field(default_factory=AdaptationConfig)
+    thresholds: EvaluationThresholds | None = None
+    settle_s: float = 0.5
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class InsertSkillResponse(ServiceResponse):
+    verdict: Verdict | None = None
+    result: ExecutionResult | None = None
+    goal_tcp: Pose | None = None
+
+
+def thresholds_for(skill: Skill) -> EvaluationThresholds:
+    """The force threshold from the skill's replay average (section 6.2), default tolerances."""
+    f, m = skill.replay_mean_force_n, skill.replay_mean_torque_nm
+    if np.isfinite(f) and np.isfinite(m):
+        w = np.zeros((1, 6))
+        w[0, 0], w[0, 3] = f, m
+        return EvaluationThresholds.from_replay(w)
+    return EvaluationThresholds()
+
+
+class InsertSkillService:
+    """``insert_skill``: re-pose, execute with force adaptation, evaluate."""
+
+    name = "insert_skill"
+
+    def __init__(self) -> None:
+        self.last_result: ExecutionResult | None = None
+
+    def __call__(self, ctx: ServiceContext, request: InsertSkillRequest) -> InsertSkillResponse:
+        from timbertwin.twin.joint_cell import tcp_goal_for_joint
+        from timbertwin.twin.skill import joint_of
+
+        robot = ctx.robot
+        t0 = robot.get_time()
+        joint = joint_of(request.skill)
+        goal = tcp_goal_for_joint(joint, request.T_world_joint)
+        moved = request.skill.dmp.modulated(goal=goal, method="rigid")
+        coupling = None if request.adaptation is None else request.adaptation.make_coupling(moved)
+        result = execute_skill(robot, moved, coupling, settle_s=request.settle_s)
+        self.last_result = result
+        thresholds = request.thresholds or thresholds_for(request.skill)
+        verdict = evaluate_execution(
+            final_tcp=result.final_pose,
+            goal_tcp=goal,
+            T_world_joint=request.T_world_joint,
+            wrench_ext=result.wrench_ext,
+            thresholds=thresholds,
+            protective_stop=result.stopped,
+        )
+        ctx.emit("verdict", f"insert_skill: {verdict.outcome.value}", verdict.to_dict())
+        return InsertSkillResponse(
+            ok=verdict.accepted,
+            message="; ".join(verdict.reasons),
+            duration_s=robot.get_time() - t0,
+            verdict=verdict,
+            result=result,
+            goal_tcp=goal,
+        )
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class BackOutRequest:
+    """Replay ``result``'s commanded path backwards (every ``stride``-th sample)."""
+
+    result: ExecutionResult | None
+    stride: int = 1
+
+
+class BackOutService:
+    """``back_out``: along the reversed path, in position control, sensor re-zeroed after."""
+
+    name = "back_out"
+
+    def __init__(self, insert: InsertSkillService | None = None) -> None:
+        self.insert = insert
+
+    def __call__(self, ctx: ServiceContext, request: BackOutRequest) -> ServiceResponse:
+        robot = ctx.robot
+        result = request.result or (self.insert.last_result if self.insert else None)
+        if result is None or result.n_samples == 0:
+            return ServiceResponse(ok=True, message="nothing to back out of")
+        t0 = robot.get_time()
+        if robot.get_safety_status().protective_stop:
+            robot.reset_protective_stop()
+        p = result.commanded_position[::-1][:: max(1, request.stride)]
+        q = result.commanded_quat_wxyz[::-1][:: max(1, request.stride)]
+        try:
+            for k in range(len(p)):
+                robot.servo_cartesian(Pose(p[k], q[k]))
+        except (RobotError, ProtectiveStopError) as e:
+            return ServiceResponse(ok=False, message=f"back out failed: {e}")
+        return ServiceResponse(ok=True, duration_s=robot.get_time() - t0)
