@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -20,6 +23,7 @@ from timbertwin.twin.joint_cell import (  # noqa: E402
     open_joint_cell,
     tcp_goal_for_joint,
 )
+from timbertwin.twin.skill import joint_params  # noqa: E402
 from timbertwin.twin.teach import OperatorVariability, teach_demonstration  # noqa: E402
 
 pytestmark = pytest.mark.sim
@@ -90,3 +94,26 @@ def test_learned_skill_assembles_the_joint(demo: Demonstration, T_world_joint: P
         assert not res.stopped, res.stop_reason
         assert joint_state(robot, spec.joint) == (True, True)
     assert res.peak_force_n < 70.0
+
+
+def test_cli_teach_then_learn(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from timbertwin.cli import main
+    from timbertwin.twin.skill import load_skill
+
+    demo_file = tmp_path / "demo.npz"
+    assert main(["teach", "--out", str(demo_file), "--duration-s", "5", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mode"] == "simulated-operator" and demo_file.exists()
+    skill_file = tmp_path / "skill.json"
+    assert main(["learn", str(demo_file), "--out", str(skill_file), "--json"]) == 0
+    learned = json.loads(capsys.readouterr().out)
+    assert learned["goal_error_mm"] < 0.5
+    skill = load_skill(skill_file)
+    assert skill.joint == joint_params(JOINT)
+    assert skill.replay_mean_force_n > 0
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["teach", "--interactive", "--out", str(tmp_path / "x.csv")]) == 1
+    assert "needs a display" in capsys.readouterr().err

@@ -26,6 +26,7 @@ from timbertwin.errors import ConfigurationError, DemonstrationError, Protective
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_error
 from timbertwin.twin.joint_cell import JointCellSpec, open_joint_cell, tcp_path_for_joint
+from timbertwin.twin.skill import joint_params
 from timbertwin.twin.teach_operator import OperatorVariability, SimulatedOperator
 
 if TYPE_CHECKING:
@@ -292,6 +293,7 @@ def teach_demonstration(
             "tremor_mm": var.tremor_m * 1e3,
             "deviation_mm": var.deviation_m * 1e3,
             "T_world_joint": T_world_joint.to_dict(),
+            "joint": joint_params(joint),
         },
     )
     if isinstance(robot_or_cell, Robot):
