@@ -220,7 +220,7 @@ def _call(executor: Executor, spec: ExecutionSpec) -> tuple[ExecutionSpec, Execu
 
 def run_campaign(
     config: CampaignConfig,
-    store: CampaignStore,
+    store: Any,
     executor: Executor,
     *,
     specs: Iterable[ExecutionSpec] | None = None,
@@ -229,13 +229,18 @@ def run_campaign(
 ) -> int:
     """Run (or resume) a campaign; returns the campaign id in the store.
 
+    ``store`` is a :class:`timbertwin.store.Store` (or anything with the methods of
+    :class:`CampaignStore`).
+
     Already stored executions are skipped. ``executor`` must be a picklable,
     module-level function when ``config.workers > 1`` (it runs in worker processes).
     """
     existing = store.find_campaign(config.name)
     if existing is None:
-        campaign_id = store.create_campaign(
-            config.name, config.to_dict(), seed=config.seed, n_planned=config.n
+        campaign_id = int(
+            store.create_campaign(
+                config.name, config.to_dict(), seed=config.seed, n_planned=config.n
+            )
         )
     else:
         campaign_id = int(existing.id)

@@ -281,11 +281,13 @@ padding:4px 8px}}table{{border-collapse:collapse}}</style></head><body>
     return path
 
 
-def report_campaign(store: Any, name: str, out_dir: Path) -> tuple[dict[str, Any], dict[str, Path]]:
+def report_campaign(
+    store: Any, name: str, out_dir: Path, *, demonstration_id: int | None = None
+) -> tuple[dict[str, Any], dict[str, Path]]:
     """Summary, figures and HTML page of the stored campaign ``name``.
 
-    The demonstration drawn beside the executions is the one whose id the campaign's
-    configuration names (``demonstration_id``), if any.
+    The demonstration drawn beside the executions is ``demonstration_id`` (default: the
+    one whose id the campaign's configuration names, if any).
 
     Returns:
         ``(summary, paths)`` with paths of the figures, ``report.html`` and ``summary.json``.
@@ -303,7 +305,11 @@ def report_campaign(store: Any, name: str, out_dir: Path) -> tuple[dict[str, Any
     summary = summarize(executions)
     summary["campaign"] = {"name": name, "id": campaign.id, "config": campaign.config}
     demo = None
-    demo_id = campaign.config.get("demonstration_id")
+    demo_id = (
+        demonstration_id
+        if demonstration_id is not None
+        else campaign.config.get("demonstration_id")
+    )
     if demo_id is not None:
         rec = store.get_demonstration(int(demo_id))
         demo = dict(rec.timeseries)

@@ -13,12 +13,25 @@ from timbertwin.experiments.stats import wilson_interval
 
 
 class ExecutionLike(Protocol):
-    index: int
-    arm: str
-    request: dict[str, Any]
-    verdict: dict[str, Any]
-    ground_truth: dict[str, Any]
-    metrics: dict[str, Any]
+    """What a summary reads of a stored execution (read-only)."""
+
+    @property
+    def index(self) -> int: ...
+
+    @property
+    def arm(self) -> str: ...
+
+    @property
+    def request(self) -> dict[str, Any]: ...
+
+    @property
+    def verdict(self) -> dict[str, Any]: ...
+
+    @property
+    def ground_truth(self) -> dict[str, Any]: ...
+
+    @property
+    def metrics(self) -> dict[str, Any]: ...
 
 
 def _classify(verdict: dict[str, Any], truth: dict[str, Any]) -> str:
