@@ -25,7 +25,12 @@ from timbertwin.design.joint import CrossLapJoint, JointPhase
 from timbertwin.errors import ConfigurationError, DemonstrationError, ProtectiveStopError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_error
-from timbertwin.twin.joint_cell import JointCellSpec, open_joint_cell, tcp_path_for_joint
+from timbertwin.twin.joint_cell import (
+    JointCellSpec,
+    joint_state,
+    open_joint_cell,
+    tcp_path_for_joint,
+)
 from timbertwin.twin.skill import joint_params
 from timbertwin.twin.teach_operator import OperatorVariability, SimulatedOperator
 
@@ -35,6 +40,7 @@ if TYPE_CHECKING:
 __all__ = [
     "OperatorVariability",
     "SimulatedOperator",
+    "joint_state",
     "operator_for_joint",
     "record_free_drive",
     "replay_wrench",
