@@ -135,14 +135,13 @@ def run_campaign_cli(
 
 def store_demonstration(store: Any, name: str, demo: Any) -> int:
     """Store a :class:`~timbertwin.demo.Demonstration` (metadata + arrays); returns its id."""
-    import dataclasses
-
     arrays = {"t": demo.t, "position": demo.position, "quat_wxyz": demo.quat_wxyz}
     if demo.joints is not None:
         arrays["joints"] = demo.joints
     if demo.wrench is not None:
         arrays["wrench"] = demo.wrench
-    meta = dataclasses.asdict(demo.metadata)
+    m = demo.metadata
+    meta = {"source": m.source, "robot": m.robot, "frame": m.frame, "extra": dict(m.extra)}
     return int(store.add_demonstration(name, meta, arrays))
 
 
