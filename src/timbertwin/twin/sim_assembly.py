@@ -130,6 +130,24 @@ class _StepState:
     T_world_joint: Pose | None = None  # nominal, in the robot's base frame
 
 
+def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
+    """Refuse a skill taught on a joint other than the plan's (stud section, joint params)."""
+    joint = joint_of(skill)
+    for stud in plan.studs:
+        for dim in ("width_m", "height_m"):
+            a, b = float(getattr(stud, dim)), float(getattr(joint, dim))
+            if abs(a - b) > 1e-6:
+                raise SkillError(
+                    f"the skill does not fit the plan's joint: it was taught on studs with "
+                    f"{dim} = {b * 1e3:.1f} mm, stud {stud.name} has {a * 1e3:.1f} mm"
+                )
+    design_joint = plan.design.get("joint") if isinstance(plan.design, dict) else None
+    if isinstance(design_joint, dict):
+        ok, why = skill.fits(design_joint)
+        if not ok:
+            raise SkillError(f"the skill does not fit the plan's joint: {why}")
+
+
 class SimAssemblyCell:
     """The :class:`~timbertwin.twin.sequencer.Cell` of a design's plan in simulation."""
 
@@ -161,11 +179,7 @@ class SimAssemblyCell:
         self.registry.register(HandOverService("approach"))
         self.registry.register(KinematicCheckService(), "place")
         self.registry.register(self._release, "release", replace=True)
-        design_joint = plan.design.get("joint") if isinstance(plan.design, dict) else None
-        if isinstance(design_joint, dict):
-            ok, why = skill.fits(design_joint)
-            if not ok:
-                raise SkillError(f"the skill does not fit the plan's joint: {why}")
+        check_skill_fits_plan(skill, plan)
 
     # --- cell protocol --------------------------------------------------------------
     def begin_step(self, step: Any) -> ServiceContext:
