@@ -44,7 +44,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def load_plan(path: Path) -> Any:
-    from timbertwin.design.exchange import plan_from_json
+    """Read a plan written by ``timbertwin design``; errors name the file and the problem."""
+    from timbertwin.design.exchange import plan_from_dict
 
     try:
         text = path.read_text(encoding="utf-8")
@@ -53,12 +54,16 @@ def load_plan(path: Path) -> Any:
             f"{path}: no such plan file (make one with `timbertwin design`)"
         ) from None
     try:
-        return plan_from_json(text)
+        data = json.loads(text)
     except json.JSONDecodeError as e:
         raise DesignError(
             f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})"
         ) from None
-    except (KeyError, TypeError, ValueError) as e:
+    try:
+        return plan_from_dict(data)
+    except DesignError as e:
+        raise DesignError(f"{path}: {e}") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise DesignError(f"{path}: not a timbertwin plan: {e}") from None
 
 
@@ -93,13 +98,6 @@ def run_assembly(
     if steps is not None and steps < 1:
         raise ConfigurationError(f"--steps must be >= 1, got {steps}")
     todo = list(plan.steps[:steps] if steps else plan.steps)
-    unreachable = [s for s in todo if s.robot is None]
-    if unreachable:
-        s = unreachable[0]
-        raise ConfigurationError(
-            f"step {s.index} (stud {s.stud}) is unreachable: {s.unreachable}; "
-            f"{len(unreachable)} of the {len(todo)} requested steps are (use --steps to run fewer)"
-        )
     cell = SimAssemblyCell(
         plan,
         skill,
@@ -107,6 +105,13 @@ def run_assembly(
         rng=np.random.default_rng(seed),
         adaptation=AdaptationConfig() if adaptation else None,
     )
+    unreachable = [s for s in todo if s.robot is None]
+    if unreachable:
+        s = unreachable[0]
+        raise ConfigurationError(
+            f"step {s.index} (stud {s.stud}) is unreachable: {s.unreachable}; "
+            f"{len(unreachable)} of the {len(todo)} requested steps are (use --steps to run fewer)"
+        )
     name = name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}"
     config = {
         "plan": str(plan_path),
