@@ -112,6 +112,12 @@ def geometric_jacobian(
     return J
 
 
+def _rows3(T: FloatArray | list[list[float]]) -> list[list[float]]:
+    """The first three rows of a 4x4 matrix as Python floats (a nested list passes)."""
+    rows: list[list[float]] = T.tolist() if isinstance(T, np.ndarray) else T
+    return rows[:3]
+
+
 def _clamp_unit(x: float, tol: float) -> float | None:
     """``x`` clamped to [-1, 1] if within ``tol`` of it, else None."""
     if x > 1.0:
@@ -123,7 +129,7 @@ def _clamp_unit(x: float, tol: float) -> float | None:
 
 def ik_all(
     geom: URGeometry,
-    T: FloatArray,
+    T: FloatArray | list[list[float]],
     q6_if_singular: float = 0.0,
     singular_eps: float = 1e-9,
     tol: float = 1e-9,
@@ -136,10 +142,7 @@ def ik_all(
     or too far for the elbow).
     """
     d1, a2, a3, d4, d5, d6 = geom.d1, geom.a2, geom.a3, geom.d4, geom.d5, geom.d6
-    x6x, x6y, x6z = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
-    y6x, y6y, y6z = float(T[0, 1]), float(T[1, 1]), float(T[2, 1])
-    z6x, z6y, z6z = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
-    px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    (x6x, y6x, z6x, px), (x6y, y6y, z6y, py), (x6z, y6z, z6z, pz) = _rows3(T)
     # 1. wrist centre p_05 and the base angle
     wx, wy, wz = px - d6 * z6x, py - d6 * z6y, pz - d6 * z6z
     r = math.hypot(wx, wy)
@@ -310,9 +313,60 @@ def _frames_fast(geom: URGeometry, q: FloatArray | list[float]) -> list[tuple[fl
     return out
 
 
+def flange_fast(geom: URGeometry, q: FloatArray | list[float]) -> tuple[float, ...]:
+    """``T_base_flange`` as a 12-tuple ``(Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz, px, py, pz)``.
+
+    The product of :func:`_frames_fast` unrolled for the UR's alphas
+    (pi/2, 0, 0, pi/2, -pi/2, 0): the same products in the same order, without the
+    terms that multiply a zero DH length or a zero entry of the identity; the result
+    equals :func:`_frames_fast`'s last frame exactly (up to the sign of a zero).
+    """
+    d1, a2, a3, d4, d5, d6 = geom.d1, geom.a2, geom.a3, geom.d4, geom.d5, geom.d6
+    cos, sin = math.cos, math.sin
+    # joint 1 (alpha pi/2, a 0, d d1) from the identity: X = (c, s, 0), Y = z0, Z = -Yr
+    c, s = cos(q[0]), sin(q[0])
+    Xx, Xy = c, s
+    Zx, Zy = s, -c
+    # joint 2 (alpha 0, a a2, d 0): Y was (0, 0, 1), X had no z
+    c, s = cos(q[1]), sin(q[1])
+    Xx, Xy, Xz, Yx, Yy, Yz = c * Xx, c * Xy, s, -s * Xx, -s * Xy, c
+    Px, Py, Pz = a2 * Xx, a2 * Xy, d1 + a2 * Xz
+    # joint 3 (alpha 0, a a3, d 0)
+    c, s = cos(q[2]), sin(q[2])
+    Xx, Xy, Xz, Yx, Yy, Yz = (
+        c * Xx + s * Yx, c * Xy + s * Yy, c * Xz + s * Yz,
+        -s * Xx + c * Yx, -s * Xy + c * Yy, -s * Xz + c * Yz,
+    )  # fmt: skip
+    Px, Py, Pz = Px + a3 * Xx, Py + a3 * Xy, Pz + a3 * Xz
+    # joint 4 (alpha pi/2, a 0, d d4): Y' = Z, Z' = -Yr; Z was (Zx, Zy, 0)
+    c, s = cos(q[3]), sin(q[3])
+    Px, Py = Px + d4 * Zx, Py + d4 * Zy
+    Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz = (
+        c * Xx + s * Yx, c * Xy + s * Yy, c * Xz + s * Yz,
+        Zx, Zy, 0.0,
+        -(-s * Xx + c * Yx), -(-s * Xy + c * Yy), -(-s * Xz + c * Yz),
+    )  # fmt: skip
+    # joint 5 (alpha -pi/2, a 0, d d5): Y' = -Z, Z' = Yr
+    c, s = cos(q[4]), sin(q[4])
+    Px, Py, Pz = Px + d5 * Zx, Py + d5 * Zy, Pz + d5 * Zz
+    Xx, Xy, Xz, Yx, Yy, Yz, Zx, Zy, Zz = (
+        c * Xx + s * Yx, c * Xy + s * Yy, c * Xz + s * Yz,
+        -Zx, -Zy, -Zz,
+        -s * Xx + c * Yx, -s * Xy + c * Yy, -s * Xz + c * Yz,
+    )  # fmt: skip
+    # joint 6 (alpha 0, a 0, d d6)
+    c, s = cos(q[5]), sin(q[5])
+    Px, Py, Pz = Px + d6 * Zx, Py + d6 * Zy, Pz + d6 * Zz
+    return (
+        c * Xx + s * Yx, c * Xy + s * Yy, c * Xz + s * Yz,
+        -s * Xx + c * Yx, -s * Xy + c * Yy, -s * Xz + c * Yz,
+        Zx, Zy, Zz, Px, Py, Pz,
+    )  # fmt: skip
+
+
 def fk_fast(geom: URGeometry, q: FloatArray | list[float]) -> FloatArray:
     """``T_base_flange`` (4x4) like :func:`fk_matrix`, computed on floats (faster)."""
-    f = _frames_fast(geom, q)[-1]
+    f = flange_fast(geom, q)
     return np.array(
         [
             [f[0], f[3], f[6], f[9]],
@@ -367,12 +421,13 @@ def dls_step_fast(
 
 def homogeneous_from_pq(position: FloatArray, quat_wxyz: FloatArray) -> FloatArray:
     """4x4 matrix from a position (3,) [m] and a unit quaternion (4,) wxyz (fast path)."""
-    w, x, y, z = (float(v) for v in quat_wxyz)
+    w, x, y, z = quat_wxyz.tolist() if isinstance(quat_wxyz, np.ndarray) else quat_wxyz
+    px, py, pz = position.tolist() if isinstance(position, np.ndarray) else position
     return np.array(
         [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), position[0]],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), position[1]],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), position[2]],
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), px],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), py],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), pz],
             [0.0, 0.0, 0.0, 1.0],
         ]
     )
@@ -410,7 +465,7 @@ def _nearest_angle(a: float, b: float, ref: float) -> float:
 
 
 def ik_near(
-    geom: URGeometry, T: FloatArray, seed: list[float], tol: float = 1e-9
+    geom: URGeometry, T: FloatArray | list[list[float]], seed: list[float], tol: float = 1e-9
 ) -> list[float] | None:
     """The closed-form solution on the branch of ``seed``: at each of the three binary
     choices (shoulder, wrist, elbow) the root nearest the seed's angle is taken.
@@ -420,10 +475,7 @@ def ik_near(
     pose is outside the workspace. No joint limits or FK check.
     """
     d1, a2, a3, d4, d5, d6 = geom.d1, geom.a2, geom.a3, geom.d4, geom.d5, geom.d6
-    x6x, x6y, x6z = float(T[0, 0]), float(T[1, 0]), float(T[2, 0])
-    y6x, y6y, y6z = float(T[0, 1]), float(T[1, 1]), float(T[2, 1])
-    z6x, z6y, z6z = float(T[0, 2]), float(T[1, 2]), float(T[2, 2])
-    px, py, pz = float(T[0, 3]), float(T[1, 3]), float(T[2, 3])
+    (x6x, y6x, z6x, px), (x6y, y6y, z6y, py), (x6z, y6z, z6z, pz) = _rows3(T)
     wx, wy, wz = px - d6 * z6x, py - d6 * z6y, pz - d6 * z6z
     r = math.hypot(wx, wy)
     if r < 1e-12:

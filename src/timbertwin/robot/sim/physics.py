@@ -120,15 +120,29 @@ def external_wrench_at(m: Any, d: Any, bodies: list[int], point_world: FloatArra
     frame; forces between two listed bodies cancel. Needs ``mj_rnePostConstraint``
     (run by ``mj_step`` because the model has force/torque sensors).
     """
-    F = np.zeros(3)
-    M = np.zeros(3)
-    for b in bodies:
-        c = d.cfrc_ext[b]
-        f = c[3:]
-        ref = d.subtree_com[m.body_rootid[b]]
-        F += f
-        M += c[:3] + cross3(ref - point_world, f)
-    return np.concatenate([F, M])
+    roots = [int(m.body_rootid[b]) for b in bodies]
+    return np.array(external_wrench_list(d, bodies, roots, point_world.tolist()))
+
+
+def external_wrench_list(
+    d: Any, bodies: list[int], roots: list[int], point_world: list[float]
+) -> list[float]:
+    """:func:`external_wrench_at` on floats; ``roots[i]`` is ``body_rootid[bodies[i]]``."""
+    cfrc = d.cfrc_ext
+    com = d.subtree_com
+    px, py, pz = point_world
+    fx = fy = fz = mx = my = mz = 0.0
+    for b, root in zip(bodies, roots, strict=True):
+        tx, ty, tz, f0, f1, f2 = cfrc[b].tolist()
+        cx, cy, cz = com[root].tolist()
+        a0, a1, a2 = cx - px, cy - py, cz - pz
+        fx += f0
+        fy += f1
+        fz += f2
+        mx += tx + (a1 * f2 - a2 * f1)
+        my += ty + (a2 * f0 - a0 * f2)
+        mz += tz + (a0 * f1 - a1 * f0)
+    return [fx, fy, fz, mx, my, mz]
 
 
 def set_wrench_at(d: Any, body: int, wrench_world: FloatArray, point_world: FloatArray) -> None:

@@ -25,7 +25,7 @@ import numpy as np
 
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError
 from timbertwin.robot.base import Robot, SafetyStatus
-from timbertwin.robot.ik import fk_fast, homogeneous_from_pq
+from timbertwin.robot.ik import flange_fast, homogeneous_from_pq
 from timbertwin.robot.sim.cell import CellSpec
 from timbertwin.robot.sim.scene import SceneMixin
 from timbertwin.robot.sim.sensor import LowPass, SensorSpec
@@ -97,7 +97,7 @@ class SimRobot(SceneMixin, Robot):
         import mujoco
 
         from timbertwin.robot.sim.model import JOINT_KP, JOINT_KV, cell_xml
-        from timbertwin.robot.sim.physics import CellIds, Snapshot
+        from timbertwin.robot.sim.physics import CellIds, Snapshot, external_wrench_list
         from timbertwin.robot.sim.sensor import FTSensor
 
         if self._model is not None:
@@ -114,7 +114,7 @@ class SimRobot(SceneMixin, Robot):
         d.ctrl[:6] = q0
         mujoco.mj_forward(m, d)
         self._q_cmd = q0.copy()
-        self._integral = np.zeros(6)
+        self._integral = [0.0] * 6
         self._servo = ServoIK(self.control_period_s)
         self._T_base_world = self.cell.base_pose.inverse().as_matrix()
         self._T_world_base = self.cell.base_pose.as_matrix()
@@ -131,6 +131,25 @@ class SimRobot(SceneMixin, Robot):
         self._stud_wrench: dict[str, FloatArray] = {}
         self._renderers: dict[tuple[int, int], Any] = {}
         self._snap = Snapshot(m, d)
+        # per-tick fast path: functions, views of mjData's buffers (stable for the
+        # life of d), ids and constants looked up once
+        self._mj_step = mujoco.mj_step
+        self._wrench_list = external_wrench_list
+        self._qpos6 = d.qpos[:6]
+        self._qvel = d.qvel
+        self._ctrl6 = d.ctrl[:6]
+        self._sensor6 = d.sensordata[:6]
+        self._tcp_xpos = d.site_xpos[self._ids.tcp_site]
+        self._ft_xpos = d.site_xpos[self._ids.ft_site]
+        self._ft_R = d.site_xmat[self._ids.ft_site].reshape(3, 3)
+        self._integral_step = INTEGRAL_GAIN_PER_S * self.control_period_s
+        self._half_period = 0.5 * self.control_period_s
+        tool = self._ids.tool_body
+        self._bodies_free = ([tool], [int(m.body_rootid[tool])])
+        self._bodies_grasped = {
+            n: ([tool, b], [int(m.body_rootid[tool]), int(m.body_rootid[b])])
+            for n, b in self._ids.stud_body.items()
+        }
         self._discrete_dirty = True
         self._init_scene()
         # let contacts settle (studs resting on the table), then start the sensor
@@ -159,56 +178,61 @@ class SimRobot(SceneMixin, Robot):
         return np.asarray(self._data.sensordata[:6], dtype=np.float64).copy()
 
     def _tick(self) -> None:
-        """Advance one control period holding ``self._q_cmd`` (or free drive / stop)."""
-        import mujoco
+        """Advance one control period holding ``self._q_cmd`` (or free drive / stop).
 
-        from timbertwin.robot.sim.physics import external_wrench_at
-
+        Written on Python floats (6-vectors) with mjData views cached at connect: the
+        numbers are those of the array formulation, operation for operation.
+        """
         m, d = self._model, self._data
-        self._snap.save(d)
+        snap = self._snap
+        snap.save(d)
         if self._discrete_dirty:
-            self._snap.save_discrete(d)
+            snap.save_discrete(d)
             self._discrete_dirty = False
-        self._apply_external_wrenches()
+        if self._operator_on or self._stud_wrench:
+            self._apply_external_wrenches()
+        status = self._status
         if not self._free_drive:
-            if not self._status.protective_stop:
-                e = self._q_cmd - d.qpos[:6]
-                self._integral = np.clip(
-                    self._integral + INTEGRAL_GAIN_PER_S * self.control_period_s * e,
-                    -INTEGRAL_LIMIT_RAD,
-                    INTEGRAL_LIMIT_RAD,
-                )
-            d.ctrl[:6] = self._q_cmd + self._integral
-        for _ in range(self._n_sub):
-            mujoco.mj_step(m, d)
+            q_cmd = self._q_cmd.tolist()
+            if not status.protective_stop:
+                q = self._qpos6.tolist()
+                k, lim, integ = self._integral_step, INTEGRAL_LIMIT_RAD, self._integral
+                self._integral = integ = [
+                    min(max(integ[j] + k * (q_cmd[j] - q[j]), -lim), lim) for j in range(6)
+                ]
+            else:
+                integ = self._integral
+            self._ctrl6[:] = [q_cmd[j] + integ[j] for j in range(6)]
+        # nothing runs between the physics steps of one period (sensor at 500 Hz)
+        self._mj_step(m, d, self._n_sub)
         # MuJoCo resets mjData (time -> 0) when qacc / qvel / qpos go bad
-        if d.time < self._snap.time + 0.5 * self.control_period_s or not math.isfinite(
-            float(d.qvel.sum())
-        ):
-            self._snap.restore(m, d)
+        if d.time < snap.time + self._half_period or not math.isfinite(float(self._qvel.sum())):
+            snap.restore(m, d)
             self._stop("simulation diverged (MuJoCo bad qacc/qvel/qpos); step undone")
             return
-        self._ft.update(self._raw_sensor())
-        bodies = [self._ids.tool_body]
-        if self._grasped is not None:
-            bodies.append(self._ids.stud_body[self._grasped])
-        self._true = external_wrench_at(m, d, bodies, d.site_xpos[self._ids.tcp_site])
-        w = self._stop_filter.update(self._true)
-        lim = self.wrench_limit
-        if lim is not None and not self._status.protective_stop:
-            f = math.sqrt(float(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
-            t = math.sqrt(float(w[3] * w[3] + w[4] * w[4] + w[5] * w[5]))
-            if f > lim.force_n or t > lim.torque_nm:
+        self._ft.update_list(self._sensor6.tolist())
+        if self._grasped is None:
+            bodies, roots = self._bodies_free
+        else:
+            bodies, roots = self._bodies_grasped[self._grasped]
+        true = self._wrench_list(d, bodies, roots, self._tcp_xpos.tolist())
+        self._true = np.array(true)
+        w = self._stop_filter.update_list(true)
+        lim_w = self.wrench_limit
+        if lim_w is not None and not status.protective_stop:
+            f = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+            t = math.sqrt(w[3] * w[3] + w[4] * w[4] + w[5] * w[5])
+            if f > lim_w.force_n or t > lim_w.torque_nm:
                 self._stop(
-                    f"TCP wrench limit exceeded: |F| = {f:.1f} N (limit {lim.force_n:g} N), "
-                    f"|M| = {t:.2f} N·m (limit {lim.torque_nm:g} N·m)"
+                    f"TCP wrench limit exceeded: |F| = {f:.1f} N (limit {lim_w.force_n:g} N), "
+                    f"|M| = {t:.2f} N·m (limit {lim_w.torque_nm:g} N·m)"
                 )
 
     def _stop(self, reason: str) -> None:
         d = self._data
         self._status = SafetyStatus(True, reason, float(d.time))
         self._q_cmd = d.qpos[:6].copy()
-        self._integral[:] = 0.0
+        self._integral = [0.0] * 6
         d.ctrl[:6] = self._q_cmd
         self._discrete_dirty = True
         if self._free_drive:
@@ -246,11 +270,17 @@ class SimRobot(SceneMixin, Robot):
 
     def get_tcp_matrix(self) -> FloatArray:
         """``T_world_tcp`` as a 4x4 matrix from the measured joints (fast path)."""
-        q = self._need().qpos[:6]
-        return np.asarray(
-            self._T_world_base @ fk_fast(UR10E_GEOMETRY, q) @ self._T_flange_tcp,
-            dtype=np.float64,
+        self._need()
+        f = flange_fast(UR10E_GEOMETRY, self._qpos6.tolist())
+        T = np.array(
+            [
+                [f[0], f[3], f[6], f[9]],
+                [f[1], f[4], f[7], f[10]],
+                [f[2], f[5], f[8], f[11]],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
         )
+        return np.asarray(self._T_world_base @ T @ self._T_flange_tcp, dtype=np.float64)
 
     def get_tcp_pose(self) -> Pose:
         """Measured ``T_world_tcp`` (forward kinematics of the measured joints)."""
@@ -266,15 +296,25 @@ class SimRobot(SceneMixin, Robot):
 
     def get_wrench_ext(self) -> FloatArray:
         """Measured ``wrench_ext`` (6,) [N, N·m]: noisy, filtered, zeroed, TCP, world."""
-        from timbertwin.robot.sim.sensor import wrench_ext_from_sensor
-
-        d = self._need()
-        i = self._ids
-        return wrench_ext_from_sensor(
-            self._ft.reading(),
-            d.site_xmat[i.ft_site].reshape(3, 3),
-            d.site_xpos[i.ft_site],
-            d.site_xpos[i.tcp_site],
+        self._need()
+        # wrench_ext_from_sensor on floats (the same operations; the rotations by R stay
+        # numpy products so that the numbers are those of the array version)
+        z = np.array(self._ft.reading_list())
+        R = self._ft_R
+        f0, f1, f2 = (R @ z[:3]).tolist()
+        m0, m1, m2 = (R @ z[3:]).tolist()
+        F0, F1, F2 = -f0, -f1, -f2
+        ps, pt = self._ft_xpos.tolist(), self._tcp_xpos.tolist()
+        r0, r1, r2 = ps[0] - pt[0], ps[1] - pt[1], ps[2] - pt[2]
+        return np.array(
+            [
+                F0,
+                F1,
+                F2,
+                -m0 + (r1 * F2 - r2 * F1),
+                -m1 + (r2 * F0 - r0 * F2),
+                -m2 + (r0 * F1 - r1 * F0),
+            ]
         )
 
     def true_wrench_ext(self, filtered: bool = False) -> FloatArray:
@@ -403,7 +443,7 @@ class SimRobot(SceneMixin, Robot):
         self._free_drive = bool(enabled)
         if not enabled:
             self._q_cmd = self._data.qpos[:6].copy()
-            self._integral[:] = 0.0
+            self._integral = [0.0] * 6
             self._data.ctrl[:6] = self._q_cmd
 
     def protective_stop(self, reason: str = "requested") -> None:
@@ -416,7 +456,7 @@ class SimRobot(SceneMixin, Robot):
         d = self._need()
         self._status = SafetyStatus()
         self._q_cmd = d.qpos[:6].copy()
-        self._integral[:] = 0.0
+        self._integral = [0.0] * 6
         self._stop_filter.reset(self._true)
 
     def step_idle(self, duration_s: float, until_still: bool = False) -> None:

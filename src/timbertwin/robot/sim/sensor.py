@@ -100,35 +100,56 @@ def butterworth2(cutoff_hz: float, dt_s: float) -> tuple[FloatArray, FloatArray]
 
 
 class LowPass:
-    """A 2nd-order Butterworth (direct form II transposed) on (6,) vectors; None = pass."""
+    """A 2nd-order Butterworth (direct form II transposed) on (6,) vectors; None = pass.
+
+    The state is kept in Python floats (six values per tap): at 500 Hz a numpy
+    operation on a (6,) array costs more than the arithmetic itself.
+    """
 
     def __init__(self, cutoff_hz: float | None, dt_s: float) -> None:
         self._on = cutoff_hz is not None
         self._b, self._a = butterworth2(cutoff_hz, dt_s) if cutoff_hz else (np.ones(3), np.ones(3))
-        self._z1 = np.zeros(6)
-        self._z2 = np.zeros(6)
-        self.y = np.zeros(6)
+        self._b0, self._b1, self._b2 = self._b.tolist()
+        _, self._a1, self._a2 = self._a.tolist()
+        self._z1 = [0.0] * 6
+        self._z2 = [0.0] * 6
+        self._y = [0.0] * 6
+
+    @property
+    def y(self) -> FloatArray:
+        """The last output (6,) (a new array)."""
+        return np.array(self._y)
+
+    @property
+    def y_list(self) -> list[float]:
+        """The last output as 6 floats (the filter's own list: do not modify)."""
+        return self._y
 
     def reset(self, value: FloatArray) -> None:
         """Start at steady state ``value`` (6,)."""
-        b, a = self._b, self._a
-        x = np.asarray(value, dtype=np.float64)
+        x = np.asarray(value, dtype=np.float64).tolist()
+        b1, b2, a1, a2 = self._b1, self._b2, self._a1, self._a2
         # steady state of DF-II transposed with input = output = x
-        self._z2 = (b[2] - a[2]) * x
-        self._z1 = (b[1] - a[1]) * x + self._z2
-        self.y = x.copy()
+        self._z2 = [(b2 - a2) * v for v in x]
+        self._z1 = [(b1 - a1) * v + z for v, z in zip(x, self._z2, strict=True)]
+        self._y = list(x)
 
     def update(self, x: FloatArray) -> FloatArray:
         """Filter one sample (6,); returns the output (6,) (also kept in ``self.y``)."""
+        return np.array(self.update_list(np.asarray(x, dtype=np.float64).tolist()))
+
+    def update_list(self, x: list[float]) -> list[float]:
+        """:meth:`update` on 6 Python floats; returns the filter's output list."""
         if not self._on:
-            self.y = np.asarray(x, dtype=np.float64)
-            return self.y
-        b, a = self._b, self._a
-        y = b[0] * x + self._z1
-        self._z1 = b[1] * x - a[1] * y + self._z2
-        self._z2 = b[2] * x - a[2] * y
-        self.y = np.asarray(y, dtype=np.float64)
-        return self.y
+            self._y = list(x)
+            return self._y
+        b0, b1, b2, a1, a2 = self._b0, self._b1, self._b2, self._a1, self._a2
+        z1, z2 = self._z1, self._z2
+        y = [b0 * x[j] + z1[j] for j in range(6)]
+        self._z1 = [b1 * x[j] - a1 * y[j] + z2[j] for j in range(6)]
+        self._z2 = [b2 * x[j] - a2 * y[j] for j in range(6)]
+        self._y = y
+        return y
 
 
 class FTSensor:
@@ -144,10 +165,13 @@ class FTSensor:
             [spec.bias_drift_force_n_s, spec.bias_drift_torque_nm_s]
         ).astype(float)
         self._drifting = bool(np.any(self._drift != 0))
+        self._bias_l = self._bias.tolist()
+        self._sigma_l = self._sigma.tolist()
+        self._drift_l = self._drift.tolist()
         self._dt = dt_s
         self._t = 0.0
         self.filter = LowPass(spec.cutoff_hz, dt_s)
-        self.zero = np.zeros(6)
+        self._zero_l = [0.0] * 6
 
     def start(self, raw_sensor_frame: FloatArray) -> None:
         """Initialise the filter at the current raw reading (no transient at connect)."""
@@ -155,21 +179,44 @@ class FTSensor:
 
     def update(self, raw_sensor_frame: FloatArray) -> FloatArray:
         """One 500 Hz sample: returns the filtered reading in the sensor frame (6,)."""
-        m = raw_sensor_frame + self._bias
+        raw = np.asarray(raw_sensor_frame, dtype=np.float64).tolist()
+        return np.array(self.update_list(raw))
+
+    def update_list(self, raw: list[float]) -> list[float]:
+        """:meth:`update` on 6 Python floats; returns the filter's output list."""
+        bias = self._bias_l
+        m = [raw[j] + bias[j] for j in range(6)]
         if self._drifting:
             self._t += self._dt
-            m = m + self._drift * self._t
+            t, drift = self._t, self._drift_l
+            m = [m[j] + drift[j] * t for j in range(6)]
         if self._noisy:
-            m = m + self._sigma * self._rng.standard_normal(6)
-        return self.filter.update(m)
+            n = self._rng.standard_normal(6).tolist()
+            sigma = self._sigma_l
+            m = [m[j] + sigma[j] * n[j] for j in range(6)]
+        return self.filter.update_list(m)
+
+    @property
+    def zero(self) -> FloatArray:
+        """The filtered reading at the last :meth:`set_zero` (6,), sensor frame."""
+        return np.array(self._zero_l)
+
+    @zero.setter
+    def zero(self, value: FloatArray) -> None:
+        self._zero_l = np.asarray(value, dtype=np.float64).reshape(6).tolist()
 
     def set_zero(self) -> None:
         """``zeroFtSensor``: the current filtered reading becomes the zero."""
-        self.zero = self.filter.y.copy()
+        self._zero_l = list(self.filter.y_list)
 
     def reading(self) -> FloatArray:
         """Filtered, zeroed reading in the sensor frame (6,) (parent-on-tool convention)."""
-        return np.asarray(self.filter.y - self.zero, dtype=np.float64)
+        return np.array(self.reading_list())
+
+    def reading_list(self) -> list[float]:
+        """:meth:`reading` as 6 Python floats."""
+        y, z = self.filter.y_list, self._zero_l
+        return [y[j] - z[j] for j in range(6)]
 
 
 def wrench_ext_from_sensor(

@@ -70,16 +70,42 @@ class ServoIK:
         Each branch is compared by its shortest angular distance to ``q_seed``; the
         winner is shifted by 2 pi where needed to respect the joint limits.
         """
-        seed = q_seed.tolist()
-        near = ik.ik_near(self.geom, T_base_flange, seed)
+        v = self._nearest(T_base_flange.tolist(), q_seed.tolist())
+        return None if v is None else np.array(v)
+
+    def _fk_matches(self, v: list[float], rows: list[list[float]]) -> bool:
+        """``max |FK(v) - T| < 1e-6`` over all 16 entries, on floats (False for NaN)."""
+        f = ik.flange_fast(self.geom, v)
+        (r00, r01, r02, r03), (r10, r11, r12, r13), (r20, r21, r22, r23), r3 = rows
+        tol = 1e-6
+        return (
+            abs(f[0] - r00) < tol
+            and abs(f[3] - r01) < tol
+            and abs(f[6] - r02) < tol
+            and abs(f[9] - r03) < tol
+            and abs(f[1] - r10) < tol
+            and abs(f[4] - r11) < tol
+            and abs(f[7] - r12) < tol
+            and abs(f[10] - r13) < tol
+            and abs(f[2] - r20) < tol
+            and abs(f[5] - r21) < tol
+            and abs(f[8] - r22) < tol
+            and abs(f[11] - r23) < tol
+            and abs(r3[0]) < tol
+            and abs(r3[1]) < tol
+            and abs(r3[2]) < tol
+            and abs(1.0 - r3[3]) < tol
+        )
+
+    def _nearest(self, rows: list[list[float]], seed: list[float]) -> list[float] | None:
+        """:meth:`nearest` on floats: ``rows`` the 4x4 target as a nested list."""
+        lo, hi = self._lower_list, self._upper_list
+        near = ik.ik_near(self.geom, rows, seed)
         if near is not None:  # fast path: the seed's own branch
             v = near
-            lo, hi = self._lower_list, self._upper_list
-            if all(lo[j] <= v[j] <= hi[j] for j in range(6)):
-                err = np.abs(ik.fk_fast(self.geom, v) - T_base_flange).max()
-                if err < 1e-6:
-                    return np.array(v)
-        sols = ik.ik_all(self.geom, T_base_flange, q6_if_singular=seed[5], singular_eps=1e-7)
+            if all(lo[j] <= v[j] <= hi[j] for j in range(6)) and self._fk_matches(v, rows):
+                return v
+        sols = ik.ik_all(self.geom, rows, q6_if_singular=seed[5], singular_eps=1e-7)
         best: list[float] | None = None
         best_d = math.inf
         pi, two_pi = math.pi, _TWO_PI
@@ -90,7 +116,6 @@ class ServoIK:
                 best_d, best = dd, dlist
         if best is None:
             return None
-        lo, hi = self._lower_list, self._upper_list
         v = [seed[j] + best[j] for j in range(6)]
         for j in range(6):
             if v[j] > hi[j]:
@@ -99,9 +124,7 @@ class ServoIK:
                 v[j] += two_pi
             if not lo[j] <= v[j] <= hi[j]:
                 return None
-        q = np.array(v)
-        err = np.abs(ik.fk_fast(self.geom, v) - T_base_flange).max()
-        return q if err < 1e-6 else None
+        return v if self._fk_matches(v, rows) else None
 
     def solve(self, T_base_flange: FloatArray, q_seed: FloatArray) -> FloatArray:
         """Joints (6,) [rad] to command this tick for the flange target (4x4, base frame).
@@ -111,36 +134,34 @@ class ServoIK:
                 the workspace); nothing is commanded.
         """
         self.stats.ticks += 1
-        sol = self.nearest(T_base_flange, q_seed)
+        rows = T_base_flange.tolist()
+        seed = q_seed.tolist()
+        sol = self._nearest(rows, seed)
+        out: list[float]
         if sol is None:
-            if not ik.ik_all(self.geom, T_base_flange):
+            if not ik.ik_all(self.geom, rows):
                 p = T_base_flange[:3, 3]
                 raise UnreachableError(
                     f"servo target flange position {np.round(p, 4).tolist()} m (base frame) "
                     f"is outside the UR10e workspace"
                 )
-            q = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
+            out = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
+            self.stats.branch_rejected += 1
+        elif max(abs(a - b) for a, b in zip(sol, seed, strict=True)) > self.branch_jump_rad:
+            out = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
             self.stats.branch_rejected += 1
         else:
-            q = sol
-            if max(abs(a - b) for a, b in zip(q.tolist(), q_seed.tolist(), strict=True)) > (
-                self.branch_jump_rad
-            ):
-                q = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
-                self.stats.branch_rejected += 1
-            else:
-                s5 = abs(math.sin(float(sol[4])))
-                if s5 < self.singular_hi:
-                    w = min(
-                        max((s5 - self.singular_lo) / (self.singular_hi - self.singular_lo), 0.0),
-                        1.0,
-                    )
-                    q_dls = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping)
-                    q = w * q + (1.0 - w) * q_dls
-                    self.stats.dls_blended += 1
+            out = sol
+            s5 = abs(math.sin(sol[4]))
+            if s5 < self.singular_hi:
+                w = min(
+                    max((s5 - self.singular_lo) / (self.singular_hi - self.singular_lo), 0.0),
+                    1.0,
+                )
+                q_dls = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
+                out = [w * a + (1.0 - w) * b for a, b in zip(sol, q_dls, strict=True)]
+                self.stats.dls_blended += 1
         # speed limit: clamp each joint's change to max speed x period
-        out = q.tolist()
-        seed = q_seed.tolist()
         clamped = False
         for j in range(6):
             dq = out[j] - seed[j]
