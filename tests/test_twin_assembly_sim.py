@@ -1,0 +1,145 @@
+"""The sequencer on the simulated cell: a plan end to end, retry, collaboration, resume."""
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("sqlalchemy")
+
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.dmp import CartesianDMP
+from timbertwin.experiments.profiles import NONE
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+from timbertwin.store import open_store
+from timbertwin.twin.joint_cell import joint_cell_spec, tcp_goal_for_joint
+from timbertwin.twin.sequencer import RetryPolicy, Sequencer, StepStatus
+from timbertwin.twin.sim_assembly import SimAssemblyCell, SimulatedHuman
+from timbertwin.twin.skill import Skill, joint_params
+from timbertwin.twin.teach import teach_demonstration
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+T_TEACH = Pose([-0.75, 0.0, 0.15])
+
+
+@dataclass(frozen=True)
+class Robot_:
+    name: str
+    T_world_base: Pose
+
+
+@dataclass(frozen=True)
+class Cell_:
+    robots: tuple[Robot_, ...]
+
+
+@dataclass(frozen=True)
+class Stud_:
+    name: str
+    width_m: float = 0.06
+    height_m: float = 0.06
+
+
+@dataclass(frozen=True)
+class Plan_:
+    cell: Cell_
+    studs: tuple[Stud_, ...]
+    design: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Step_:
+    index: int
+    stud: str
+    mode: str
+    services: tuple[str, ...]
+    robot: str | None = "r1"
+    joints: tuple[str, ...] = ()
+    primary_joint: str | None = None
+    T_world_joints: tuple[Pose, ...] = ()
+    T_world_tcp_pick: Pose = field(default_factory=Pose)
+    T_world_tcp_approach: Pose = field(default_factory=Pose)
+    T_world_tcp_target: Pose = field(default_factory=Pose)
+    T_world_stud_target: Pose = field(default_factory=Pose)
+    unreachable: str = ""
+
+
+@pytest.fixture(scope="module")
+def skill() -> Skill:
+    joint = CrossLapJoint()
+    demo = teach_demonstration(
+        joint_cell_spec(joint, T_TEACH), joint, T_TEACH, rng=np.random.default_rng(0)
+    )
+    dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=50)
+    assert demo.wrench is not None
+    f = float(np.mean(np.linalg.norm(demo.wrench[:, :3], axis=1)))
+    m = float(np.mean(np.linalg.norm(demo.wrench[:, 3:], axis=1)))
+    return Skill(dmp, joint_params(joint), T_TEACH, f, m)
+
+
+def _plan_and_steps(T_joint: Pose) -> tuple[Plan_, list[Step_]]:
+    joint = CrossLapJoint()
+    goal = tcp_goal_for_joint(joint, T_joint)
+    above = Pose(goal.position + np.array([0.0, 0.0, 0.2]), goal.quat_wxyz)
+    plan = Plan_(Cell_((Robot_("r1", Pose()),)), (Stud_("S0"), Stud_("S1")))
+    place = Step_(
+        0,
+        "S0",
+        "place",
+        ("pick", "place", "release"),
+        T_world_tcp_pick=above,
+        T_world_tcp_approach=above,
+        T_world_tcp_target=goal,
+    )
+    insert = Step_(
+        1,
+        "S1",
+        "insert_skill",
+        ("pick", "approach", "insert_skill", "release", "screw"),
+        joints=("J0",),
+        primary_joint="J0",
+        T_world_joints=(T_joint,),
+    )
+    return plan, [place, insert]
+
+
+def test_a_plan_executes_end_to_end(skill, tmp_path):
+    T_joint = Pose([-0.65, -0.35, 0.15], quat_wxyz_from_axis_angle([0, 0, 1], 2.0))
+    plan, steps = _plan_and_steps(T_joint)
+    cell = SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(1))
+    store = open_store(tmp_path / "a.db")
+    aid = store.create_assembly(store.add_design("d", {}, {}), "a", {})
+    results = Sequencer(cell, human=SimulatedHuman(cell), store=store, assembly_id=aid).run(steps)
+    assert [r.status for r in results] == [StepStatus.DONE, StepStatus.DONE]
+    (attempt,) = results[1].attempts
+    assert attempt.ok and attempt.classification == "true_accept"
+    assert attempt.ground_truth["placed"]
+    assert store.completed_steps(aid) == {0, 1}
+
+
+def test_forced_failure_goes_through_retry_then_collaboration_and_resumes(skill, tmp_path):
+    T_joint = Pose([-0.8, 0.1, 0.15], quat_wxyz_from_axis_angle([0, 0, 1], -0.5))
+    plan, steps = _plan_and_steps(T_joint)
+    # the receiving stud lies 8 mm off: beyond what the lead-in and compliance absorb
+    misplaced = replace(NONE, name="misplaced", placement_xy_m=8e-3)
+    cell = SimAssemblyCell(plan, skill, profile=misplaced, rng=np.random.default_rng(3))
+    human = SimulatedHuman(cell)
+    store = open_store(tmp_path / "b.db")
+    aid = store.create_assembly(store.add_design("d", {}, {}), "b", {})
+    seq = Sequencer(
+        cell, policy=RetryPolicy(max_retries=1), human=human, store=store, assembly_id=aid
+    )
+    results = seq.run(steps[1:])  # the place step was "done" before an interruption
+    (r,) = results
+    modes = [a.mode for a in r.attempts]
+    assert modes == ["first", "retry", "collaboration"], modes
+    assert not r.attempts[0].ok and not r.attempts[1].ok
+    assert r.attempts[2].ok and r.attempts[2].ground_truth["placed"]
+    assert r.status is StepStatus.ASSISTED and human.assisted == [1]
+    # resume: nothing is run again for completed steps; the remaining step runs
+    cell2 = SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(4))
+    again = Sequencer(cell2, human=SimulatedHuman(cell2), store=store, assembly_id=aid).run(steps)
+    assert [x.index for x in again] == [0]
