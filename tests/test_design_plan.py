@@ -199,7 +199,7 @@ def test_meshes_are_watertight_and_the_fabrication_table_lists_every_notch(
 def test_steps_go_to_a_robot_that_reaches_every_pose_or_are_reported(
     planned: PlannedDesign,
 ) -> None:
-    reach = within_sphere(1.25)
+    reach = within_sphere(0.9)
     pd = plan_design(planned.structure, cell=paper_cell(), reach=reach)
     cell = pd.plan.cell
     assert pd.plan.unreachable_steps  # the sphere is too small for some studs
@@ -209,7 +209,7 @@ def test_steps_go_to_a_robot_that_reaches_every_pose_or_are_reported(
             continue
         T_base_world = cell.robot(step.robot).T_world_base.inverse()
         for T in (step.T_world_tcp_pick, step.T_world_tcp_target, *step.T_world_tcp_path[::4]):
-            assert np.linalg.norm((T_base_world @ T).position) <= 1.25
+            assert np.linalg.norm((T_base_world @ T).position) <= 0.9
         assert step.T_world_tcp_target.isclose(step.T_world_stud_target @ step.T_stud_tcp)
 
 

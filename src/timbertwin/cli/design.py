@@ -28,9 +28,12 @@ from timbertwin.design.structure import stress_check
 from timbertwin.errors import ConfigurationError, UnreachableError
 from timbertwin.spatial import Pose
 
-_DEFAULTS = {
-    "hencky": {"size": 2.2, "fan_angle_deg": 50.0, "subdivisions": 4},
-    "spiral": {"size": 0.8, "fan_angle_deg": 75.0, "subdivisions": 3},
+#: Per layout: size (depth / support radius) [m], fan angle [deg], subdivisions, stud
+#: offset [mm]. The Hencky default (18 studs, 2.6 m × 1.8 m) is the largest Hencky truss
+#: whose every step both UR10e of the paper cell reach (docs/design.md, "Cell").
+_DEFAULTS: dict[str, dict[str, float]] = {
+    "hencky": {"size": 1.7, "fan_angle_deg": 35.0, "subdivisions": 2, "offset_mm": 65.0},
+    "spiral": {"size": 0.8, "fan_angle_deg": 75.0, "subdivisions": 3, "offset_mm": 55.0},
 }
 
 
@@ -48,7 +51,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="hencky: two pins on a wall; spiral: circular support (default hencky)",
     )
     p.add_argument(
-        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 2.2)"
+        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 1.7)"
     )
     p.add_argument(
         "--support-radius",
@@ -60,7 +63,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--fan-angle",
         type=float,
         default=None,
-        help="fan angle [deg] (default 50 hencky, 75 spiral)",
+        help="fan angle [deg] (default 35 hencky, 75 spiral)",
     )
     p.add_argument(
         "--span",
@@ -72,11 +75,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--subdivisions",
         type=int,
         default=None,
-        help="chords per net line n (default 4 hencky, 3 spiral)",
+        help="chords per net line n (default 2 hencky, 3 spiral)",
     )
     p.add_argument("--load-kn", type=float, default=1.0, help="tip load [kN], downwards")
     p.add_argument("--strength", default="C24", help="timber strength class (C16 C24 C30 GL24h)")
-    p.add_argument("--offset-mm", type=float, default=55.0, help="sideways stud offset [mm]")
+    p.add_argument(
+        "--offset-mm",
+        type=float,
+        default=None,
+        help="sideways stud offset [mm] (default 65 hencky, 55 spiral)",
+    )
     p.add_argument("--overhang-mm", type=float, default=150.0, help="stud overhang [mm]")
     p.add_argument("--clearance-mm", type=float, default=0.5, help="joint clearance [mm]")
     p.add_argument(
@@ -84,6 +92,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         type=float,
         default=0.20,
         help="TCP along the flange z axis [m] (default 0.20)",
+    )
+    p.add_argument(
+        "--support-height-mm",
+        type=float,
+        default=100.0,
+        help="support blocks under the slab [mm]: the tilted approach of an interlocking "
+        "stud must pass above the table top (default 100)",
     )
     p.add_argument("--no-robots", action="store_true", help="skip the reachability check")
     p.add_argument("--no-meshes", action="store_true", help="do not write STL meshes")
@@ -124,14 +139,17 @@ def build(args: argparse.Namespace) -> PlannedDesign:
     if not args.load_kn > 0:
         raise ConfigurationError(f"--load-kn must be > 0, got {args.load_kn}")
     load = (0.0, -1000.0 * float(args.load_kn))
+    offset_mm = float(args.offset_mm if args.offset_mm is not None else d["offset_mm"])
     structure = reciprocal_structure(
         net,
         tip_force_n=load,
-        offset_m=args.offset_mm / 1000.0,
+        offset_m=offset_mm / 1000.0,
         overhang_m=args.overhang_mm / 1000.0,
     )
     joint = CrossLapJoint(clearance_m=args.clearance_mm / 1000.0)
-    cell = paper_cell()
+    if not math.isfinite(args.support_height_mm) or args.support_height_mm < 0:
+        raise ConfigurationError(f"--support-height-mm must be >= 0, got {args.support_height_mm}")
+    cell = paper_cell(support_height_m=args.support_height_mm / 1000.0)
     reach = None if args.no_robots else ur10e_reach(args.tool_offset_m)
     design = {
         "layout": args.layout,
@@ -140,10 +158,11 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         "subdivisions": n,
         "tip_force_n": list(load),
         "strength": args.strength,
-        "offset_m": args.offset_mm / 1000.0,
+        "offset_m": offset_mm / 1000.0,
         "overhang_m": args.overhang_mm / 1000.0,
         "clearance_m": args.clearance_mm / 1000.0,
         "tool_offset_m": args.tool_offset_m,
+        "support_height_m": cell.support_height_m,
     }
     return plan_design(
         structure,
@@ -191,6 +210,9 @@ def summarize(pd: PlannedDesign, strength: str) -> dict[str, Any]:
         "steps_place": sum(1 for s in plan.steps if s.mode == "place"),
         "steps_per_robot": per_robot,
         "unreachable_steps": [s.stud for s in plan.unreachable_steps],
+        "unreachable_reasons": {s.stud: s.unreachable for s in plan.unreachable_steps},
+        "support_height_m": plan.cell.support_height_m,
+        "table_clearance_m": round(float(pd.extras.get("table_clearance_m", math.nan)), 4),
         "precedence_edges": len(plan.precedence),
         "checks": plan.checks,
     }
@@ -233,7 +255,16 @@ def run(args: argparse.Namespace) -> int:
         f"  steps: {summary['steps_insert_skill']} insert skill, {summary['steps_place']} "
         f"place; per robot {summary['steps_per_robot']}"
     )
-    if summary["unreachable_steps"]:
-        print(f"  unreachable: {', '.join(summary['unreachable_steps'])}")
+    print(
+        f"  slab on {1000 * summary['support_height_m']:.0f} mm supports; moving studs stay "
+        f"{1000 * summary['table_clearance_m']:.0f} mm or more above the table"
+    )
+    n_bad = len(summary["unreachable_steps"])
+    if n_bad:
+        print(f"  UNREACHABLE: {n_bad} of {summary['studs']} steps")
+        for stud, why in summary["unreachable_reasons"].items():
+            print(f"    {stud}: {why}")
+    else:
+        print(f"  every step reachable ({', '.join(sorted(summary['steps_per_robot']))})")
     print(f"  done in {summary['time_s']:.2f} s")
     return 0

@@ -65,18 +65,36 @@ class CellSpec:
     Attributes:
         robots: the robots, by preference when several reach a step.
         tables_m: table tops as ``(x0, y0, x1, y1)`` rectangles [m] at ``z = table_height_m``.
-        table_height_m: height of the table tops [m] (the world frame is on the floor).
+        table_height_m: height of the table tops [m] (the world frame is on the floor,
+            or on the table top when this is 0). The plan's collision check treats the
+            plane ``z = table_height_m`` as an obstacle.
+        support_height_m: the truss slab rests on support blocks (a jig) this high on
+            the table [m], so that the tilted approach of an interlocking stud, whose
+            short end dips below the slab, passes above the table top.
     """
 
     robots: tuple[RobotSpec, ...]
     tables_m: tuple[tuple[float, float, float, float], ...] = ()
     table_height_m: float = 0.0
+    support_height_m: float = 0.0
     extras: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         names = [r.name for r in self.robots]
         if not names or len(set(names)) != len(names):
             raise DesignError(f"a cell needs at least one robot and unique names, got {names}")
+        if not (math.isfinite(self.table_height_m) and math.isfinite(self.support_height_m)):
+            raise DesignError("table_height_m and support_height_m must be finite")
+        if not 0.0 <= self.support_height_m <= 1.0:
+            raise DesignError(
+                f"support_height_m must be in [0, 1] m (blocks under the slab), "
+                f"got {self.support_height_m}"
+            )
+
+    @property
+    def slab_bottom_m(self) -> float:
+        """Height of the truss slab's underside in the world [m]: table top plus supports."""
+        return self.table_height_m + self.support_height_m
 
     def robot(self, name: str) -> RobotSpec:
         """The robot of that name."""
@@ -90,6 +108,7 @@ class CellSpec:
             "robots": [r.to_dict() for r in self.robots],
             "tables_m": [list(t) for t in self.tables_m],
             "table_height_m": self.table_height_m,
+            "support_height_m": self.support_height_m,
         }
 
     @classmethod
@@ -100,26 +119,41 @@ class CellSpec:
                 (float(t[0]), float(t[1]), float(t[2]), float(t[3])) for t in d.get("tables_m", [])
             ),
             table_height_m=float(d.get("table_height_m", 0.0)),
+            support_height_m=float(d.get("support_height_m", 0.0)),
         )
 
 
-def paper_cell(table_height_m: float = 0.0) -> CellSpec:
-    """The paper's execution cell: three 1.53 m × 1.0 m tables in a row (4.6 m) and two
-    UR10e facing each other across them, each with a stock feed beside its base.
+#: Support blocks under the slab in the paper cell [m]: the tilted approach of an
+#: interlocking stud dips its short end up to about 7 cm below the slab (20° lock angle,
+#: the short part of a stud up to ~0.2 m past its crossing), so 0.10 m leaves > 2 cm.
+PAPER_SUPPORT_HEIGHT_M = 0.10
+
+
+def paper_cell(
+    table_height_m: float = 0.0, support_height_m: float = PAPER_SUPPORT_HEIGHT_M
+) -> CellSpec:
+    """The paper's execution cell: three 1.533 m × 2.0 m tables in a row (4.6 m) and two
+    UR10e facing each other across the middle table, each with a stock feed beside it.
 
     World frame: x along the tables, y across, z up from the table top (``table_height_m``
-    shifts everything up). Robot A stands on the near side (y = -0.15 m) at x = 1.5 m,
-    robot B on the far side (y = 2.15 m) at x = 3.1 m; a truss is built on y in [0, 2].
+    shifts everything up). Robot A is clamped to the near long edge (y = -0.05 m) and
+    robot B to the far one (y = 2.05 m), both at the middle of the row (x = 2.3 m), so
+    that together they reach a 2.6 m × 1.9 m truss centred on the tables (a UR10e reaches
+    about 1.25 m with its TCP pointing down 0.2 m past the flange). The truss lies flat
+    on support blocks ``support_height_m`` high (:data:`PAPER_SUPPORT_HEIGHT_M`).
+    Each feed holds the next stud on a shelf at table height beside its robot, 0.7 m
+    to the side and 0.45 m outwards (the stud frame of the waiting 60 mm stud).
     """
     z = table_height_m
     q_b = quat_wxyz_from_axis_angle(np.array([0.0, 0.0, 1.0]), math.pi)
     return CellSpec(
         robots=(
-            RobotSpec("ur10e_a", Pose((1.5, -0.15, z)), Pose((0.7, -0.55, z + 0.03))),
-            RobotSpec("ur10e_b", Pose((3.1, 2.15, z), q_b), Pose((3.9, 2.55, z + 0.03), q_b)),
+            RobotSpec("ur10e_a", Pose((2.3, -0.05, z)), Pose((1.6, -0.5, z + 0.03))),
+            RobotSpec("ur10e_b", Pose((2.3, 2.05, z), q_b), Pose((3.0, 2.5, z + 0.03), q_b)),
         ),
         tables_m=((0.0, 0.0, 1.533, 2.0), (1.533, 0.0, 3.067, 2.0), (3.067, 0.0, 4.6, 2.0)),
         table_height_m=z,
+        support_height_m=support_height_m,
     )
 
 

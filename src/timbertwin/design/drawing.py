@@ -22,6 +22,8 @@ def draw_truss(
     *,
     title: str | None = None,
     dpi: int = 200,
+    show_cell: bool = True,
+    reach_radius_m: float = 1.25,
 ) -> list[Path]:
     """Write the drawing to each path (format from the suffix: ``.png``, ``.svg``).
 
@@ -29,6 +31,10 @@ def draw_truss(
     tension, blue compression, white zero); a white disc on each stud carries its
     step number; joints are labelled with their number (``J`` omitted), interlocking
     ones with a filled marker, layered ones with a hollow one; supports are black.
+    With ``show_cell`` the tables (grey outline), the robot bases and a circle of
+    ``reach_radius_m`` about each (a UR10e with its TCP pointing down reaches about
+    1.25 m; the plan itself checks the inverse kinematics) are drawn in the truss
+    frame; the step number's ring has the colour of its robot, red if unreachable.
     """
     try:
         import matplotlib
@@ -55,6 +61,29 @@ def draw_truss(
     pc = PolyCollection(polys, facecolors=cmap(norm(forces)), edgecolors="0.25", linewidths=0.4)
     ax.add_collection(pc)
     step_of = {name: k for k, name in enumerate(design.plan.order)}
+    plan = design.plan
+    palette = ["tab:green", "tab:purple", "tab:orange", "tab:cyan"]
+    robot_colour = {r.name: palette[k % len(palette)] for k, r in enumerate(plan.cell.robots)}
+    ring = {st_.stud: robot_colour.get(st_.robot or "", "red") for st_ in plan.steps}
+    lim_pts = [pts]
+    if show_cell:
+        T_truss_world = plan.T_world_truss.inverse()
+        for x0, y0, x1, y1 in plan.cell.tables_m:
+            corners = np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0], [x0, y0, 0]])
+            c = T_truss_world.transform_points(corners)
+            ax.plot(c[:, 0], c[:, 1], "-", color="0.6", lw=0.8, zorder=0)
+            lim_pts.append(c[:, :2])
+        ax.plot([], [], "-", color="0.6", lw=0.8, label="tables")
+        for rb in plan.cell.robots:
+            b = T_truss_world.transform_points(rb.T_world_base.position[None])[0, :2]
+            col = robot_colour[rb.name]
+            ax.add_patch(Circle((float(b[0]), float(b[1])), 0.095, fc=col, ec="k", zorder=3))
+            ax.add_patch(
+                Circle((float(b[0]), float(b[1])), reach_radius_m, fill=False, ec=col, lw=0.9)
+            )
+            ax.text(float(b[0]), float(b[1]) - 0.16, rb.name, ha="center", va="top", fontsize=7)
+            ax.plot([], [], "o", ms=7, mfc=col, mec="k", ls="", label=f"{rb.name} base, reach")
+            lim_pts.append(b[None])
     for s in st.studs:
         c = s.centre_m
         ax.text(
@@ -66,7 +95,7 @@ def draw_truss(
             fontsize=6.5,
             fontweight="bold",
             zorder=5,
-            bbox={"boxstyle": "circle,pad=0.18", "fc": "white", "ec": "0.2", "lw": 0.5},
+            bbox={"boxstyle": "circle,pad=0.18", "fc": "white", "ec": ring[s.name], "lw": 0.9},
         )
     kinds = {jp.crossing: jp.kind for jp in design.placements}
     xy = np.array([c.point_m for c in st.crossings])
@@ -119,8 +148,12 @@ def draw_truss(
     ax.plot([], [], "o", ms=7, mfc="white", mec="0.2", ls="", label="assembly step")
     ax.set_aspect("equal")
     pad = 0.06 * max(span)
-    ax.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
-    ax.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+    allp = np.concatenate(lim_pts)
+    ax.set_xlim(allp[:, 0].min() - pad, allp[:, 0].max() + pad)
+    lo_y = allp[:, 1].min() - pad - (0.2 if show_cell else 0.0)
+    ax.set_ylim(lo_y, allp[:, 1].max() + pad)
+    view = allp.max(axis=0) - np.array([allp[:, 0].min(), lo_y]) + 2 * pad
+    fig.set_size_inches(fig_w, max(4.0, fig_w * view[1] / max(view[0], 1e-9) * 0.92 + 1.2))
     ax.set_xlabel("x [m] (span)")
     ax.set_ylabel("y [m]")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
@@ -131,7 +164,8 @@ def draw_truss(
     ax.set_title(
         title
         or f"{net.kind} Michell truss: {len(st.studs)} studs, {len(st.crossings)} joints "
-        f"({n_int} interlocking); numbers on studs = assembly order",
+        f"({n_int} interlocking); numbers on studs = assembly order (ring: robot, "
+        f"red: unreachable); {1000 * plan.cell.support_height_m:.0f} mm supports",
         fontsize=9,
     )
     out = []

@@ -12,7 +12,11 @@
    The precedence graph holds these edges and one per crossing (R before I); the
    order is a topological sort of it, so every stud is inserted only into studs in
    place and its path is clear of everything built before it.
-4. Assign each step to the first robot of the cell that reaches all its poses.
+4. Check every insertion path against the table: the plane ``z = table top`` of the
+   cell; the tilted approach of an interlocking stud dips its short end below the
+   slab, so the slab rests on support blocks (``CellSpec.support_height_m``); a path
+   that still comes within ``table_clearance_m`` of the table top is refused.
+5. Assign each step to the first robot of the cell that reaches all its poses.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from timbertwin.design.placement import (
 )
 from timbertwin.design.plan import AssemblyPlan
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.steps import make_plan
+from timbertwin.design.steps import default_T_world_truss, make_plan
 from timbertwin.design.stud_geometry import StudGeometry, stud_geometry
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose
@@ -65,6 +69,7 @@ class PlanOptions:
         tolerance_m: penetration below this does not count as a collision [m].
         reach_samples: path samples checked for reachability (plus pick and target).
         strength: timber strength class for the stress ratios.
+        table_clearance_m: least height of a moving stud above the table top [m].
     """
 
     path_samples: int = 24
@@ -75,6 +80,7 @@ class PlanOptions:
     tolerance_m: float = 1e-4
     reach_samples: int = 6
     strength: str = "C24"
+    table_clearance_m: float = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -304,6 +310,10 @@ def plan_design(
                 + "; ".join(options_tried)
             )
     geoms = [geom(i) for i in range(len(studs))]
+    Tw = T_world_truss if T_world_truss is not None else default_T_world_truss(structure, cell)
+    table_gap_m = check_table(
+        structure, geoms, paths, primary, Tw, cell, opt.table_clearance_m, opt.tolerance_m
+    )
     prepared = [prep(g) for g in geoms]
     edges, n_block = _precedence(structure, decided, paths, prepared, primary, rank, opt)
     n_checks += n_block
@@ -318,7 +328,7 @@ def plan_design(
         edges,
         order,
         cell,
-        T_world_truss,
+        Tw,
         reach,
         opt,
         dict(design or {}),
@@ -326,6 +336,7 @@ def plan_design(
             "joint_path_samples": n_joint_checks,
             "pair_sweeps": n_checks,
             "precedence_edges": len(edges),
+            "table_samples": sum(len(p) for p in paths.values()),
         },
     )
     return PlannedDesign(
@@ -336,7 +347,68 @@ def plan_design(
         modes=tuple(modes[i] for i in range(len(studs))),
         paths=tuple(paths[i] for i in range(len(studs))),
         plan=plan,
+        extras={"table_clearance_m": table_gap_m},
     )
+
+
+def check_table(
+    structure: ReciprocalStructure,
+    geoms: list[StudGeometry],
+    paths: Mapping[int, FloatArray],
+    primary: Mapping[int, JointPlacement | None],
+    T_world_truss: Pose,
+    cell: CellSpec,
+    clearance_m: float,
+    tolerance_m: float = 1e-4,
+) -> float:
+    """Every stud along its insertion path stays ``clearance_m`` above the table top.
+
+    The table is the plane ``z = cell.table_height_m`` (world frame); the lowest point of
+    a stud's convex pieces at a path sample is the lowest of their vertices (exact for
+    convex pieces).
+
+    Args:
+        structure: the structure (stud names).
+        geoms: final geometry per stud (stud frame).
+        paths: per stud, ``T_truss_stud`` along its path (K, 4, 4).
+        primary: per stud, its interlocking joint or None (for the message).
+        T_world_truss: where the truss lies.
+        cell: the cell (table height, support height for the message).
+        clearance_m: least allowed gap [m] while the stud moves (all samples but the
+            last); at its target a stud may rest on the table (within ``tolerance_m``).
+        tolerance_m: penetration of the table below this does not count [m].
+
+    Returns:
+        The least gap [m] between a moving stud (before its last sample) and the table.
+
+    Raises:
+        DesignError: a path comes closer than ``clearance_m`` (or goes below the table);
+            names the stud, the sample and the support height that would clear it.
+    """
+    M = T_world_truss.as_matrix()
+    worst = math.inf
+    for i, g in enumerate(geoms):
+        v = np.concatenate([np.asarray(p.vertices()) for p in g.collision_pieces])
+        W = M @ paths[i]  # (K, 4, 4) T_world_stud
+        z = np.einsum("kj,nj->kn", W[:, 2, :3], v) + W[:, 2, 3][:, None]  # (K, n)
+        low = z.min(axis=1) - cell.table_height_m
+        # moving samples keep the clearance; at rest (the last) a stud may sit on the table
+        short = low - np.where(np.arange(len(low)) < len(low) - 1, clearance_m, -tolerance_m)
+        k = int(np.argmin(short))
+        if short[k] < 0.0:
+            jp = primary.get(i)
+            how = f"interlocking at {jp.name}" if jp is not None else "dropping"
+            gap = float(low[k])
+            need = cell.support_height_m + clearance_m - gap
+            where = f"goes {-gap:.3f} m below" if gap < 0 else f"passes only {gap:.3f} m above"
+            raise DesignError(
+                f"stud {structure.studs[i].name} ({how}) {where} the table top at path sample "
+                f"{k} of {len(low)}; {clearance_m:.3f} m is needed while it moves: lift the truss "
+                f"on supports of at least {need:.3f} m (cell support_height_m, now "
+                f"{cell.support_height_m:.3f} m) or raise T_world_truss"
+            )
+        worst = min(worst, float(low[:-1].min()))
+    return worst
 
 
 def _aabb(g: PreparedSolid, poses: FloatArray) -> FloatArray:

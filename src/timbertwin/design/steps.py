@@ -11,7 +11,7 @@ from timbertwin.design.cell import CellSpec, ReachCheck, always_reachable
 from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.structure import stress_check
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_matrix
 
 if TYPE_CHECKING:
     from timbertwin.design.placement import JointPlacement
@@ -20,7 +20,8 @@ if TYPE_CHECKING:
 
 
 def default_T_world_truss(structure: ReciprocalStructure, cell: CellSpec) -> Pose:
-    """Centre the studs' plan on the cell's tables (truss x along world x)."""
+    """Centre the studs' plan on the cell's tables (truss x along world x), the slab's
+    underside on the support blocks (``z = table_height_m + support_height_m``)."""
     pts = np.concatenate([s.corners_m() for s in structure.studs])
     c_truss = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     if cell.tables_m:
@@ -30,7 +31,13 @@ def default_T_world_truss(structure: ReciprocalStructure, cell: CellSpec) -> Pos
         )
     else:
         c_cell = np.zeros(2)
-    return Pose((*(c_cell - c_truss), cell.table_height_m))
+    return Pose((*(c_cell - c_truss), cell.slab_bottom_m))
+
+
+def _poses(M: FloatArray) -> tuple[Pose, ...]:
+    """Poses of homogeneous matrices (K, 4, 4), the rotations converted in one batch."""
+    q = quat_wxyz_from_matrix(M[:, :3, :3])
+    return tuple(Pose(M[k, :3, 3], q[k]) for k in range(len(M)))
 
 
 def _reach_for(reach: ReachCheck | Mapping[str, ReachCheck] | None, name: str) -> ReachCheck:
@@ -59,12 +66,20 @@ def _assign(
         check = _reach_for(reach, r.name)
         pick = r.T_world_feed @ T_stud_tcp
         above = Pose((0.0, 0.0, 0.15)) @ pick
-        poses = [("pick", pick), ("above pick", above), *named]
+        # the farthest poses first: a robot that fails, fails early
+        poses = [*named[::-1], ("pick", pick), ("above pick", above)]
         T_base_world = r.T_world_base.inverse()
-        bad = next((label for label, T in poses if not check(T_base_world @ T)), None)
+        bad = next(((lb, T) for lb, T in poses if not check(T_base_world @ T)), None)
         if bad is None:
             return r.name, pick, ""
-        why.append(f"{r.name} cannot reach the {bad} pose")
+        label, T = bad
+        p = T.position
+        rel = (T_base_world @ T).position
+        why.append(
+            f"{r.name} cannot reach the {label} pose: TCP at ({p[0]:.3f}, {p[1]:.3f}, "
+            f"{p[2]:.3f}) m in the world, {float(np.hypot(rel[0], rel[1])):.3f} m from "
+            "its base axis"
+        )
     return None, first_pick, "; ".join(why)
 
 
@@ -124,12 +139,13 @@ def make_plan(
         for jp in (decided[c.index] for c in structure.crossings)
     )
     T_stud_tcp = grasp(structure.height_m)
+    M_world_truss, M_stud_tcp = Tw.as_matrix(), T_stud_tcp.as_matrix()
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
         T_world_stud = Tw @ studs[i].T_truss_stud
-        tcp_path = tuple(Tw @ Pose.from_matrix(T) @ T_stud_tcp for T in paths[i])
+        tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
         idx = np.unique(np.linspace(0, len(tcp_path) - 1, opt.reach_samples).round().astype(int))
         named = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
         robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp)
