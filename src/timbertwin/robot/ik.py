@@ -366,15 +366,19 @@ def flange_fast(geom: URGeometry, q: FloatArray | list[float]) -> tuple[float, .
 
 def fk_fast(geom: URGeometry, q: FloatArray | list[float]) -> FloatArray:
     """``T_base_flange`` (4x4) like :func:`fk_matrix`, computed on floats (faster)."""
-    f = flange_fast(geom, q)
+    return matrix_from_frame12(flange_fast(geom, q))
+
+
+def matrix_from_frame12(f: tuple[float, ...]) -> FloatArray:
+    """The 4x4 matrix of a 12-tuple frame ``(X, Y, Z, p)`` (columns, see :func:`flange_fast`)."""
     return np.array(
-        [
-            [f[0], f[3], f[6], f[9]],
-            [f[1], f[4], f[7], f[10]],
-            [f[2], f[5], f[8], f[11]],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+        (
+            f[0], f[3], f[6], f[9],
+            f[1], f[4], f[7], f[10],
+            f[2], f[5], f[8], f[11],
+            0.0, 0.0, 0.0, 1.0,
+        )
+    ).reshape(4, 4)  # fmt: skip
 
 
 def fk_and_jacobian_fast(
@@ -424,13 +428,13 @@ def homogeneous_from_pq(position: FloatArray, quat_wxyz: FloatArray) -> FloatArr
     w, x, y, z = quat_wxyz.tolist() if isinstance(quat_wxyz, np.ndarray) else quat_wxyz
     px, py, pz = position.tolist() if isinstance(position, np.ndarray) else position
     return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), px],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), py],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), pz],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
+        (
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), px,
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), py,
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), pz,
+            0.0, 0.0, 0.0, 1.0,
+        )
+    ).reshape(4, 4)  # fmt: skip
 
 
 def quat_wxyz_from_rotation(R: FloatArray) -> FloatArray:

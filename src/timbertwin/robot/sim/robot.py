@@ -25,7 +25,7 @@ import numpy as np
 
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError
 from timbertwin.robot.base import Robot, SafetyStatus
-from timbertwin.robot.ik import flange_fast, homogeneous_from_pq
+from timbertwin.robot.ik import flange_fast, homogeneous_from_pq, matrix_from_frame12
 from timbertwin.robot.sim.cell import CellSpec
 from timbertwin.robot.sim.scene import SceneMixin
 from timbertwin.robot.sim.sensor import LowPass, SensorSpec
@@ -271,16 +271,9 @@ class SimRobot(SceneMixin, Robot):
     def get_tcp_matrix(self) -> FloatArray:
         """``T_world_tcp`` as a 4x4 matrix from the measured joints (fast path)."""
         self._need()
-        f = flange_fast(UR10E_GEOMETRY, self._qpos6.tolist())
-        T = np.array(
-            [
-                [f[0], f[3], f[6], f[9]],
-                [f[1], f[4], f[7], f[10]],
-                [f[2], f[5], f[8], f[11]],
-                [0.0, 0.0, 0.0, 1.0],
-            ]
-        )
-        return np.asarray(self._T_world_base @ T @ self._T_flange_tcp, dtype=np.float64)
+        T = matrix_from_frame12(flange_fast(UR10E_GEOMETRY, self._qpos6.tolist()))
+        out: FloatArray = self._T_world_base @ T @ self._T_flange_tcp
+        return out
 
     def get_tcp_pose(self) -> Pose:
         """Measured ``T_world_tcp`` (forward kinematics of the measured joints)."""

@@ -18,6 +18,7 @@ Per tick (``servoL`` semantics), from the last commanded joints ``q_seed``:
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +59,7 @@ class ServoIK:
         self._upper_list = self._upper.tolist()
         self.max_step = MAX_JOINT_SPEED_RAD_S * period_s
         self._max_step_list = self.max_step.tolist()
+        self._clamp_rows = (self._max_step_list, self._lower_list, self._upper_list)
         self.singular_lo = singular_lo
         self.singular_hi = singular_hi
         self.damping = damping
@@ -147,7 +149,7 @@ class ServoIK:
                 )
             out = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
             self.stats.branch_rejected += 1
-        elif max(abs(a - b) for a, b in zip(sol, seed, strict=True)) > self.branch_jump_rad:
+        elif max(map(abs, map(operator.sub, sol, seed))) > self.branch_jump_rad:
             out = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
             self.stats.branch_rejected += 1
         else:
@@ -161,19 +163,19 @@ class ServoIK:
                 q_dls = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
                 out = [w * a + (1.0 - w) * b for a, b in zip(sol, q_dls, strict=True)]
                 self.stats.dls_blended += 1
-        # speed limit: clamp each joint's change to max speed x period
+        # speed limit: clamp each joint's change to max speed x period, then the limits
+        res: list[float] = []
         clamped = False
-        for j in range(6):
-            dq = out[j] - seed[j]
-            lim = self._max_step_list[j]
+        for o, q0, lim, lo, hi in zip(out, seed, *self._clamp_rows, strict=True):
+            dq = o - q0
             if dq > lim:
-                out[j], clamped = seed[j] + lim, True
+                o, clamped = q0 + lim, True
             elif dq < -lim:
-                out[j], clamped = seed[j] - lim, True
-            out[j] = min(max(out[j], self._lower_list[j]), self._upper_list[j])
+                o, clamped = q0 - lim, True
+            res.append(lo if o < lo else (hi if o > hi else o))  # min(max(o, lo), hi)
         if clamped:
             self.stats.speed_clamped += 1
-        return np.array(out)
+        return np.array(res)
 
 
 def trapezoid_profile(distance: float, v_max: float, a_max: float, dt_s: float) -> FloatArray:
