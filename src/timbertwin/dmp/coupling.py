@@ -155,6 +155,8 @@ class ForceCoupling:
                 f"desired must be a DesiredWrench or None, got {type(desired).__name__}"
             )
         self.desired = desired
+        self._alpha_dt = math.nan  # dt of the cached filter constant
+        self._alpha = 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -204,9 +206,12 @@ class ForceCoupling:
         if filt is None or self.cutoff_hz is None:
             filt = [float(v) for v in w]
         else:
-            a = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+            if dt != self._alpha_dt:  # the filter's constant for this dt (cached)
+                self._alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+                self._alpha_dt = dt
+            a = self._alpha
             filt = [f + a * (v - f) for f, v in zip(filt, w, strict=True)]
-        if not all(math.isfinite(v) for v in filt):
+        if not all(map(math.isfinite, filt)):
             raise ConfigurationError(f"wrench_ext must be finite, got {w}")
         self._filtered = filt
         if self.desired is not None:
@@ -215,14 +220,37 @@ class ForceCoupling:
         else:
             err = filt
         self._time += dt
-        e_f = _dead_band(err[:3], self.dead_band_force_n)
-        e_m = _dead_band(err[3:], self.dead_band_torque_nm)
-        i_f, i_m = self._int_f, self._int_m
-        i_f = _limit([i_f[j] + e_f[j] * dt for j in range(3)], self.integral_limit_force)
-        i_m = _limit([i_m[j] + e_m[j] * dt for j in range(3)], self.integral_limit_torque)
+        # the same operations as _dead_band / _limit, written out (called at 500 Hz)
+        e0, e1, e2, e3, e4, e5 = err
+        band = self.dead_band_force_n
+        if band > 0.0:
+            n = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            if n <= band:
+                e0 = e1 = e2 = 0.0
+            else:
+                sc = 1.0 - band / n
+                e0, e1, e2 = e0 * sc, e1 * sc, e2 * sc
+        band = self.dead_band_torque_nm
+        if band > 0.0:
+            n = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
+            if n <= band:
+                e3 = e4 = e5 = 0.0
+            else:
+                sc = 1.0 - band / n
+                e3, e4, e5 = e3 * sc, e4 * sc, e5 * sc
+        i0, i1, i2 = self._int_f
+        i_f = _limit([i0 + e0 * dt, i1 + e1 * dt, i2 + e2 * dt], self.integral_limit_force)
+        i3, i4, i5 = self._int_m
+        i_m = _limit([i3 + e3 * dt, i4 + e4 * dt, i5 + e5 * dt], self.integral_limit_torque)
         self._int_f, self._int_m = i_f, i_m
         kp, ki = self.kp_force, self.ki_force
-        c_f = _limit([kp * e_f[j] + ki * i_f[j] for j in range(3)], self.max_force_term)
+        c_f = _limit(
+            [kp * e0 + ki * i_f[0], kp * e1 + ki * i_f[1], kp * e2 + ki * i_f[2]],
+            self.max_force_term,
+        )
         kp, ki = self.kp_torque, self.ki_torque
-        c_m = _limit([kp * e_m[j] + ki * i_m[j] for j in range(3)], self.max_torque_term)
+        c_m = _limit(
+            [kp * e3 + ki * i_m[0], kp * e4 + ki * i_m[1], kp * e5 + ki * i_m[2]],
+            self.max_torque_term,
+        )
         return np.array(c_f + c_m)
