@@ -39,7 +39,7 @@ def step(
     if t1 > tau:  # past the last centre: shift to avoid underflow (cancels in eq. 6)
         np.subtract(buf, buf[-1], out=buf)
     np.exp(buf, out=buf)
-    num = (buf @ dmp._w_step).tolist()
+    num = np.dot(buf, dmp._w_step).tolist()  # = buf @ w_step, bit for bit, less overhead
     sc = s1 / num[6]
     v = state.vector.tolist()
     px, py, pz, zx, zy, zz, qw, qx, qy, qz, hx, hy, hz, gpx, gpy, gpz, gw, gx, gy, gz = v[:20]

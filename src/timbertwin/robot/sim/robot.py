@@ -17,6 +17,7 @@ protective stop. The tick that detects it returns; the next motion command raise
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -198,11 +199,12 @@ class SimRobot(SceneMixin, Robot):
                 q = self._qpos6.tolist()
                 k, lim, integ = self._integral_step, INTEGRAL_LIMIT_RAD, self._integral
                 self._integral = integ = [
-                    min(max(integ[j] + k * (q_cmd[j] - q[j]), -lim), lim) for j in range(6)
+                    min(max(i + k * (c - p), -lim), lim)
+                    for i, c, p in zip(integ, q_cmd, q, strict=True)
                 ]
             else:
                 integ = self._integral
-            self._ctrl6[:] = [q_cmd[j] + integ[j] for j in range(6)]
+            self._ctrl6[:] = list(map(operator.add, q_cmd, integ))
         # nothing runs between the physics steps of one period (sensor at 500 Hz)
         self._mj_step(m, d, self._n_sub)
         # MuJoCo resets mjData (time -> 0) when qacc / qvel / qpos go bad

@@ -26,6 +26,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import add as _add
+from operator import mul as _mul
+from operator import sub as _sub
 
 import numpy as np
 
@@ -144,10 +147,9 @@ class LowPass:
             self._y = list(x)
             return self._y
         b0, b1, b2, a1, a2 = self._b0, self._b1, self._b2, self._a1, self._a2
-        z1, z2 = self._z1, self._z2
-        y = [b0 * x[j] + z1[j] for j in range(6)]
-        self._z1 = [b1 * x[j] - a1 * y[j] + z2[j] for j in range(6)]
-        self._z2 = [b2 * x[j] - a2 * y[j] for j in range(6)]
+        y = [b0 * v + z for v, z in zip(x, self._z1, strict=True)]
+        self._z1 = [b1 * v - a1 * u + z for v, u, z in zip(x, y, self._z2, strict=True)]
+        self._z2 = [b2 * v - a2 * u for v, u in zip(x, y, strict=True)]
         self._y = y
         return y
 
@@ -184,16 +186,14 @@ class FTSensor:
 
     def update_list(self, raw: list[float]) -> list[float]:
         """:meth:`update` on 6 Python floats; returns the filter's output list."""
-        bias = self._bias_l
-        m = [raw[j] + bias[j] for j in range(6)]
+        m = list(map(_add, raw, self._bias_l))
         if self._drifting:
             self._t += self._dt
-            t, drift = self._t, self._drift_l
-            m = [m[j] + drift[j] * t for j in range(6)]
+            t = self._t
+            m = [v + d * t for v, d in zip(m, self._drift_l, strict=True)]
         if self._noisy:
             n = self._rng.standard_normal(6).tolist()
-            sigma = self._sigma_l
-            m = [m[j] + sigma[j] * n[j] for j in range(6)]
+            m = list(map(_add, m, map(_mul, self._sigma_l, n)))
         return self.filter.update_list(m)
 
     @property
@@ -215,8 +215,7 @@ class FTSensor:
 
     def reading_list(self) -> list[float]:
         """:meth:`reading` as 6 Python floats."""
-        y, z = self.filter.y_list, self._zero_l
-        return [y[j] - z[j] for j in range(6)]
+        return list(map(_sub, self.filter.y_list, self._zero_l))
 
 
 def wrench_ext_from_sensor(
