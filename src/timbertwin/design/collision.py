@@ -39,6 +39,22 @@ class PreparedSolid:
     tolerance_m: float
 
 
+_BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def piece_vertices(piece: ConvexPiece, half_extents_m: FloatArray | None = None) -> FloatArray:
+    """The vertices (k, 3) of a piece in its part frame [m], as ``piece.vertices()``.
+
+    A box's eight corners are computed from its rotation matrix directly (the plan
+    asks for thousands); ``half_extents_m`` replaces the box's own (an eroded box).
+    """
+    if isinstance(piece, Box):
+        h = piece.half_extents_m if half_extents_m is None else half_extents_m
+        R = matrix_from_quat_wxyz(piece.pose.quat_wxyz)
+        return np.asarray((_BOX_SIGNS * h) @ R.T + piece.pose.position)
+    return piece.vertices()
+
+
 def _inradius(v: FloatArray, c: FloatArray) -> float:
     from scipy.spatial import ConvexHull as _Hull
 
@@ -68,8 +84,7 @@ def prepare(
     out: list[FloatArray] = []
     for p in pieces:
         if isinstance(p, Box):
-            h = np.maximum(p.half_extents_m - tolerance_m, 1e-6)
-            out.append(Box(h, p.pose).vertices())
+            out.append(piece_vertices(p, np.maximum(p.half_extents_m - tolerance_m, 1e-6)))
             continue
         v = p.vertices()
         c = v.mean(axis=0)
@@ -244,16 +259,22 @@ def swept_collision(
         if isinstance(T_world_moving, np.ndarray)
         else poses_as_matrices(T_world_moving)
     )
-    R, t = M[:, :3, :3], M[:, :3, 3]
+    # Broad phase in the static solid's own frame, where its pieces (a stud's stretches)
+    # are axis-aligned, so their boxes are tight; the moving solid's pieces are boxed
+    # there per sample: a separating-axis test on the static frame's three axes.
     Rs, ts = T_world_static.rotation_matrix, T_world_static.position
-    st_v = [v @ Rs.T + ts for v in static.vertices]
+    Ml = M.copy()
+    Ml[:, :3, :3] = Rs.T @ M[:, :3, :3]
+    Ml[:, :3, 3] = (M[:, :3, 3] - ts) @ Rs
+    R, t = Ml[:, :3, :3], Ml[:, :3, 3]
+    st_v = static.vertices
     st_lo = np.array([v.min(axis=0) for v in st_v])
     st_hi = np.array([v.max(axis=0) for v in st_v])
     all_lo, all_hi = st_lo.min(axis=0), st_hi.max(axis=0)
     hits: list[tuple[int, int, int]] = []
     moved: dict[int, FloatArray] = {}
     for i, v in enumerate(moving.vertices):
-        w = np.einsum("kij,nj->kni", R, v) + t[:, None, :]  # (K, n, 3)
+        w = np.einsum("kij,nj->kni", R, v) + t[:, None, :]  # (K, n, 3) in the static frame
         lo, hi = w.min(axis=1), w.max(axis=1)
         near = np.all((lo <= all_hi) & (hi >= all_lo), axis=1)
         if not np.any(near):

@@ -30,7 +30,13 @@ from typing import Any
 import numpy as np
 
 from timbertwin.design.cell import CellSpec, ReachCheck, paper_cell
-from timbertwin.design.collision import PreparedSolid, poses_as_matrices, prepare, swept_collision
+from timbertwin.design.collision import (
+    PreparedSolid,
+    piece_vertices,
+    poses_as_matrices,
+    prepare,
+    swept_collision,
+)
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.placement import (
     JointKind,
@@ -388,7 +394,7 @@ def check_table(
     M = T_world_truss.as_matrix()
     worst = math.inf
     for i, g in enumerate(geoms):
-        v = np.concatenate([np.asarray(p.vertices()) for p in g.collision_pieces])
+        v = np.concatenate([piece_vertices(p) for p in g.collision_pieces])
         W = M @ paths[i]  # (K, 4, 4) T_world_stud
         z = np.einsum("kj,nj->kn", W[:, 2, :3], v) + W[:, 2, 3][:, None]  # (K, n)
         low = z.min(axis=1) - cell.table_height_m

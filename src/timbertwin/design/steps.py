@@ -54,8 +54,11 @@ def _assign(
     named: list[tuple[str, Pose]],
     T_world_stud: Pose,
     T_stud_tcp: Pose,
+    memo: dict[tuple[str, str], bool],
 ) -> tuple[str | None, Pose, str]:
-    """First robot (nearest base first) reaching every pose; pick poses per robot feed."""
+    """First robot (nearest base first) reaching every pose; pick poses per robot feed.
+
+    ``memo`` keeps each robot's answer for its pick poses (the same for every step)."""
     robots = sorted(
         cell.robots,
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
@@ -69,7 +72,22 @@ def _assign(
         # the farthest poses first: a robot that fails, fails early
         poses = [*named[::-1], ("pick", pick), ("above pick", above)]
         T_base_world = r.T_world_base.inverse()
-        bad = next(((lb, T) for lb, T in poses if not check(T_base_world @ T)), None)
+
+        def ok(
+            label: str,
+            T: Pose,
+            r_name: str = r.name,
+            base: Pose = T_base_world,
+            check: ReachCheck = check,
+        ) -> bool:
+            if "pick" not in label:
+                return check(base @ T)
+            key = (r_name, label)
+            if key not in memo:
+                memo[key] = check(base @ T)
+            return memo[key]
+
+        bad = next(((lb, T) for lb, T in poses if not ok(lb, T)), None)
         if bad is None:
             return r.name, pick, ""
         label, T = bad
@@ -140,6 +158,7 @@ def make_plan(
     )
     T_stud_tcp = grasp(structure.height_m)
     M_world_truss, M_stud_tcp = Tw.as_matrix(), T_stud_tcp.as_matrix()
+    memo: dict[tuple[str, str], bool] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
@@ -148,7 +167,7 @@ def make_plan(
         tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
         idx = np.unique(np.linspace(0, len(tcp_path) - 1, opt.reach_samples).round().astype(int))
         named = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
-        robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp)
+        robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp, memo)
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         ops = ["pick", "approach", "insert_skill" if modes[i] == "insert_skill" else "place"]
         ops.append("release")

@@ -23,12 +23,12 @@ from typing import Literal
 
 import numpy as np
 
-from timbertwin.design.geometry import Box, ConvexHull, ConvexPiece, transform_piece
+from timbertwin.design.geometry import Box, ConvexHull, ConvexPiece
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.placement import JointPlacement, local_joint, skew_rad
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.errors import DesignError
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray, Pose, quat_mul
 
 FeatureKind = Literal["neck", "hole", "slot_top", "slot_bottom"]
 
@@ -97,6 +97,19 @@ def _prism(poly: FloatArray, z0: float, z1: float, name: str) -> ConvexHull:
     return ConvexHull(v, name=name)
 
 
+def _transform_all(pieces: list[ConvexPiece], T: Pose) -> list[ConvexPiece]:
+    """``transform_piece`` of each piece by ``T`` (one rotation matrix for all of them)."""
+    R, t, q = T.rotation_matrix, T.position, T.quat_wxyz
+    out: list[ConvexPiece] = []
+    for p in pieces:
+        if isinstance(p, Box):
+            pose = Pose(R @ p.pose.position + t, quat_mul(q, p.pose.quat_wxyz))
+            out.append(Box(p.half_extents_m, pose, p.name))
+        else:
+            out.append(ConvexHull(p.vertices_m @ R.T + t, p.name))
+    return out
+
+
 def _box(x0: float, x1: float, w: float, z0: float, z1: float, name: str) -> Box:
     return Box(
         np.array([0.5 * (x1 - x0), 0.5 * w, 0.5 * (z1 - z0)]),
@@ -143,16 +156,16 @@ def stud_geometry(
         name = jp.name
         if jp.kind == "interlocking" and jp.receiving == stud:
             T = T_stud_joint @ loc.T_joint_receiving
-            det = [transform_piece(p, T) for p in recv_pieces]
+            det = _transform_all(recv_pieces, T)
             f = StudFeature(name, "neck", xc - half_r, xc + half_r, xc, jp.angle_rad)
             feats.append((f, det, det, [None] * len(det)))
         elif jp.kind == "interlocking":
             T = T_stud_joint @ loc.T_joint_inserted_final
             sk = skew_rad(jp.angle_rad)
             e = half_i / math.cos(sk) + 0.5 * w * math.tan(sk)
-            det = [
-                transform_piece(p, T) for p in ins_pieces if not p.name.startswith("inserted_arm")
-            ]
+            det = _transform_all(
+                [p for p in ins_pieces if not p.name.startswith("inserted_arm")], T
+            )
             clip = _box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, "clip")
             f = StudFeature(name, "hole", xc - e, xc + e, xc, jp.angle_rad)
             coarse: list[ConvexPiece] = [_box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, name)]
