@@ -119,6 +119,8 @@ class SimRobot(SceneMixin, Robot):
         self._servo = ServoIK(self.control_period_s)
         self._T_base_world = self.cell.base_pose.inverse().as_matrix()
         self._T_world_base = self.cell.base_pose.as_matrix()
+        # I @ T is T exactly: skip that product when the arm stands at the world origin
+        self._base_at_origin = bool(np.array_equal(self._T_world_base, np.eye(4)))
         self._T_flange_tcp = self.cell.tool.tcp_in_flange.as_matrix()
         self._T_tcp_flange = np.linalg.inv(self._T_flange_tcp)
         self._ft = FTSensor(self.sensor_spec, self.control_period_s, self.rng)
@@ -274,7 +276,9 @@ class SimRobot(SceneMixin, Robot):
         """``T_world_tcp`` as a 4x4 matrix from the measured joints (fast path)."""
         self._need()
         T = matrix_from_frame12(flange_fast(UR10E_GEOMETRY, self._qpos6.tolist()))
-        out: FloatArray = self._T_world_base @ T @ self._T_flange_tcp
+        if not self._base_at_origin:
+            T = self._T_world_base @ T
+        out: FloatArray = T @ self._T_flange_tcp
         return out
 
     def get_tcp_pose(self) -> Pose:
@@ -341,7 +345,7 @@ class SimRobot(SceneMixin, Robot):
         """
         self._check_can_move()
         T_w = homogeneous_from_pq(T_world_tcp.position, T_world_tcp.quat_wxyz)
-        T = self._T_base_world @ T_w @ self._T_tcp_flange
+        T = (T_w if self._base_at_origin else self._T_base_world @ T_w) @ self._T_tcp_flange
         self._q_cmd = self._servo.solve(T, self._q_cmd)
         self._tick()
 

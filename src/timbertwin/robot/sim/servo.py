@@ -105,7 +105,16 @@ class ServoIK:
         near = ik.ik_near(self.geom, rows, seed)
         if near is not None:  # fast path: the seed's own branch
             v = near
-            if all(lo[j] <= v[j] <= hi[j] for j in range(6)) and self._fk_matches(v, rows):
+            v0, v1, v2, v3, v4, v5 = v
+            if (
+                lo[0] <= v0 <= hi[0]
+                and lo[1] <= v1 <= hi[1]
+                and lo[2] <= v2 <= hi[2]
+                and lo[3] <= v3 <= hi[3]
+                and lo[4] <= v4 <= hi[4]
+                and lo[5] <= v5 <= hi[5]
+                and self._fk_matches(v, rows)
+            ):
                 return v
         sols = ik.ik_all(self.geom, rows, q6_if_singular=seed[5], singular_eps=1e-7)
         best: list[float] | None = None
