@@ -1,9 +1,12 @@
 """Benchmark: a 50-stud Michell truss with meshes, collision-checked plan and drawing.
 
-The default design of ``timbertwin design`` (Hencky net on two wall pins, depth 2.2 m,
-fan angle 50°, 4 subdivisions: 50 studs, 81 joints), timed phase by phase over
-``--repeat`` runs; medians are reported. Reachability uses the UR10e inverse
-kinematics unless ``--no-robots``. Prints a table, or one JSON object with ``--json``.
+The former default of ``timbertwin design`` (Hencky net on two wall pins, depth 2.2 m,
+fan angle 50°, 4 subdivisions: 50 studs, 81 joints; ``timbertwin design --depth 2.2
+--fan-angle 50 --subdivisions 4 --offset-mm 55``), in the paper cell (slab on 100 mm
+supports, table plane checked), timed phase by phase over ``--repeat`` runs; medians
+are reported. Reachability uses the UR10e inverse kinematics unless ``--no-robots``
+(this truss is larger than the two robots reach: the unreachable steps are counted).
+Prints a table, or one JSON object with ``--json``.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from pathlib import Path
 
 
 def run_once(out: Path, robots: bool) -> dict[str, float]:
+    """One run; phase times [s] and the number of unreachable steps."""
     from timbertwin.cli.design import ur10e_reach
     from timbertwin.design.drawing import draw_truss
     from timbertwin.design.fabrication import write_fabrication_table, write_meshes
@@ -43,6 +47,7 @@ def run_once(out: Path, robots: bool) -> dict[str, float]:
         "meshes_json_table_s": t[3] - t[2],
         "drawing_s": t[4] - t[3],
         "total_s": t[4] - t[0],
+        "unreachable_steps": float(len(pd.plan.unreachable_steps)),
     }
 
 
@@ -62,6 +67,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.repeat):
             runs.append(run_once(Path(tmp), not args.no_robots))
+    unreachable = int(runs[0].pop("unreachable_steps"))
+    for r in runs[1:]:
+        r.pop("unreachable_steps")
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     result = {
         "studs": 50,
@@ -70,6 +78,7 @@ def main() -> None:
         "import_s": round(import_s, 3),
         **{f"median_{k}": round(v, 3) for k, v in med.items()},
         "min_total_s": round(min(r["total_s"] for r in runs), 3),
+        "unreachable_steps": unreachable,
     }
     if args.json:
         print(json.dumps(result))
@@ -79,6 +88,7 @@ def main() -> None:
     for k, v in med.items():
         print(f"{k:<24}{v:>12.3f}")
     print(f"{'(imports, once)':<24}{import_s:>12.3f}")
+    print(f"unreachable steps in the paper cell: {unreachable} of 50")
 
 
 if __name__ == "__main__":

@@ -29,10 +29,10 @@ from timbertwin.errors import ConfigurationError, UnreachableError
 from timbertwin.spatial import Pose
 
 #: Per layout: size (depth / support radius) [m], fan angle [deg], subdivisions, stud
-#: offset [mm]. The Hencky default (18 studs, 2.6 m × 1.8 m) is the largest Hencky truss
+#: offset [mm]. The Hencky default (18 studs, 2.8 m × 1.9 m) is the largest Hencky truss
 #: whose every step both UR10e of the paper cell reach (docs/design.md, "Cell").
 _DEFAULTS: dict[str, dict[str, float]] = {
-    "hencky": {"size": 1.7, "fan_angle_deg": 35.0, "subdivisions": 2, "offset_mm": 65.0},
+    "hencky": {"size": 1.8, "fan_angle_deg": 35.0, "subdivisions": 2, "offset_mm": 65.0},
     "spiral": {"size": 0.8, "fan_angle_deg": 75.0, "subdivisions": 3, "offset_mm": 55.0},
 }
 
@@ -51,7 +51,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="hencky: two pins on a wall; spiral: circular support (default hencky)",
     )
     p.add_argument(
-        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 1.7)"
+        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 1.8)"
     )
     p.add_argument(
         "--support-radius",
