@@ -54,7 +54,7 @@ class ScriptedCell:
 
     def begin_step(self, step: Step) -> ServiceContext:
         self._current = step.index
-        return ServiceContext(robot=None)  # type: ignore[arg-type]
+        return ServiceContext(robot=None)
 
     def request(self, service: str, step: Step, attempt: int) -> dict[str, Any]:
         return {"service": service, "attempt": attempt}

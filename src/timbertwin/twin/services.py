@@ -25,12 +25,21 @@ Resp = TypeVar("Resp", covariant=True)
 
 @dataclass
 class ServiceContext:
-    """What a service may use: the robot and an event sink (the store, a log)."""
+    """What a service may use: the robot and an event sink (the store, a log).
 
-    robot: Robot
+    ``robot`` is None for a step that the cell checks only kinematically; services that
+    move take it with :meth:`require_robot`.
+    """
+
+    robot: Robot | None
     emit: Callable[[str, str, dict[str, Any]], None] = field(
         default=lambda kind, message, data: None
     )
+
+    def require_robot(self) -> Robot:
+        if self.robot is None:
+            raise RobotError("this service needs a robot, and the step has none")
+        return self.robot
 
 
 class Service(Protocol, Generic[Req, Resp]):
@@ -83,7 +92,7 @@ class MovePTPService:
     name = "move_ptp"
 
     def __call__(self, ctx: ServiceContext, request: MovePTPRequest) -> MoveResponse:
-        robot = ctx.robot
+        robot = ctx.require_robot()
         t0 = robot.get_time()
         try:
             if request.joints is not None:
@@ -103,7 +112,7 @@ class MoveLinearService:
     name = "move_linear"
 
     def __call__(self, ctx: ServiceContext, request: MoveLinearRequest) -> MoveResponse:
-        robot = ctx.robot
+        robot = ctx.require_robot()
         t0 = robot.get_time()
         try:
             robot.move_linear(request.T_world_tcp, speed_m_s=request.speed_m_s)
@@ -138,7 +147,7 @@ class GripperService:
     name = "gripper"
 
     def __call__(self, ctx: ServiceContext, request: GripperRequest) -> GripperResponse:
-        robot = ctx.robot
+        robot = ctx.require_robot()
         t0 = robot.get_time()
         try:
             robot.set_gripper(request.closed)
@@ -181,6 +190,9 @@ class SimulatedScrewdriverService:
 
     def __call__(self, ctx: ServiceContext, request: ScrewRequest) -> ScrewResponse:
         robot = ctx.robot
+        if robot is None:  # a step the cell checks only kinematically
+            ctx.emit("screw", "screw (kinematic step, no robot)", request.T_world_screw.to_dict())
+            return ScrewResponse(ok=True, message="simulated screwdriver: kinematic step")
         t0 = robot.get_time()
         idle = getattr(robot, "step_idle", None)
         if callable(idle):

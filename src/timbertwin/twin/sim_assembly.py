@@ -188,7 +188,7 @@ class SimAssemblyCell:
         T_base_world = self._bases[step.robot].inverse()
         self._state = _StepState()
         if step.mode != "insert_skill":
-            return ServiceContext(robot=None)  # type: ignore[arg-type]
+            return ServiceContext(robot=None)
         from timbertwin.robot.sim import SensorSpec
         from timbertwin.twin.joint_cell import joint_cell_spec, open_joint_cell
 

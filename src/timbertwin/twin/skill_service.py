@@ -71,7 +71,7 @@ class InsertSkillService:
         from timbertwin.twin.joint_cell import tcp_goal_for_joint
         from timbertwin.twin.skill import joint_of
 
-        robot = ctx.robot
+        robot = ctx.require_robot()
         t0 = robot.get_time()
         joint = joint_of(request.skill)
         goal = tcp_goal_for_joint(joint, request.T_world_joint)
@@ -116,7 +116,7 @@ class BackOutService:
         self.insert = insert
 
     def __call__(self, ctx: ServiceContext, request: BackOutRequest) -> ServiceResponse:
-        robot = ctx.robot
+        robot = ctx.require_robot()
         result = request.result or (self.insert.last_result if self.insert else None)
         if result is None or result.n_samples == 0:
             return ServiceResponse(ok=True, message="nothing to back out of")
