@@ -38,6 +38,11 @@ class SimExecutionSettings:
         settle_s: time after the skill's duration for the DMP to converge [s].
         timeseries_hz: rate at which the executed series are stored [Hz].
         release_s: time the released stud is left alone before the ground truth [s].
+        handover_s: the adaptive arm's hand-over before the gripper opens (the joint
+            takes the stud's weight, :func:`~timbertwin.twin.execution.execute_skill`) [s].
+        gravity_compensation: remove the known payload's (tool + stud) weight change
+            from the measured wrench, both arms (a measurement, like UR's payload
+            setting; the position arm does not use the wrench for control).
     """
 
     skill: dict[str, Any]
@@ -46,6 +51,8 @@ class SimExecutionSettings:
     settle_s: float = 0.5
     timeseries_hz: float = 50.0
     release_s: float = 0.3
+    handover_s: float = 0.3
+    gravity_compensation: bool = True
 
 
 def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
@@ -66,6 +73,7 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         joint_cell_spec,
         joint_state,
         open_joint_cell,
+        payloads_for_cell,
         tcp_goal_for_joint,
     )
 
@@ -114,7 +122,16 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         coupling = None
         if spec.arm == "adaptive":
             coupling = AdaptationConfig(**settings.adaptation).make_coupling(moved)
-        result = execute_skill(robot, moved, coupling, settle_s=settings.settle_s)
+        load, stud = payloads_for_cell(cell)
+        result = execute_skill(
+            robot,
+            moved,
+            coupling,
+            settle_s=settings.settle_s,
+            payload=load if settings.gravity_compensation else None,
+            handover=stud,
+            handover_s=settings.handover_s,
+        )
         verdict = evaluate_execution(
             final_tcp=result.final_pose,
             goal_tcp=goal,

@@ -33,6 +33,7 @@ from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_wxyz
 from timbertwin.twin.execution_coupling import (
     AdaptationConfig,
     AdmittanceCoupling,
+    Payload,
     desired_from_replay,
 )
 
@@ -41,6 +42,7 @@ __all__ = [
     "AdmittanceCoupling",
     "ExecutionResult",
     "OnTick",
+    "Payload",
     "desired_from_replay",
     "execute_skill",
 ]
@@ -169,6 +171,9 @@ def execute_skill(
     zero_ft_sensor: bool = True,
     start_tolerance_m: float = 0.01,
     start_tolerance_rad: float = math.radians(5.0),
+    payload: Payload | None = None,
+    handover: Payload | None = None,
+    handover_s: float = 0.0,
 ) -> ExecutionResult:
     """Run a (modulated) Cartesian DMP on ``robot`` with force coupling (eqs. 9, 16–17).
 
@@ -186,6 +191,20 @@ def execute_skill(
             free space at the skill's start: removes the tool's and stud's weight).
         start_tolerance_m, start_tolerance_rad: the measured TCP must be this close
             to ``cdmp.start``.
+        payload: the load below the sensor (tool + part, :class:`Payload`): its weight
+            change since the zeroing is removed from the measured wrench (as a UR does
+            with ``setPayload``), for the coupling and in the returned ``wrench_ext``.
+            None: the zeroed reading is used as it is.
+        handover: the part (:class:`Payload`) whose weight the joint takes over during
+            ``handover_s`` after ``tau + settle_s``: the coupling's desired wrench ramps
+            to :meth:`Payload.weight_wrench` while the translational stiffness of an
+            :class:`AdmittanceCoupling` ramps to zero, so the tool lets the part settle
+            on its seat as gravity would, and opening the gripper changes little.
+            Only with a coupling. Without it a stud held off-centre in its clearance
+            drops onto the neck when released and rolls on it: measured, 0.4 mm of
+            clearance turned into 1.4° about the neck axis (ratio hole radius to
+            clearance, 18.5 mm / 0.5 mm).
+        handover_s: duration of the hand-over [s] (0: none).
 
     Returns:
         The executed time series; ``stopped`` tells whether the controller stopped.
@@ -197,7 +216,12 @@ def execute_skill(
     dt = float(robot.control_period_s)
     if not (math.isfinite(settle_s) and settle_s >= 0):
         raise ConfigurationError(f"settle_s must be >= 0, got {settle_s}")
-    duration = float(cdmp.tau) + settle_s
+    if not (math.isfinite(handover_s) and handover_s >= 0):
+        raise ConfigurationError(f"handover_s must be >= 0, got {handover_s}")
+    if handover is None or coupling is None:
+        handover_s = 0.0
+    t_handover = float(cdmp.tau) + settle_s
+    duration = t_handover + handover_s
     if max_duration_s is not None:
         if not (math.isfinite(max_duration_s) and max_duration_s > 0):
             raise ConfigurationError(f"max_duration_s must be > 0, got {max_duration_s}")
@@ -225,10 +249,19 @@ def execute_skill(
 
     if zero_ft_sensor:
         robot.zero_ft_sensor()
+    # gravity compensation (floats: called at 500 Hz); R = the TCP orientation now
+    R = robot.get_tcp_pose().rotation_matrix
+    comp = payload is not None
+    if payload is not None:
+        g_m = payload.mass_kg * 9.81
+        f0x, f0y, f0z = payload.weight_in_tcp(R).tolist()
+        cx, cy, cz = payload.com_tcp_m
     if coupling is not None:
         coupling.reset()
     state = cdmp.initial_state()
     shaping = coupling if isinstance(coupling, AdmittanceCoupling) else None
+    if shaping is not None:
+        shaping.translation_scale = 1.0
     nominal = cdmp.initial_state() if shaping is not None else None
     stopped = False
     reason = ""
@@ -236,7 +269,23 @@ def execute_skill(
     n = 0
     for k in range(n_max):
         w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
-        term = coupling.update(w, dt) if coupling is not None else None
+        if comp:
+            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+            ax = -(r00 * f0x + r01 * f0y + r02 * f0z)
+            ay = -(r10 * f0x + r11 * f0y + r12 * f0z)
+            az = -g_m - (r20 * f0x + r21 * f0y + r22 * f0z)
+            rx = r00 * cx + r01 * cy + r02 * cz
+            ry = r10 * cx + r11 * cy + r12 * cz
+            rz = r20 * cx + r21 * cy + r22 * cz
+            w = w - np.array([ax, ay, az, ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax])
+        w_used = w
+        if handover_s > 0.0 and handover is not None and (k + 1) * dt > t_handover:
+            u = min(1.0, ((k + 1) * dt - t_handover) / (0.6 * handover_s))
+            u = u * u * (3.0 - 2.0 * u)
+            w_used = w - u * handover.weight_wrench(R)
+            if shaping is not None:
+                shaping.translation_scale = 1.0 - u
+        term = coupling.update(w_used, dt) if coupling is not None else None
         if shaping is not None and nominal is not None and term is not None:
             term = term + shaping.shaping(
                 state.position,
@@ -268,10 +317,13 @@ def execute_skill(
         cmd_q[k] = q
         if tcp_matrix is not None:  # fast path: orientations converted once, at the end
             meas_m[k] = tcp_matrix()
+            R = meas_m[k, :3, :3]
         else:
             meas = robot.get_tcp_pose()
             meas_p[k] = meas.position
             meas_q[k] = meas.quat_wxyz
+            if comp or handover_s > 0.0:
+                R = meas.rotation_matrix
         wrench[k] = w
         if term is not None:
             terms[k] = term

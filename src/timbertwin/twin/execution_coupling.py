@@ -45,7 +45,10 @@ from timbertwin.spatial import FloatArray
 if TYPE_CHECKING:
     from timbertwin.demo import Demonstration
 
-__all__ = ["AdaptationConfig", "AdmittanceCoupling", "desired_from_replay"]
+__all__ = ["AdaptationConfig", "AdmittanceCoupling", "Payload", "desired_from_replay"]
+
+#: Standard gravity [m/s²] (MuJoCo's default, and the cell does not change it).
+GRAVITY_M_S2 = 9.81
 
 
 class AdmittanceCoupling(ForceCoupling):
@@ -55,7 +58,15 @@ class AdmittanceCoupling(ForceCoupling):
         shaping_stiffness: ``(K_x, K_xq)`` added stiffness on the deviation, DMP units
             (``tau dz`` per metre, ``tau deta`` per radian).
         shaping_damping: ``(D_x, D_xq)`` added damping on ``z - z_nom`` / ``eta - eta_nom``.
+        attractor_stiffness: ``(alpha_p beta_p, alpha_q beta_q)`` of the skill, so that
+            :attr:`translation_scale` can scale the *physical* stiffness ``K`` (the DMP's
+            own attractor is part of it).
         **kwargs: the :class:`ForceCoupling` arguments.
+
+    Attributes:
+        translation_scale: factor on the physical translational stiffness ``K`` (1:
+            as configured; 0: the tool keeps no position of its own and only yields, as
+            during a hand-over). Set by the execution loop.
     """
 
     def __init__(
@@ -63,9 +74,12 @@ class AdmittanceCoupling(ForceCoupling):
         *,
         shaping_stiffness: tuple[float, float],
         shaping_damping: tuple[float, float],
+        attractor_stiffness: tuple[float, float] = (0.0, 0.0),
         **kwargs: Any,
     ) -> None:
         super().__init__(**kwargs)
+        self.attractor_stiffness = (float(attractor_stiffness[0]), float(attractor_stiffness[1]))
+        self.translation_scale = 1.0
         vals = (*shaping_stiffness, *shaping_damping)
         if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
             raise ConfigurationError(
@@ -88,6 +102,9 @@ class AdmittanceCoupling(ForceCoupling):
     ) -> FloatArray:
         """The shaping term (6,) from the coupled and the nominal DMP states (world frame)."""
         kx, kq = self.shaping_stiffness
+        if self.translation_scale != 1.0:  # K' = scale K: K_x' = scale (K_x + a b) - a b
+            ab = self.attractor_stiffness[0]
+            kx = self.translation_scale * (kx + ab) - ab
         dx, dq = self.shaping_damping
         # e_q = 2 log(q * conj(q_nom)) on floats (called every control period)
         aw, ax, ay, az = quat_wxyz.tolist()
@@ -216,6 +233,7 @@ class AdaptationConfig:
                 self.damping_n_s_m * kp_f / tau - a_p,
                 self.damping_nm_s_rad * kp_m / tau - a_q,
             ),
+            attractor_stiffness=(a_p * b_p, a_q * b_q),
             kp_force=kp_f,
             ki_force=ki_f,
             kp_torque=kp_m,
@@ -256,3 +274,82 @@ def desired_from_replay(demo: Demonstration, cdmp: CartesianDMP) -> DesiredWrenc
     w = np.asarray(demo.wrench, dtype=np.float64)
     rotated = np.concatenate([w[:, :3] @ R.T, w[:, 3:] @ R.T], axis=1)
     return DesiredWrench(np.asarray(demo.t) - float(demo.t[0]), rotated)
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A rigid load below the wrist sensor: mass and centre of mass in the TCP frame.
+
+    What a UR controller is told with ``setPayload`` (the tool from its datasheet, the
+    part from the design: its mass and where the gripper holds it), so that it can
+    remove the load's weight from the wrench it reports.
+
+    **Why.** The sensor is zeroed once, in free space at the skill's start; the zero
+    removes the load's weight *at that orientation* only. When the tool turns (the
+    interlocking rotation turns it by the lock angle, 20°; a tilted joint more), the
+    zeroed reading changes by the weight seen from the turned sensor. Measured in the
+    cell: 0.7 N·m at the end of the insertion (2 kg tool, 0.9 kg stud), to which the
+    rotational admittance yielded 0.54°, leaving the stud short of its lock rotation and
+    off-centre in its clearance. :meth:`artefact` is that change; subtract it.
+
+    Attributes:
+        mass_kg: total mass below the sensor [kg] (tool + grasped part), > 0.
+        com_tcp_m: its centre of mass in the TCP frame [m], (3,).
+    """
+
+    mass_kg: float
+    com_tcp_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        c = tuple(float(v) for v in self.com_tcp_m)
+        if len(c) != 3 or not all(math.isfinite(v) for v in c):
+            raise ConfigurationError(f"Payload.com_tcp_m must be 3 finite numbers, got {c}")
+        if not (math.isfinite(self.mass_kg) and self.mass_kg > 0):
+            raise ConfigurationError(f"Payload.mass_kg must be > 0, got {self.mass_kg}")
+        object.__setattr__(self, "com_tcp_m", c)
+
+    @staticmethod
+    def combined(*parts: Payload) -> Payload:
+        """One payload of several rigidly joined ones (masses add, COM mass-weighted)."""
+        if not parts:
+            raise ConfigurationError("Payload.combined needs at least one part")
+        m = sum(p.mass_kg for p in parts)
+        c = np.sum([np.asarray(p.com_tcp_m) * p.mass_kg for p in parts], axis=0) / m
+        return Payload(m, (float(c[0]), float(c[1]), float(c[2])))
+
+    def weight_in_tcp(self, R_world_tcp: FloatArray) -> FloatArray:
+        """The load's weight ``R^T m g`` (3,) [N] in the TCP frame, ``g = (0, 0, -9.81)``."""
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        return np.asarray(-self.mass_kg * GRAVITY_M_S2 * R[2, :], dtype=np.float64)
+
+    def artefact(self, R_world_tcp: FloatArray, weight_at_zero_tcp: FloatArray) -> FloatArray:
+        """What the zeroed sensor adds to ``wrench_ext`` (6,) [N, N·m] (TCP, world frame).
+
+        With ``f0 = R0^T m g`` the weight in the TCP frame when the sensor was zeroed,
+        the zeroed reading carries ``F = m g - R f0`` and, about the TCP,
+        ``M = (R c) x F`` (``c`` = :attr:`com_tcp_m`): the change of the gravity wrench
+        between the two orientations (the sensor and the TCP are one rigid body, so a
+        wrench constant in the sensor frame is constant in the TCP frame).
+
+        Args:
+            R_world_tcp: (3, 3) current TCP orientation (measured).
+            weight_at_zero_tcp: (3,) :meth:`weight_in_tcp` at the zeroing pose.
+        """
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        f = np.array([0.0, 0.0, -self.mass_kg * GRAVITY_M_S2]) - R @ weight_at_zero_tcp
+        r = R @ np.asarray(self.com_tcp_m)
+        m = np.array(
+            [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]
+        )
+        return np.concatenate([f, m])
+
+    def weight_wrench(self, R_world_tcp: FloatArray) -> FloatArray:
+        """``wrench_ext`` (6,) of a support that carries this load: ``[-m g, (R c) x (-m g)]``.
+
+        The desired wrench of a hand-over (the joint takes the part's weight before the
+        gripper opens), at the TCP, world frame [N, N·m].
+        """
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        f = np.array([0.0, 0.0, self.mass_kg * GRAVITY_M_S2])
+        r = R @ np.asarray(self.com_tcp_m)
+        return np.array([0.0, 0.0, f[2], r[1] * f[2], -r[0] * f[2], 0.0])

@@ -35,6 +35,7 @@ from timbertwin.spatial import FloatArray, Pose, quat_error
 
 if TYPE_CHECKING:
     from timbertwin.robot.sim import SensorSpec, SimRobot, WrenchLimit
+    from timbertwin.twin.execution_coupling import Payload
 
 __all__ = [
     "INSERTED_STUD",
@@ -43,6 +44,7 @@ __all__ = [
     "joint_state",
     "make_joint_cell",
     "open_joint_cell",
+    "payloads_for_cell",
     "tcp_goal_for_joint",
     "tcp_path_for_joint",
     "tcp_start_for_joint",
@@ -194,6 +196,27 @@ def joint_cell_spec(
     q0 = inverse_kinematics(T_base_flange, READY_JOINTS_RAD)
     cell = replace(base, studs=(receiving, inserted), initial_joints=q0)
     return JointCellSpec(cell, joint, T_world_joint, placement_error, grasp_offset, q0)
+
+
+def payloads_for_cell(spec: JointCellSpec) -> tuple[Payload, Payload]:
+    """``(tool + stud, stud)`` as the twin knows them (:class:`Payload`, TCP frame).
+
+    The tool from its specification (mass, centre of mass in the flange frame, the TCP
+    offset along flange z); the stud from the design: its mass and its centre (the
+    origin of I's frame) held at the *nominal* grasp ``T_inserted_tcp``. The drawn grasp
+    offset is unknown to the twin and ignored (1 mm of COM error is 0.01 N·m).
+    """
+    from timbertwin.twin.execution_coupling import Payload
+
+    tool = spec.cell.tool
+    c = np.asarray(tool.com_m, dtype=np.float64) - np.array([0.0, 0.0, tool.tcp_offset_m])
+    tool_load = Payload(float(tool.mass_kg), (float(c[0]), float(c[1]), float(c[2])))
+    com = spec.joint.T_inserted_tcp.inverse().position
+    stud = Payload(
+        float(spec.cell.stud(INSERTED_STUD).mass_kg),
+        (float(com[0]), float(com[1]), float(com[2])),
+    )
+    return Payload.combined(tool_load, stud), stud
 
 
 def make_joint_cell(

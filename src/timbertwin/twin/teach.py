@@ -148,8 +148,7 @@ def record_free_drive(
     joints = np.empty((n_max + 1, 6))
     robot.set_free_drive(True)
     try:
-        prev = robot.get_tcp_pose()
-        applied = np.zeros(6)
+        prev, applied = _take_hold(robot, operator, dt)
         felt = _felt_wrench(robot, applied)
         n = 0
         for k in range(n_max + 1):
@@ -179,6 +178,47 @@ def record_free_drive(
             "check the cell (placement, clearance) or lower the operator's variability"
         )
     return t[:n], pos[:n], quat[:n], joints[:n]
+
+
+#: Before recording, the operator takes the part's weight until the TCP is this still.
+HOLD_STILL_M_S = 2.0e-4
+#: ... for this long [s]; at most :data:`HOLD_MAX_S` [s] in all.
+HOLD_STILL_S = 0.2
+HOLD_MAX_S = 3.0
+
+
+def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Pose, FloatArray]:
+    """The operator grips the arm in free drive and holds it still before recording.
+
+    A person grabs the robot, takes the part's weight, and only then presses record.
+    Without this the recording starts while the arm sinks under the payload (measured:
+    the TCP moved 5 mm in the first second at up to 17 mm/s), and a DMP started at rest
+    cannot follow that initial velocity: its transient (time constant ``tau / sqrt(alpha
+    beta)``, about 1 s) left the learned skill 1.7 mm off the demonstration at the first
+    contact, enough to jam the position-controlled execution at the taught pose itself.
+    The hand pulls to the path's start (``operator.intended`` is not advanced) with its
+    slow hold correction until the TCP stays under :data:`HOLD_STILL_M_S`.
+
+    Returns:
+        ``(pose, applied)``: the TCP pose after the hold and the hand's last wrench (6,).
+    """
+    apply = robot.apply_operator_wrench  # type: ignore[attr-defined]
+    idle = robot.step_idle  # type: ignore[attr-defined]
+    prev = robot.get_tcp_pose()
+    applied = np.zeros(6)
+    still = 0.0
+    for _ in range(round(HOLD_MAX_S / dt)):
+        pose = robot.get_tcp_pose()
+        velocity = (pose.position - prev.position) / dt
+        omega = quat_error(pose.quat_wxyz, prev.quat_wxyz) / dt
+        prev = pose
+        still = still + dt if float(np.linalg.norm(velocity)) < HOLD_STILL_M_S else 0.0
+        if still >= HOLD_STILL_S:
+            break
+        applied = operator.hand_wrench(pose, velocity, omega, dt)
+        apply(applied)
+        idle(dt)
+    return prev, applied
 
 
 def _servo_joints(robot: Robot, q: FloatArray, pose: Pose) -> None:
