@@ -143,3 +143,25 @@ def test_forced_failure_goes_through_retry_then_collaboration_and_resumes(skill,
     cell2 = SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(4))
     again = Sequencer(cell2, human=SimulatedHuman(cell2), store=store, assembly_id=aid).run(steps)
     assert [x.index for x in again] == [0]
+
+
+def test_teach_and_learn_are_services():
+    from timbertwin.twin.joint_cell import open_joint_cell
+    from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.skill_service import LearnRequest, LearnService, TeachRequest, TeachService
+
+    joint = CrossLapJoint()
+    with open_joint_cell(joint_cell_spec(joint, T_TEACH), rng=np.random.default_rng(5)) as robot:
+        ctx = ServiceContext(robot=robot)
+        taught = TeachService()(ctx, TeachRequest(joint=joint_params(joint), T_world_joint=T_TEACH))
+    assert taught.ok and taught.demonstration.wrench is not None
+    learned = LearnService()(
+        ServiceContext(robot=None),
+        LearnRequest(
+            demonstration=taught.demonstration, joint=joint_params(joint), T_world_joint=T_TEACH
+        ),
+    )
+    assert learned.ok and learned.skill is not None
+    goal = tcp_goal_for_joint(joint, T_TEACH)
+    end = learned.skill.dmp.rollout(dt=0.01).position[-1]
+    assert np.linalg.norm(end - goal.position) < 2e-3  # the taught skill ends at the joint

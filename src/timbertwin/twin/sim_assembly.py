@@ -47,6 +47,8 @@ from timbertwin.twin.skill_service import (
     BackOutService,
     InsertSkillRequest,
     InsertSkillService,
+    LearnService,
+    TeachService,
     thresholds_for,
 )
 
@@ -179,6 +181,8 @@ class SimAssemblyCell:
         self.registry.register(HandOverService("approach"))
         self.registry.register(KinematicCheckService(), "place")
         self.registry.register(self._release, "release", replace=True)
+        self.registry.register(TeachService())
+        self.registry.register(LearnService())
         check_skill_fits_plan(skill, plan)
 
     # --- cell protocol --------------------------------------------------------------

@@ -131,3 +131,91 @@ class BackOutService:
         except (RobotError, ProtectiveStopError) as e:
             return ServiceResponse(ok=False, message=f"back out failed: {e}")
         return ServiceResponse(ok=True, duration_s=robot.get_time() - t0)
+
+
+# --- teach and learn ---------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TeachRequest:
+    """Record a kinesthetic demonstration of ``joint`` at ``T_world_joint`` (eqs. 1–2).
+
+    Attributes:
+        joint: the joint's parameters (:func:`~timbertwin.twin.skill.joint_params`).
+        T_world_joint: where the joint stands in the teaching cell.
+        seed: seed of the (simulated) operator's habits.
+        replay: also replay the joints to record the wrench (eq. 2).
+    """
+
+    joint: dict[str, object]
+    T_world_joint: Pose
+    seed: int = 0
+    replay: bool = True
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TeachResponse(ServiceResponse):
+    demonstration: object = None
+
+
+class TeachService:
+    """``teach``: a (simulated) operator guides the connected robot in free drive."""
+
+    name = "teach"
+
+    def __call__(self, ctx: ServiceContext, request: TeachRequest) -> TeachResponse:
+        from timbertwin.design.joint import CrossLapJoint
+        from timbertwin.twin.teach import teach_demonstration
+
+        robot = ctx.require_robot()
+        t0 = robot.get_time()
+        joint = CrossLapJoint(**request.joint)  # type: ignore[arg-type]
+        demo = teach_demonstration(
+            robot,
+            joint,
+            request.T_world_joint,
+            rng=np.random.default_rng(request.seed),
+            replay=request.replay,
+        )
+        ctx.emit(
+            "teach", f"demonstration of {demo.n_samples} samples", {"duration_s": demo.duration_s}
+        )
+        return TeachResponse(ok=True, duration_s=robot.get_time() - t0, demonstration=demo)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LearnRequest:
+    """Fit the Cartesian DMP (eqs. 3–8) to ``demonstration`` (a Demonstration)."""
+
+    demonstration: object
+    joint: dict[str, object]
+    T_world_joint: Pose
+    n_basis: int = 50
+    name: str = "insertion"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LearnResponse(ServiceResponse):
+    skill: Skill | None = None
+
+
+class LearnService:
+    """``learn``: no robot needed; the skill carries its joint and replay wrench."""
+
+    name = "learn"
+
+    def __call__(self, ctx: ServiceContext, request: LearnRequest) -> LearnResponse:
+        from timbertwin.demo import Demonstration
+        from timbertwin.dmp import CartesianDMP
+
+        demo = request.demonstration
+        if not isinstance(demo, Demonstration):
+            return LearnResponse(ok=False, message="learn needs a Demonstration")
+        dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=request.n_basis)
+        f = m = float("nan")
+        if demo.wrench is not None:
+            f = float(np.mean(np.linalg.norm(demo.wrench[:, :3], axis=1)))
+            m = float(np.mean(np.linalg.norm(demo.wrench[:, 3:], axis=1)))
+        skill = Skill(dmp, dict(request.joint), request.T_world_joint, f, m, name=request.name)
+        ctx.emit("learn", f"skill {request.name} learned", {"tau_s": dmp.tau})
+        return LearnResponse(ok=True, skill=skill)
