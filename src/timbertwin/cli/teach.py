@@ -36,7 +36,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=Path("demonstration.csv"), help="file (.csv/.npz)")
     p.add_argument("--seed", type=int, default=0, help="seed of the operator and the sensor")
-    p.add_argument("--duration-s", type=float, default=8.0, help="operator's nominal duration")
+    p.add_argument(
+        "--duration-s",
+        type=float,
+        default=5.0,
+        help="operator's nominal duration (about 8.8 s recorded with pauses and holds)",
+    )
     p.add_argument("--joint-xy-m", type=float, nargs=2, default=(-0.75, 0.2), metavar=("X", "Y"))
     p.add_argument("--joint-z-m", type=float, default=0.15, help="joint centre height [m]")
     p.add_argument("--joint-yaw-deg", type=float, default=17.0, help="joint yaw [deg]")

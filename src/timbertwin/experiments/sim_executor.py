@@ -43,6 +43,11 @@ class SimExecutionSettings:
         gravity_compensation: remove the known payload's (tool + stud) weight change
             from the measured wrench, both arms (a measurement, like UR's payload
             setting; the position arm does not use the wrench for control).
+        bias_estimation: estimate the F/T bias drift while the part is in free space
+            (:func:`free_space_window_s`) and remove it (both arms, a measurement). Off:
+            measured worse (20 paper-profile poses: 13 placed against 15 without): the
+            free-space window of a short skill is 1.6 s, and its slope, extrapolated
+            over the next 7 s, tilted the held stud by up to 1.3°.
     """
 
     skill: dict[str, Any]
@@ -53,11 +58,34 @@ class SimExecutionSettings:
     release_s: float = 0.3
     handover_s: float = 0.3
     gravity_compensation: bool = True
+    bias_estimation: bool = False
 
 
 def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
     """The joint a skill was taught on, from its stored parameters."""
     return CrossLapJoint(**params)
+
+
+def free_space_window_s(skill: Skill, joint: CrossLapJoint, *, margin_m: float = 0.03) -> float:
+    """How long the skill's part is surely in free space [s], from the design's path.
+
+    The first time the taught DMP (re-posing does not change timing) comes within
+    ``margin_m`` of the end of the design path's approach phase (the lead-ins may
+    touch from there on), minus 0.3 s; 0 if that is never far enough.
+    """
+    from timbertwin.design.joint import JointPhase
+    from timbertwin.twin.joint_cell import tcp_path_for_joint
+
+    pos, _, phase = tcp_path_for_joint(joint, skill.T_world_joint_taught)
+    approach = np.flatnonzero(phase == int(JointPhase.APPROACH))
+    if approach.size == 0:
+        return 0.0
+    end = pos[approach[-1]]
+    traj = skill.dmp.rollout(dt=0.01)
+    near = np.flatnonzero(np.linalg.norm(traj.position - end, axis=1) < margin_m)
+    if near.size == 0:
+        return 0.0
+    return max(0.0, float(traj.t[near[0]]) - 0.3)
 
 
 def _downsample(a: FloatArray, step: int) -> FloatArray:
@@ -131,6 +159,7 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
             payload=load if settings.gravity_compensation else None,
             handover=stud,
             handover_s=settings.handover_s,
+            bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
         )
         verdict = evaluate_execution(
             final_tcp=result.final_pose,

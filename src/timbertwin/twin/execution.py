@@ -174,6 +174,7 @@ def execute_skill(
     payload: Payload | None = None,
     handover: Payload | None = None,
     handover_s: float = 0.0,
+    bias_window_s: float = 0.0,
 ) -> ExecutionResult:
     """Run a (modulated) Cartesian DMP on ``robot`` with force coupling (eqs. 9, 16–17).
 
@@ -205,6 +206,13 @@ def execute_skill(
             clearance turned into 1.4° about the neck axis (ratio hole radius to
             clearance, 18.5 mm / 0.5 mm).
         handover_s: duration of the hand-over [s] (0: none).
+        bias_window_s: the first seconds of the run in which the part is known to be
+            in free space (from the design's approach phase): the sensor's bias drift is
+            estimated there by least squares of the (compensated) wrench on ``t``
+            through the origin (the drift starts at the zeroing), and ``rate * t`` is
+            removed afterwards. A linear drift of up to 0.2 N/s per axis (the paper
+            profile) is 2 N after 10 s: as much as the dead band, and enough to press a
+            stud against the side of its clearance during the hand-over. 0: off.
 
     Returns:
         The executed time series; ``stopped`` tells whether the controller stopped.
@@ -262,11 +270,17 @@ def execute_skill(
     shaping = coupling if isinstance(coupling, AdmittanceCoupling) else None
     if shaping is not None:
         shaping.translation_scale = 1.0
+    band_f = coupling.dead_band_force_n if coupling is not None else 0.0
     nominal = cdmp.initial_state() if shaping is not None else None
     stopped = False
     reason = ""
     target = start
     n = 0
+    if not (math.isfinite(bias_window_s) and bias_window_s >= 0):
+        raise ConfigurationError(f"bias_window_s must be >= 0, got {bias_window_s}")
+    sum_tw = np.zeros(6)
+    sum_tt = 0.0
+    rate: FloatArray | None = None
     for k in range(n_max):
         w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
         if comp:
@@ -278,6 +292,15 @@ def execute_skill(
             ry = r10 * cx + r11 * cy + r12 * cz
             rz = r20 * cx + r21 * cy + r22 * cz
             w = w - np.array([ax, ay, az, ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax])
+        t_k = (k + 1) * dt
+        if bias_window_s > 0.0:
+            if t_k <= bias_window_s:
+                sum_tw += t_k * w
+                sum_tt += t_k * t_k
+            else:
+                if rate is None:
+                    rate = sum_tw / sum_tt
+                w = w - rate * t_k
         w_used = w
         if handover_s > 0.0 and handover is not None and (k + 1) * dt > t_handover:
             u = min(1.0, ((k + 1) * dt - t_handover) / (0.6 * handover_s))
@@ -285,6 +308,8 @@ def execute_skill(
             w_used = w - u * handover.weight_wrench(R)
             if shaping is not None:
                 shaping.translation_scale = 1.0 - u
+            if coupling is not None:
+                coupling.dead_band_force_n = band_f * (1.0 - 0.6 * u)
         term = coupling.update(w_used, dt) if coupling is not None else None
         if shaping is not None and nominal is not None and term is not None:
             term = term + shaping.shaping(
@@ -330,6 +355,8 @@ def execute_skill(
         n = k + 1
         if on_tick is not None and on_tick(k, t[k], robot):
             break
+    if coupling is not None:
+        coupling.dead_band_force_n = band_f
     if tcp_matrix is not None and n > 0:
         meas_p[:n] = meas_m[:n, :3, 3]
         meas_q[:n] = quat_make_continuous(quat_wxyz_from_matrix(meas_m[:n, :3, :3]))
