@@ -23,7 +23,7 @@ from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
 from timbertwin.spatial import FloatArray, Pose
 from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
-from timbertwin.twin.execution_coupling import AdaptationConfig
+from timbertwin.twin.execution_coupling import AdaptationConfig, Press
 from timbertwin.twin.skill import Skill
 
 
@@ -48,6 +48,11 @@ class SimExecutionSettings:
             measured worse (20 paper-profile poses: 13 placed against 15 without): the
             free-space window of a short skill is 1.6 s, and its slope, extrapolated
             over the next 7 s, tilted the held stud by up to 1.3°.
+        press_force_n: the adaptive arm's press before the hand-over
+            (:class:`~timbertwin.twin.execution_coupling.Press`, along the *nominal*
+            joint normal) [N]; 0: no press (hand-over to the stud's weight only).
+        press_s: duration of the press [s].
+        release_force_n: press force left when the gripper opens [N].
     """
 
     skill: dict[str, Any]
@@ -59,6 +64,9 @@ class SimExecutionSettings:
     handover_s: float = 0.3
     gravity_compensation: bool = True
     bias_estimation: bool = False
+    press_force_n: float = 30.0
+    press_s: float = 0.4
+    release_force_n: float = 10.0
 
 
 def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
@@ -151,6 +159,14 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         if spec.arm == "adaptive":
             coupling = AdaptationConfig(**settings.adaptation).make_coupling(moved)
         load, stud = payloads_for_cell(cell)
+        press = None
+        if settings.press_force_n > 0:
+            press = Press.for_joint_frame(
+                spec.T_world_joint.rotation_matrix,
+                force_n=settings.press_force_n,
+                duration_s=settings.press_s,
+                release_force_n=settings.release_force_n,
+            )
         result = execute_skill(
             robot,
             moved,
@@ -160,12 +176,13 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
             handover=stud,
             handover_s=settings.handover_s,
             bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
+            press=press,
         )
         verdict = evaluate_execution(
             final_tcp=result.final_pose,
             goal_tcp=goal,
             T_world_joint=spec.T_world_joint,
-            wrench_ext=result.wrench_ext,
+            wrench_ext=result.skill_wrench_ext,
             thresholds=thresholds,
             protective_stop=result.stopped,
         )
@@ -180,11 +197,8 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         T_i = robot.stud_pose(INSERTED_STUD)
         T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
         err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
-        true_peak = (
-            float(np.max(np.linalg.norm(result.wrench_ext[:, :3], axis=1)))
-            if result.n_samples
-            else 0.0
-        )
+        skill_w = result.skill_wrench_ext
+        true_peak = float(np.max(np.linalg.norm(skill_w[:, :3], axis=1))) if len(skill_w) else 0.0
     placed = bool(seated and locked)
     if placed:
         cause = ""
@@ -213,8 +227,12 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         "duration_s": float(result.t[-1]) if result.n_samples else 0.0,
         "protective_stop": bool(result.stopped),
         "stop_reason": result.stop_reason,
-        "peak_force_n": result.peak_force_n,
-        "peak_torque_nm": result.peak_torque_nm,
+        # the skill's peaks (the press after it is commanded, see ExecutionResult)
+        "peak_force_n": true_peak,
+        "peak_torque_nm": float(np.max(np.linalg.norm(skill_w[:, 3:], axis=1)))
+        if len(skill_w)
+        else 0.0,
+        "press_peak_force_n": result.peak_force_n,
         "measured_peak_force_n": true_peak,
     }
     truth = {

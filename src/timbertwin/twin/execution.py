@@ -34,6 +34,7 @@ from timbertwin.twin.execution_coupling import (
     AdaptationConfig,
     AdmittanceCoupling,
     Payload,
+    Press,
     desired_from_replay,
 )
 
@@ -43,6 +44,7 @@ __all__ = [
     "ExecutionResult",
     "OnTick",
     "Payload",
+    "Press",
     "desired_from_replay",
     "execute_skill",
 ]
@@ -78,6 +80,9 @@ class ExecutionResult:
         final_commanded: last commanded ``T_world_tcp``.
         stopped: True if the robot made a protective stop (or refused a command).
         stop_reason: the controller's reason ("" when not stopped).
+        press_start_s: when the press (:class:`Press`) began [s] (inf: no press). The
+            wrench after it is commanded (the tool pushes the part into its seat on
+            purpose), so the force check of the verdict uses :attr:`skill_wrench_ext`.
     """
 
     t: FloatArray
@@ -91,6 +96,7 @@ class ExecutionResult:
     final_commanded: Pose
     stopped: bool = False
     stop_reason: str = ""
+    press_start_s: float = math.inf
 
     def __post_init__(self) -> None:
         n = self.t.shape[0]
@@ -127,6 +133,13 @@ class ExecutionResult:
         if self.n_samples == 0:
             return 0.0
         return float(np.max(np.linalg.norm(self.wrench_ext[:, 3:], axis=1)))
+
+    @property
+    def skill_wrench_ext(self) -> FloatArray:
+        """``wrench_ext`` (M, 6) of the skill itself: the samples before the press."""
+        if not math.isfinite(self.press_start_s):
+            return self.wrench_ext
+        return self.wrench_ext[self.t <= self.press_start_s]
 
     def to_timeseries(self) -> dict[str, FloatArray]:
         """Named columns for the store: ``{"t_s": (N,), "cmd_x_m": (N,), ...}``."""
@@ -175,6 +188,7 @@ def execute_skill(
     handover: Payload | None = None,
     handover_s: float = 0.0,
     bias_window_s: float = 0.0,
+    press: Press | None = None,
 ) -> ExecutionResult:
     """Run a (modulated) Cartesian DMP on ``robot`` with force coupling (eqs. 9, 16–17).
 
@@ -206,6 +220,14 @@ def execute_skill(
             clearance turned into 1.4° about the neck axis (ratio hole radius to
             clearance, 18.5 mm / 0.5 mm).
         handover_s: duration of the hand-over [s] (0: none).
+        press: seat the part before the hand-over (:class:`Press`, only with a
+            coupling): for ``press.duration_s`` after ``tau + settle_s`` the desired
+            wrench ramps to ``press.force_n`` along the joint normal, the translational
+            stiffness to zero, and the measured torque about the neck axis is ignored
+            (the orientation about it stays at the nominal final one). The hand-over
+            that follows then ramps the press down to ``press.release_force_n`` (instead
+            of to the part's weight), still holding the neck axis. Measured: see
+            :class:`Press` and BENCHMARKS.md ("Campaign").
         bias_window_s: the first seconds of the run in which the part is known to be
             in free space (from the design's approach phase): the sensor's bias drift is
             estimated there by least squares of the (compensated) wrench on ``t``
@@ -226,9 +248,13 @@ def execute_skill(
         raise ConfigurationError(f"settle_s must be >= 0, got {settle_s}")
     if not (math.isfinite(handover_s) and handover_s >= 0):
         raise ConfigurationError(f"handover_s must be >= 0, got {handover_s}")
-    if handover is None or coupling is None:
+    if coupling is None:
+        press = None
+    if (handover is None and press is None) or coupling is None:
         handover_s = 0.0
-    t_handover = float(cdmp.tau) + settle_s
+    t_press = float(cdmp.tau) + settle_s
+    press_s = press.duration_s if press is not None else 0.0
+    t_handover = t_press + press_s
     duration = t_handover + handover_s
     if max_duration_s is not None:
         if not (math.isfinite(max_duration_s) and max_duration_s > 0):
@@ -278,6 +304,9 @@ def execute_skill(
     n = 0
     if not (math.isfinite(bias_window_s) and bias_window_s >= 0):
         raise ConfigurationError(f"bias_window_s must be >= 0, got {bias_window_s}")
+    if press is not None:
+        n_x, n_y, n_z = press.normal_world
+        a_x, a_y, a_z = press.axis_world
     sum_tw = np.zeros(6)
     sum_tt = 0.0
     rate: FloatArray | None = None
@@ -302,7 +331,24 @@ def execute_skill(
                     rate = sum_tw / sum_tt
                 w = w - rate * t_k
         w_used = w
-        if handover_s > 0.0 and handover is not None and (k + 1) * dt > t_handover:
+        if press is not None and t_k > t_press:
+            if t_k <= t_handover:
+                u = min(1.0, (t_k - t_press) / (press.ramp_share * press_s))
+                u = u * u * (3.0 - 2.0 * u)
+                f_press, hold_neck, scale = u * press.force_n, u, 1.0 - u
+            else:
+                v = min(1.0, (t_k - t_handover) / (0.6 * handover_s)) if handover_s > 0 else 1.0
+                v = v * v * (3.0 - 2.0 * v)
+                f_press = press.force_n + v * (press.release_force_n - press.force_n)
+                hold_neck, scale = 1.0, 0.0
+            m_neck = hold_neck * float(w[3] * a_x + w[4] * a_y + w[5] * a_z)
+            fx, fy, fz = f_press * n_x, f_press * n_y, f_press * n_z
+            w_used = w - np.array([fx, fy, fz, m_neck * a_x, m_neck * a_y, m_neck * a_z])
+            if shaping is not None:
+                shaping.translation_scale = scale
+            if coupling is not None:
+                coupling.dead_band_force_n = band_f * (0.4 + 0.6 * scale)
+        elif handover_s > 0.0 and handover is not None and (k + 1) * dt > t_handover:
             u = min(1.0, ((k + 1) * dt - t_handover) / (0.6 * handover_s))
             u = u * u * (3.0 - 2.0 * u)
             w_used = w - u * handover.weight_wrench(R)
@@ -373,4 +419,5 @@ def execute_skill(
         final_commanded=target,
         stopped=stopped,
         stop_reason=reason,
+        press_start_s=t_press if press is not None else math.inf,
     )

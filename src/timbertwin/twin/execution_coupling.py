@@ -45,7 +45,7 @@ from timbertwin.spatial import FloatArray
 if TYPE_CHECKING:
     from timbertwin.demo import Demonstration
 
-__all__ = ["AdaptationConfig", "AdmittanceCoupling", "Payload", "desired_from_replay"]
+__all__ = ["AdaptationConfig", "AdmittanceCoupling", "Payload", "Press", "desired_from_replay"]
 
 #: Standard gravity [m/s²] (MuJoCo's default, and the cell does not change it).
 GRAVITY_M_S2 = 9.81
@@ -353,3 +353,79 @@ class Payload:
         f = np.array([0.0, 0.0, self.mass_kg * GRAVITY_M_S2])
         r = R @ np.asarray(self.com_tcp_m)
         return np.array([0.0, 0.0, f[2], r[1] * f[2], -r[0] * f[2], 0.0])
+
+
+@dataclass(frozen=True)
+class Press:
+    """Seat the part before releasing it: a force-controlled press along the joint normal.
+
+    Only what a real cell knows: the *nominal* joint frame from the design (its normal
+    and the receiving stud's neck axis) and the part's weight.
+
+    **Why.** After the insertion the held stud is pressed against one side of its
+    0.5 mm clearance (the admittance's stiffness towards the nominal pose when the
+    receiving stud is misplaced, and the F/T bias drift). Released, it drops onto the
+    neck and rolls on the arc, turning about the neck axis by about ``Δθ c / R`` (``Δθ``
+    the contact's angle from the bottom of the hole, ``c`` the clearance, ``R`` the hole
+    radius: up to 2.4°; measured 1.0–2.8° in 27 of 100 campaign executions, all of them
+    seated and locked while held). During the press the execution loop
+
+    * tracks the desired ``wrench_ext = force_n * normal_world`` (the seat pushes back
+      along the joint normal: the tool pushes the stud into it with ``force_n``, a few
+      times its weight and well above the sideways force of the bias drift), ramped in
+      over ``ramp_share`` of ``duration_s``;
+    * lets the translational stiffness go to zero, so the stud slides down the arc to
+      the bottom of its clearance (as far as friction allows: to within ``atan μ``);
+    * ignores the measured torque about ``axis_world`` (the neck axis), so the
+      admittance does not yield about it and the DMP holds the nominal final orientation:
+      the stud slides and cannot roll while pressed.
+
+    The hand-over (:func:`~timbertwin.twin.execution.execute_skill`, ``handover``) then
+    ramps the press down to ``release_force_n`` (the stud's weight plus a little) with
+    the neck axis still held, and the gripper opens while the tool still presses lightly.
+
+    Attributes:
+        normal_world: (3,) unit joint normal (z of the nominal joint frame), world frame.
+        axis_world: (3,) unit neck axis (x of the nominal joint frame), world frame.
+        force_n: press force [N], > 0.
+        duration_s: press duration before the hand-over [s], > 0.
+        ramp_share: share of ``duration_s`` over which the press ramps in, in (0, 1].
+        release_force_n: press force at the end of the hand-over [N], >= 0.
+    """
+
+    normal_world: tuple[float, float, float]
+    axis_world: tuple[float, float, float]
+    force_n: float = 30.0
+    duration_s: float = 0.4
+    ramp_share: float = 0.5
+    release_force_n: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("normal_world", "axis_world"):
+            v = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
+            n = float(np.linalg.norm(v)) if v.shape == (3,) else 0.0
+            if not (np.all(np.isfinite(v)) and n > 1e-9):
+                raise ConfigurationError(f"Press.{name} must be a non-zero 3-vector, got {v}")
+            u = v / n
+            object.__setattr__(self, name, (float(u[0]), float(u[1]), float(u[2])))
+        checks = (
+            ("force_n", self.force_n > 0, "> 0"),
+            ("duration_s", self.duration_s > 0, "> 0"),
+            ("ramp_share", 0 < self.ramp_share <= 1, "in (0, 1]"),
+            ("release_force_n", self.release_force_n >= 0, ">= 0"),
+        )
+        for name, ok, allowed in checks:
+            x = float(getattr(self, name))
+            if not (math.isfinite(x) and ok):
+                raise ConfigurationError(f"Press.{name} must be {allowed}, got {x}")
+
+    @staticmethod
+    def for_joint_frame(R_world_joint: FloatArray, **kwargs: float) -> Press:
+        """The press of a joint whose nominal frame has rotation ``R_world_joint`` (3, 3)."""
+        R = np.asarray(R_world_joint, dtype=np.float64)
+        n, a = R[:, 2], R[:, 0]
+        return Press(
+            (float(n[0]), float(n[1]), float(n[2])),
+            (float(a[0]), float(a[1]), float(a[2])),
+            **kwargs,
+        )
