@@ -124,7 +124,7 @@ def test_thresholds_from_replay_average():
     assert th.force_n == pytest.approx(30.0, rel=1e-2)
     assert th.torque_nm == pytest.approx(3.0)
     quiet = EvaluationThresholds.from_replay(np.zeros((10, 6)))
-    assert quiet.force_n == 25.0 and quiet.torque_nm == 2.5  # the floors
+    assert quiet.force_n == 35.0 and quiet.torque_nm == 4.0  # the floors (chosen from data)
 
 
 def test_bad_inputs_are_refused():

@@ -65,8 +65,8 @@ class EvaluationThresholds:
         replay_wrench: ArrayLike,
         *,
         factor: float = 3.0,
-        force_floor_n: float = 25.0,
-        torque_floor_nm: float = 2.5,
+        force_floor_n: float = 35.0,
+        torque_floor_nm: float = 4.0,
         **tolerances: float,
     ) -> EvaluationThresholds:
         """Force and torque thresholds from the demonstration replay (eq. 2, section 6.2).
@@ -75,6 +75,19 @@ class EvaluationThresholds:
         threshold "by the average force and torque of the demonstration replay"; the
         floor keeps a near-contact-free replay from giving a threshold below the
         sensor's noise (UR e-series: about ±5 N, ±0.2 N·m).
+
+        **The floors, from the data** (100-pose paper campaign, both arms, adaptive with
+        the press before release, BENCHMARKS.md "Campaign"): the replay average is
+        5.6 N / 0.35 N·m, so the floors decide, and one threshold serves both arms.
+        Adaptive placed studs peak at a median 24 N (90th percentile about 50 N).
+        Floors of 25 N / 2.5 N·m rejected 45 placed adaptive studs; 80 N / 5 N·m only 3,
+        but accepted 3 position-control studs that jammed at 40–72 N and rolled after
+        release (false accepts, the worst outcome). 35 N / 4 N·m keeps 5 N below the
+        lowest such failure (39.7 N): no position false accept, 22 adaptive false
+        rejects. The adaptive studs that roll by just over 1° after release are
+        invisible to both checks (held pose within 0.3°, peak 19–23 N), so no
+        threshold removes those; the pose tolerances are kept (tightening tilt to 1°
+        removes none of them).
 
         Args:
             replay_wrench: (T, 6) wrench_ext recorded while replaying the demonstration.
