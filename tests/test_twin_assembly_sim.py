@@ -118,6 +118,11 @@ def test_a_plan_executes_end_to_end(skill, tmp_path):
     assert attempt.ok and attempt.classification == "true_accept"
     assert attempt.ground_truth["placed"]
     assert store.completed_steps(aid) == {0, 1}
+    # the stud was pressed into its seat and handed over before the gripper opened
+    last = cell.insert.last_result
+    assert last is not None and np.isfinite(last.press_start_s)
+    assert last.t[-1] > skill.dmp.tau + 0.5 + 0.4
+    assert cell.released == {1: {"seated": True, "locked": True, "placed": True}}
 
 
 def test_forced_failure_goes_through_retry_then_collaboration_and_resumes(skill, tmp_path):

@@ -153,6 +153,10 @@ def run_assembly(
         }
         fa = sum(a.classification == "false_accept" for r in results for a in r.attempts)
         summary["false_accepts"] = fa
+        # accepted and released, but the physics says the stud left its seat afterwards
+        summary["lost_after_release"] = sorted(
+            i for i, truth in cell.released.items() if i in done and not truth["placed"]
+        )
         store.finish_assembly(
             assembly_id, {k: v for k, v in summary.items() if k != "ran_now"}, status=status
         )
@@ -193,4 +197,9 @@ def run(args: argparse.Namespace) -> int:
         )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")
+        if summary["lost_after_release"]:
+            print(
+                "!!! studs accepted but not seated and locked after release (ground truth): "
+                f"steps {summary['lost_after_release']} !!!"
+            )
     return 0 if summary["status"] == "finished" else 1

@@ -130,6 +130,9 @@ class _StepState:
     robot: Any = None
     built: Any = None  # the joint as built in this step's cell
     T_world_joint: Pose | None = None  # nominal, in the robot's base frame
+    step: int = -1
+    payload: Any = None  # tool + stud, as the twin knows them
+    stud: Any = None  # the stud alone (the hand-over's load)
 
 
 def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
@@ -172,6 +175,8 @@ class SimAssemblyCell:
         self.thresholds = thresholds or thresholds_for(skill)
         self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
         self._state = _StepState()
+        #: step index -> the physics' ground truth after the gripper opened (``release``)
+        self.released: dict[int, dict[str, bool]] = {}
         self.registry: ServiceRegistry = default_registry()
         self.insert = InsertSkillService()
         self.registry.register(self.insert)
@@ -194,7 +199,7 @@ class SimAssemblyCell:
         if step.mode != "insert_skill":
             return ServiceContext(robot=None)
         from timbertwin.robot.sim import SensorSpec
-        from timbertwin.twin.joint_cell import joint_cell_spec, open_joint_cell
+        from timbertwin.twin.joint_cell import joint_cell_spec, open_joint_cell, payloads_for_cell
 
         k = step.joints.index(step.primary_joint)
         T_world_joint = T_base_world @ step.T_world_joints[k]
@@ -215,7 +220,8 @@ class SimAssemblyCell:
             bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
         )
         robot = open_joint_cell(spec, rng=self.rng, sensor=sensor)
-        self._state = _StepState(robot, spec.joint, T_world_joint)
+        payload, stud = payloads_for_cell(spec)
+        self._state = _StepState(robot, spec.joint, T_world_joint, int(step.index), payload, stud)
         return ServiceContext(robot=robot)
 
     def request(self, service: str, step: Any, attempt: int) -> Any:
@@ -227,6 +233,8 @@ class SimAssemblyCell:
                 T_world_joint=st.T_world_joint,
                 adaptation=self.adaptation,
                 thresholds=self.thresholds,
+                payload=st.payload,
+                handover=st.stud,
             )
         if service == "back_out":
             return BackOutRequest(result=None)
@@ -290,6 +298,14 @@ class SimAssemblyCell:
             robot.step_idle(0.3)
         except TimbertwinError as e:
             return ServiceResponse(ok=False, message=str(e))
+        from timbertwin.twin.joint_cell import joint_state
+
+        # the twin cannot see this (a real cell would not know): the physics' word on
+        # whether the released stud stayed in place, kept beside the verdict
+        seated, locked = joint_state(robot, self._state.built)
+        truth = {"seated": bool(seated), "locked": bool(locked), "placed": bool(seated and locked)}
+        self.released[self._state.step] = truth
+        ctx.emit("ground_truth", "after release", truth)
         return ServiceResponse(ok=True)
 
     def realign_receiving(self, ctx: ServiceContext) -> bool:

@@ -18,7 +18,7 @@ from timbertwin.errors import ProtectiveStopError, RobotError
 from timbertwin.spatial import Pose
 from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
 from timbertwin.twin.execution import ExecutionResult, execute_skill
-from timbertwin.twin.execution_coupling import AdaptationConfig
+from timbertwin.twin.execution_coupling import AdaptationConfig, Payload, Press
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill
 
@@ -33,6 +33,15 @@ class InsertSkillRequest:
         adaptation: the force coupling's compliance; None = pure position control.
         thresholds: the verdict's tolerances (default: from the skill's replay wrench).
         settle_s: time after the skill's duration for the DMP to converge [s].
+        payload: the load below the sensor (tool + stud) whose weight change is removed
+            from the measured wrench (as UR's ``setPayload``); None: the zeroed reading.
+        handover: the stud (:class:`Payload`) whose weight the joint takes over before
+            the gripper opens (only with ``adaptation``).
+        handover_s: duration of that hand-over [s].
+        press: press the stud into its seat along the *nominal* joint normal before the
+            hand-over (:class:`~timbertwin.twin.execution_coupling.Press` with its
+            defaults; only with ``adaptation``). The verdict's force check uses the
+            skill's own wrench, not the commanded press.
     """
 
     skill: Skill
@@ -40,6 +49,10 @@ class InsertSkillRequest:
     adaptation: AdaptationConfig | None = field(default_factory=AdaptationConfig)
     thresholds: EvaluationThresholds | None = None
     settle_s: float = 0.5
+    payload: Payload | None = None
+    handover: Payload | None = None
+    handover_s: float = 0.3
+    press: bool = True
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -77,14 +90,28 @@ class InsertSkillService:
         goal = tcp_goal_for_joint(joint, request.T_world_joint)
         moved = request.skill.dmp.modulated(goal=goal, method="rigid")
         coupling = None if request.adaptation is None else request.adaptation.make_coupling(moved)
-        result = execute_skill(robot, moved, coupling, settle_s=request.settle_s)
+        press = (
+            Press.for_joint_frame(request.T_world_joint.rotation_matrix)
+            if request.press and coupling is not None
+            else None
+        )
+        result = execute_skill(
+            robot,
+            moved,
+            coupling,
+            settle_s=request.settle_s,
+            payload=request.payload,
+            handover=request.handover,
+            handover_s=request.handover_s,
+            press=press,
+        )
         self.last_result = result
         thresholds = request.thresholds or thresholds_for(request.skill)
         verdict = evaluate_execution(
             final_tcp=result.final_pose,
             goal_tcp=goal,
             T_world_joint=request.T_world_joint,
-            wrench_ext=result.wrench_ext,
+            wrench_ext=result.skill_wrench_ext,
             thresholds=thresholds,
             protective_stop=result.stopped,
         )
