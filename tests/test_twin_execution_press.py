@@ -94,6 +94,28 @@ def test_press_holds_the_orientation_about_the_neck_axis() -> None:
     assert rot[2] == pytest.approx(expect, rel=0.1)
 
 
+def test_the_dither_swings_the_tool_sideways_and_dies_out() -> None:
+    """Across the neck axis and the normal (y here), decaying to nothing at the press's end."""
+    from dataclasses import replace
+
+    floor = _floor(-0.5e-3, 2e4)
+    skill, res = _run(floor, replace(PRESS, dither_force_n=45.0, dither_hz=2.0))
+    _, calm = _run(floor, replace(PRESS, dither_force_n=0.0))
+    t_press = skill.tau + 0.2
+    y = res.commanded_position[:, 1]
+    during = (res.t > t_press) & (res.t <= t_press + 0.6)
+    assert np.ptp(y[during]) > 1e-3  # it moves the tool, millimetres
+    assert np.ptp(calm.commanded_position[during, 1]) < 1e-5
+    # z is not dithered: the press along it stays within 0.1 mm of the press without it
+    # (against millimetres sideways)
+    np.testing.assert_allclose(
+        res.commanded_position[:, 2], calm.commanded_position[:, 2], atol=1e-4
+    )
+    # the desired sideways force decays to zero: the last 10 % of the press moves far less
+    late = (res.t > t_press + 0.54) & (res.t <= t_press + 0.6)
+    assert np.ptp(np.diff(y[late])) < 0.2 * np.ptp(np.diff(y[during]))
+
+
 def test_no_press_in_position_control() -> None:
     skill = _hold_skill()
     with FakeRobot(skill.start) as robot:
@@ -121,6 +143,8 @@ def test_for_joint_frame_normalises_and_uses_z_and_x() -> None:
         {"duration_s": -1.0},
         {"ramp_share": 1.5},
         {"release_force_n": -1.0},
+        {"dither_force_n": -1.0},
+        {"dither_hz": 0.0},
     ],
 )
 def test_press_validation(kw: dict[str, object]) -> None:

@@ -21,7 +21,7 @@ import numpy as np
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray, Pose, quat_log
 from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
 from timbertwin.twin.execution_coupling import AdaptationConfig, Press
 from timbertwin.twin.skill import Skill
@@ -53,6 +53,8 @@ class SimExecutionSettings:
             joint normal) [N]; 0: no press (hand-over to the stud's weight only).
         press_s: duration of the press [s].
         release_force_n: press force left when the gripper opens [N].
+        press_dither_n, press_dither_hz: the press's decaying sideways dither (peak [N],
+            frequency [Hz]; :class:`~timbertwin.twin.execution_coupling.Press`).
     """
 
     skill: dict[str, Any]
@@ -65,8 +67,10 @@ class SimExecutionSettings:
     gravity_compensation: bool = True
     bias_estimation: bool = False
     press_force_n: float = 30.0
-    press_s: float = 0.4
+    press_s: float = 1.5
     release_force_n: float = 10.0
+    press_dither_n: float = 45.0
+    press_dither_hz: float = 2.0
 
 
 def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
@@ -166,6 +170,8 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
                 force_n=settings.press_force_n,
                 duration_s=settings.press_s,
                 release_force_n=settings.release_force_n,
+                dither_force_n=settings.press_dither_n,
+                dither_hz=settings.press_dither_hz,
             )
         result = execute_skill(
             robot,
@@ -187,6 +193,9 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
             protective_stop=result.stopped,
         )
         held_seated, held_locked = joint_state(robot, built)
+        T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
+        T_held = robot.stud_pose("receiving").inverse() @ robot.stud_pose(INSERTED_STUD)
+        held_m, held_rad = T_held.distance(T_goal)
         if robot.get_safety_status().protective_stop:
             robot.step_idle(0.1)
             robot.reset_protective_stop()
@@ -195,8 +204,11 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         seated, locked = joint_state(robot, built)
         T_r = robot.stud_pose("receiving")
         T_i = robot.stud_pose(INSERTED_STUD)
-        T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
         err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
+        # the stud's turn about the neck axis (R's x) from held to released [rad]
+        T_rel = T_r.inverse() @ T_i @ T_goal.inverse()
+        T_rel_held = T_held @ T_goal.inverse()
+        roll_rad = float(quat_log(T_rel.quat_wxyz)[0] - quat_log(T_rel_held.quat_wxyz)[0]) * 2.0
         skill_w = result.skill_wrench_ext
         true_peak = float(np.max(np.linalg.norm(skill_w[:, :3], axis=1))) if len(skill_w) else 0.0
     placed = bool(seated and locked)
@@ -243,6 +255,9 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         "locked_while_held": bool(held_locked),
         "position_error_mm": float(err_m * 1e3),
         "angle_error_deg": float(math.degrees(err_rad)),
+        "position_error_while_held_mm": float(held_m * 1e3),
+        "angle_error_while_held_deg": float(math.degrees(held_rad)),
+        "roll_after_release_deg": math.degrees(roll_rad),
         "cause": cause,
     }
     return ExecutionOutcome(verdict.to_dict(), truth, metrics, ts)

@@ -224,7 +224,8 @@ def execute_skill(
             coupling): for ``press.duration_s`` after ``tau + settle_s`` the desired
             wrench ramps to ``press.force_n`` along the joint normal, the translational
             stiffness to zero, and the measured torque about the neck axis is ignored
-            (the orientation about it stays at the nominal final one). The hand-over
+            (the orientation about it stays at the nominal final one); a decaying
+            dither across the neck axis slides the part past friction. The hand-over
             that follows then ramps the press down to ``press.release_force_n`` (instead
             of to the part's weight), still holding the neck axis. Measured: see
             :class:`Press` and BENCHMARKS.md ("Campaign").
@@ -307,6 +308,8 @@ def execute_skill(
     if press is not None:
         n_x, n_y, n_z = press.normal_world
         a_x, a_y, a_z = press.axis_world
+        # the dither's direction: across the neck axis and the normal (joint y)
+        d_x, d_y, d_z = a_y * n_z - a_z * n_y, a_z * n_x - a_x * n_z, a_x * n_y - a_y * n_x
     sum_tw = np.zeros(6)
     sum_tt = 0.0
     rate: FloatArray | None = None
@@ -332,17 +335,24 @@ def execute_skill(
                 w = w - rate * t_k
         w_used = w
         if press is not None and t_k > t_press:
+            f_d = 0.0  # the dither, across the neck axis and the normal
             if t_k <= t_handover:
-                u = min(1.0, (t_k - t_press) / (press.ramp_share * press_s))
+                s_d = t_k - t_press
+                u = min(1.0, s_d / (press.ramp_share * press_s))
                 u = u * u * (3.0 - 2.0 * u)
                 f_press, hold_neck, scale = u * press.force_n, u, 1.0 - u
+                if press.dither_force_n > 0.0:
+                    amp = press.dither_force_n * u * (1.0 - s_d / press_s)
+                    f_d = amp * math.sin(2.0 * math.pi * press.dither_hz * s_d)
             else:
                 v = min(1.0, (t_k - t_handover) / (0.6 * handover_s)) if handover_s > 0 else 1.0
                 v = v * v * (3.0 - 2.0 * v)
                 f_press = press.force_n + v * (press.release_force_n - press.force_n)
                 hold_neck, scale = 1.0, 0.0
             m_neck = hold_neck * float(w[3] * a_x + w[4] * a_y + w[5] * a_z)
-            fx, fy, fz = f_press * n_x, f_press * n_y, f_press * n_z
+            fx = f_press * n_x + f_d * d_x
+            fy = f_press * n_y + f_d * d_y
+            fz = f_press * n_z + f_d * d_z
             w_used = w - np.array([fx, fy, fz, m_neck * a_x, m_neck * a_y, m_neck * a_z])
             if shaping is not None:
                 shaping.translation_scale = scale

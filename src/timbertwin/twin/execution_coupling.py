@@ -378,7 +378,18 @@ class Press:
       the bottom of its clearance (as far as friction allows: to within ``atan μ``);
     * ignores the measured torque about ``axis_world`` (the neck axis), so the
       admittance does not yield about it and the DMP holds the nominal final orientation:
-      the stud slides and cannot roll while pressed.
+      the stud slides and cannot roll while pressed;
+    * adds a *dither*: a force across the neck axis and the normal (the joint's y),
+      ``dither_force_n`` at ``dither_hz``, ramped in with the press and decaying linearly
+      to zero at its end. Without it the stud slides only to within the friction angle
+      of the bottom (``atan μ``: 17–31° for μ 0.3–0.6), always from the side the
+      insertion came from, and rolls by up to that angle × clearance / radius when
+      released (measured: 1.0–1.4° in 4 of 100 campaign executions, every one judged
+      placed by the twin). A sideways force above ``μ × force_n`` makes it slide (45 N
+      against 30 N: the press direction swings by up to 56°, beyond the friction cone of
+      μ ≤ 1.5); as the amplitude decays, the stud stops ever closer to the bottom
+      (like a backlash driven by a decaying oscillation). Measured on the same 100
+      poses: every roll after release below 0.7°, no false accept (BENCHMARKS.md).
 
     The hand-over (:func:`~timbertwin.twin.execution.execute_skill`, ``handover``) then
     ramps the press down to ``release_force_n`` (the stud's weight plus a little) with
@@ -391,14 +402,18 @@ class Press:
         duration_s: press duration before the hand-over [s], > 0.
         ramp_share: share of ``duration_s`` over which the press ramps in, in (0, 1].
         release_force_n: press force at the end of the hand-over [N], >= 0.
+        dither_force_n: peak of the decaying sideways dither [N], >= 0 (0: none).
+        dither_hz: frequency of the dither [Hz], > 0.
     """
 
     normal_world: tuple[float, float, float]
     axis_world: tuple[float, float, float]
     force_n: float = 30.0
-    duration_s: float = 0.4
+    duration_s: float = 1.5
     ramp_share: float = 0.5
     release_force_n: float = 10.0
+    dither_force_n: float = 45.0
+    dither_hz: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("normal_world", "axis_world"):
@@ -413,6 +428,8 @@ class Press:
             ("duration_s", self.duration_s > 0, "> 0"),
             ("ramp_share", 0 < self.ramp_share <= 1, "in (0, 1]"),
             ("release_force_n", self.release_force_n >= 0, ">= 0"),
+            ("dither_force_n", self.dither_force_n >= 0, ">= 0"),
+            ("dither_hz", self.dither_hz > 0, "> 0"),
         )
         for name, ok, allowed in checks:
             x = float(getattr(self, name))
