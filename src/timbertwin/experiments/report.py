@@ -162,6 +162,26 @@ def write_figures(
 
     # --- wrench (Fig. 10) -------------------------------------------------------------
     fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    # the press before the release is commanded, not met: shade it
+    starts = [
+        float(v)
+        for i in show
+        if (rec := by_key.get((i, "adaptive"))) is not None
+        and (v := rec.metrics.get("press_start_s")) is not None
+    ]
+    if starts:
+        for ax in axes:
+            ax.axvspan(
+                min(starts),
+                max(
+                    float(_ts(by_key[(i, "adaptive")])["t"][-1])
+                    for i in show
+                    if (i, "adaptive") in by_key
+                ),
+                color="0.9",
+                zorder=0,
+                label="press and hand-over (commanded)" if ax is axes[0] else None,
+            )
     for c, i in enumerate(show):
         col = colors[c % 10]
         for arm, (ls, _) in ARM_STYLE.items():

@@ -245,6 +245,10 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         if len(skill_w)
         else 0.0,
         "press_peak_force_n": result.peak_force_n,
+        # when the commanded press began (adaptive arm) [s]; None: no press
+        "press_start_s": float(result.press_start_s)
+        if math.isfinite(result.press_start_s)
+        else None,
         "measured_peak_force_n": true_peak,
     }
     truth = {
