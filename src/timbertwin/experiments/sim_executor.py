@@ -21,7 +21,7 @@ import numpy as np
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
-from timbertwin.spatial import FloatArray, Pose, quat_log
+from timbertwin.spatial import FloatArray, Pose, quat_error
 from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
 from timbertwin.twin.execution_coupling import AdaptationConfig, Press
 from timbertwin.twin.skill import Skill
@@ -205,10 +205,8 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         T_r = robot.stud_pose("receiving")
         T_i = robot.stud_pose(INSERTED_STUD)
         err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
-        # the stud's turn about the neck axis (R's x) from held to released [rad]
-        T_rel = T_r.inverse() @ T_i @ T_goal.inverse()
-        T_rel_held = T_held @ T_goal.inverse()
-        roll_rad = float(quat_log(T_rel.quat_wxyz)[0] - quat_log(T_rel_held.quat_wxyz)[0]) * 2.0
+        # the stud's turn from held to released in R's frame; x: about the neck axis [rad]
+        roll_rad = float(quat_error((T_r.inverse() @ T_i).quat_wxyz, T_held.quat_wxyz)[0])
         skill_w = result.skill_wrench_ext
         true_peak = float(np.max(np.linalg.norm(skill_w[:, :3], axis=1))) if len(skill_w) else 0.0
     placed = bool(seated and locked)
