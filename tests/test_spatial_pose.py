@@ -165,3 +165,16 @@ def test_pose_renormalises_and_repr() -> None:
 def test_matmul_with_non_pose() -> None:
     with pytest.raises(TypeError):
         Pose() @ "T_world_tcp"  # type: ignore[operator]
+
+
+def test_renormalisation_is_idempotent() -> None:
+    """A pose's own quaternion is kept bit for bit (JSON round trips stay exact)."""
+    rng = np.random.default_rng(7)
+    for q in rng.normal(size=(2000, 4)):
+        a = Pose((0.0, 0.0, 0.0), q / np.linalg.norm(q) * (1.0 + 1e-9))
+        b = Pose(a.position, a.quat_wxyz)
+        np.testing.assert_array_equal(b.quat_wxyz, a.quat_wxyz)
+    # the case hypothesis found: renormalising q / |q| again changed its last bits
+    q = np.array([0.5044360594918749, 0.8634490499643331, 0.0, 0.0])
+    a = Pose((0.0, 0.0, 0.0), q)
+    np.testing.assert_array_equal(Pose.from_dict(a.to_dict()).quat_wxyz, a.quat_wxyz)

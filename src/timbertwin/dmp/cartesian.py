@@ -57,6 +57,10 @@ class CartesianDMP:
     _w_step: FloatArray = field(init=False, repr=False)
     _exponent: FloatArray = field(init=False, repr=False)
     _step_constants: tuple[float, float, float, float, float] = field(init=False, repr=False)
+    # (t1, tau, forcing) of the last step-wise call (see stepping.step); not a value
+    _forcing_memo: list[tuple[float, float, list[float]] | None] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         pos, ori = self.position, self.orientation
@@ -98,6 +102,7 @@ class CartesianDMP:
             axis=1,
         )
         object.__setattr__(self, "_w_step", w)
+        object.__setattr__(self, "_forcing_memo", [None])
         # The exponent of eq. 8 as one product: -h (s - c)^2 = [s^2, s, 1] @ E.
         c, h = pos.rbf.centers, pos.rbf.widths
         object.__setattr__(self, "_exponent", np.stack([-h, 2.0 * h * c, -h * c * c]))

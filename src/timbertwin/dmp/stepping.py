@@ -34,19 +34,29 @@ def step(
     t1 = state.t + dt
     s1 = math.exp(-alpha_s * t1 / tau)
     # Forcing at the end of the step (eqs. 6-8), rotated (eq. 9): exponent, exp, product.
-    buf = state.buffer
-    np.dot((s1 * s1, s1, 1.0), dmp._exponent, out=buf)
-    if t1 > tau:  # past the last centre: shift to avoid underflow (cancels in eq. 6)
-        np.subtract(buf, buf[-1], out=buf)
-    np.exp(buf, out=buf)
-    num = np.dot(buf, dmp._w_step).tolist()  # = buf @ w_step, bit for bit, less overhead
-    sc = s1 / num[6]
+    # It depends on (t1, tau) only: a second state stepped to the same time (the
+    # nominal one of an admittance) reuses the last result (the same numbers).
+    f1: list[float]
+    memo = dmp._forcing_memo[0]
+    if memo is not None and memo[0] == t1 and memo[1] == tau:
+        f1 = memo[2]
+    else:
+        buf = state.buffer
+        np.dot((s1 * s1, s1, 1.0), dmp._exponent, out=buf)
+        if t1 > tau:  # past the last centre: shift to avoid underflow (cancels in eq. 6)
+            np.subtract(buf, buf[-1], out=buf)
+        np.exp(buf, out=buf)
+        num = np.dot(buf, dmp._w_step).tolist()  # = buf @ w_step, bit for bit, less overhead
+        sc = s1 / num[6]
+        f1 = [num[0] * sc, num[1] * sc, num[2] * sc, num[3] * sc, num[4] * sc, num[5] * sc]
+        dmp._forcing_memo[0] = (t1, tau, f1)
     v = state.vector.tolist()
     px, py, pz, zx, zy, zz, qw, qx, qy, qz, hx, hy, hz, gpx, gpy, gpz, gw, gx, gy, gz = v[:20]
     f0 = v[20:26]
-    f1 = [num[0] * sc, num[1] * sc, num[2] * sc, num[3] * sc, num[4] * sc, num[5] * sc]
     if coupling is not None:
-        c = coupling.tolist() if isinstance(coupling, np.ndarray) else list(coupling)  # type: ignore[arg-type]
+        c: list[float] = (
+            coupling.tolist() if isinstance(coupling, np.ndarray) else list(coupling)  # type: ignore[arg-type]
+        )
         if len(c) != 6:
             raise ConfigurationError(f"coupling must have shape (6,), got length {len(c)}")
         u0 = [f0[0] + c[0], f0[1] + c[1], f0[2] + c[2], f0[3] + c[3], f0[4] + c[4], f0[5] + c[5]]

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike
 
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial.quaternion import (
+    UNIT_NORM_EXACT,
     UNIT_NORM_TOLERANCE,
     FloatArray,
     check_quat_wxyz,
@@ -62,7 +63,11 @@ class Pose:
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         if not (math.isfinite(n) and abs(n - 1.0) <= UNIT_NORM_TOLERANCE):
             q = check_quat_wxyz(q, name="Pose.quat_wxyz")  # raises with the message
-        q = np.array([qw / n, qx / n, qy / n, qz / n]) if n != 1.0 else q.copy()
+        q = (
+            q.copy()
+            if abs(n - 1.0) <= UNIT_NORM_EXACT
+            else np.array([qw / n, qx / n, qy / n, qz / n])
+        )
         p.setflags(write=False)
         q.setflags(write=False)
         object.__setattr__(self, "position", p)

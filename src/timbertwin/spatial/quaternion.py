@@ -28,6 +28,12 @@ FloatArray = NDArray[np.float64]
 #: :func:`check_quat_wxyz` (``normalize=True`` renormalises anything closer).
 UNIT_NORM_TOLERANCE = 1e-3
 
+#: A quaternion whose norm is this close to one is unit to float precision and kept
+#: as it is: renormalising it again could change its last bits, so that building a
+#: :class:`~timbertwin.spatial.Pose` from a pose's own quaternion (a JSON round trip)
+#: would not give it back exactly. ``q / |q|`` itself lands within 2 ulp of one.
+UNIT_NORM_EXACT = 8.0 * 2.220446049250313e-16
+
 _SMALL = 1e-12
 
 

@@ -281,6 +281,9 @@ def execute_skill(
     tcp_matrix = getattr(robot, "get_tcp_matrix", None)
     tcp_matrix = tcp_matrix if callable(tcp_matrix) else None
     meas_m = np.empty((n_max, 4, 4)) if tcp_matrix is not None else np.empty((0, 4, 4))
+    # ... and its servo_cartesian_pq skips building the commanded Pose (same numbers)
+    servo_pq = getattr(robot, "servo_cartesian_pq", None)
+    servo_pq = servo_pq if callable(servo_pq) else None
 
     if zero_ft_sensor:
         robot.zero_ft_sensor()
@@ -302,6 +305,7 @@ def execute_skill(
     stopped = False
     reason = ""
     target = start
+    failed = False  # a servo command raised: ``target`` is the one that failed
     n = 0
     if not (math.isfinite(bias_window_s) and bias_window_s >= 0):
         raise ConfigurationError(f"bias_window_s must be >= 0, got {bias_window_s}")
@@ -384,14 +388,17 @@ def execute_skill(
             term = hold if term is None else term + hold
         state = cdmp.step(state, dt, coupling=term)
         p, q = state.position, state.quat_wxyz
-        target = Pose(p, q)
         try:
-            robot.servo_cartesian(target)
+            if servo_pq is not None:
+                servo_pq(p, q)
+            else:
+                robot.servo_cartesian(Pose(p, q))
         except RobotError as e:
             stopped = (
                 isinstance(e, ProtectiveStopError) or robot.get_safety_status().protective_stop
             )
             reason = str(e) or type(e).__name__
+            target, failed = Pose(p, q), True
             break
         t[k] = (k + 1) * dt
         cmd_p[k] = p
@@ -413,6 +420,8 @@ def execute_skill(
             break
     if coupling is not None:
         coupling.dead_band_force_n = band_f
+    if not failed and n > 0:
+        target = Pose(cmd_p[n - 1], cmd_q[n - 1])
     if tcp_matrix is not None and n > 0:
         meas_p[:n] = meas_m[:n, :3, 3]
         meas_q[:n] = quat_make_continuous(quat_wxyz_from_matrix(meas_m[:n, :3, :3]))

@@ -33,6 +33,7 @@ from timbertwin.robot.sim.sensor import LowPass, SensorSpec
 from timbertwin.robot.sim.servo import ServoIK, trapezoid_profile
 from timbertwin.robot.ur10e import MAX_JOINT_SPEED_RAD_S, UR10E_GEOMETRY, check_joints
 from timbertwin.spatial import FloatArray, Pose, quat_angle, quat_slerp
+from timbertwin.spatial.quaternion import UNIT_NORM_EXACT, UNIT_NORM_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -210,7 +211,7 @@ class SimRobot(SceneMixin, Robot):
         # nothing runs between the physics steps of one period (sensor at 500 Hz)
         self._mj_step(m, d, self._n_sub)
         # MuJoCo resets mjData (time -> 0) when qacc / qvel / qpos go bad
-        if d.time < snap.time + self._half_period or not math.isfinite(float(self._qvel.sum())):
+        if d.time < snap.time + self._half_period or not math.isfinite(sum(self._qvel.tolist())):
             snap.restore(m, d)
             self._stop("simulation diverged (MuJoCo bad qacc/qvel/qpos); step undone")
             return
@@ -345,6 +346,32 @@ class SimRobot(SceneMixin, Robot):
         """
         self._check_can_move()
         T_w = homogeneous_from_pq(T_world_tcp.position, T_world_tcp.quat_wxyz)
+        T = (T_w if self._base_at_origin else self._T_base_world @ T_w) @ self._T_tcp_flange
+        self._q_cmd = self._servo.solve(T, self._q_cmd)
+        self._tick()
+
+    def servo_cartesian_pq(self, position: FloatArray, quat_wxyz: FloatArray) -> None:
+        """``servo_cartesian(Pose(position, quat_wxyz))`` without building the Pose.
+
+        The control-rate path of :func:`~timbertwin.twin.execution.execute_skill`: the
+        same validation and renormalisation as :class:`Pose`, the same numbers.
+        """
+        px, py, pz = position.tolist()
+        qw, qx, qy, qz = quat_wxyz.tolist()
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        if not (
+            math.isfinite(px)
+            and math.isfinite(py)
+            and math.isfinite(pz)
+            and math.isfinite(n)
+            and abs(n - 1.0) <= UNIT_NORM_TOLERANCE
+        ):
+            self.servo_cartesian(Pose(position, quat_wxyz))  # raises with Pose's message
+            return
+        if abs(n - 1.0) > UNIT_NORM_EXACT:  # as Pose does
+            qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+        self._check_can_move()
+        T_w = homogeneous_from_pq((px, py, pz), (qw, qx, qy, qz))  # type: ignore[arg-type]
         T = (T_w if self._base_at_origin else self._T_base_world @ T_w) @ self._T_tcp_flange
         self._q_cmd = self._servo.solve(T, self._q_cmd)
         self._tick()
