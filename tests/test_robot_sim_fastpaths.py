@@ -170,3 +170,46 @@ def test_sim_wrench_ext_equals_the_sensor_formula() -> None:
         T = robot.get_tcp_matrix()
         ref_T = robot._T_world_base @ ik.fk_fast(UR10E_GEOMETRY, d.qpos[:6]) @ robot._T_flange_tcp
         assert np.array_equal(T, ref_T)
+
+
+@pytest.mark.sim
+def test_servo_cartesian_pq_equals_servo_cartesian_of_the_pose() -> None:
+    """The same commanded joints and the same state, tick for tick, bit for bit."""
+    pytest.importorskip("mujoco")
+    from timbertwin.errors import ConfigurationError
+    from timbertwin.robot import SimRobot
+    from timbertwin.spatial import Pose
+
+    with SimRobot(rng=np.random.default_rng(3)) as a, SimRobot(rng=np.random.default_rng(3)) as b:
+        T0 = a.get_tcp_pose()
+        for k in range(40):
+            p = T0.position + np.array([0.0, 2e-4 * k, -1e-4 * k])
+            q = T0.quat_wxyz * (1.0 + 3e-16 * k)  # norms a few ulp off one, and beyond
+            a.servo_cartesian(Pose(p, q))
+            b.servo_cartesian_pq(p, q)
+            assert np.array_equal(a.get_joint_positions(), b.get_joint_positions())
+            assert np.array_equal(a.get_wrench_ext(), b.get_wrench_ext())
+        with pytest.raises(ConfigurationError, match="Pose"):
+            b.servo_cartesian_pq(np.array([np.nan, 0.0, 0.0]), T0.quat_wxyz)
+
+
+def test_the_forcing_memo_gives_the_numbers_of_separate_dmps() -> None:
+    """Two states stepped in lockstep on one DMP (the executed and the nominal one)."""
+    from dataclasses import replace
+
+    from timbertwin.demo.synthetic import minimum_jerk_demo
+    from timbertwin.dmp import CartesianDMP
+
+    demo = minimum_jerk_demo(duration_s=1.0, n_samples=300)
+    dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=20)
+    other = replace(dmp)  # its own memo
+    s1, n1 = dmp.initial_state(), dmp.initial_state()
+    s2, n2 = other.initial_state(), other.initial_state()
+    c = np.array([0.3, -0.2, 0.1, 0.01, 0.0, -0.02])
+    for _ in range(700):  # past tau too (the shifted exponent)
+        dmp.step(s1, 0.002, coupling=c)
+        dmp.step(n1, 0.002, coupling=None)
+        other.step(s2, 0.002, coupling=c)
+    for _ in range(700):
+        other.step(n2, 0.002, coupling=None)
+    assert np.array_equal(s1.vector, s2.vector) and np.array_equal(n1.vector, n2.vector)
