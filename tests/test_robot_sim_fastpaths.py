@@ -202,14 +202,14 @@ def test_the_forcing_memo_gives_the_numbers_of_separate_dmps() -> None:
 
     demo = minimum_jerk_demo(duration_s=1.0, n_samples=300)
     dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=20)
-    other = replace(dmp)  # its own memo
+    other = replace(dmp)  # its own memo, cleared before every step: no reuse
     s1, n1 = dmp.initial_state(), dmp.initial_state()
     s2, n2 = other.initial_state(), other.initial_state()
     c = np.array([0.3, -0.2, 0.1, 0.01, 0.0, -0.02])
     for _ in range(700):  # past tau too (the shifted exponent)
         dmp.step(s1, 0.002, coupling=c)
         dmp.step(n1, 0.002, coupling=None)
-        other.step(s2, 0.002, coupling=c)
-    for _ in range(700):
-        other.step(n2, 0.002, coupling=None)
+        for state, coupling in ((s2, c), (n2, None)):
+            other._forcing_memo[0] = None
+            other.step(state, 0.002, coupling=coupling)
     assert np.array_equal(s1.vector, s2.vector) and np.array_equal(n1.vector, n2.vector)
