@@ -389,8 +389,8 @@ class Press:
       against 30 N: the press direction swings by up to 56°, beyond the friction cone of
       μ ≤ 1.5); as the amplitude decays, the stud stops ever closer to the bottom
       (like a backlash driven by a decaying oscillation). Measured on the same 100
-      poses: every roll after release at most 0.65°, no false accept; on 100 other
-      poses (seed 1) at most 0.80°, no false accept (was 5) (BENCHMARKS.md).
+      poses: every roll after release at most 0.66°, no false accept; on 100 other
+      poses (seed 1) at most 0.74°, no false accept (was 4) (BENCHMARKS.md).
 
     The hand-over (:func:`~timbertwin.twin.execution.execute_skill`, ``handover``) then
     ramps the press down to ``release_force_n`` (the stud's weight plus a little) with
