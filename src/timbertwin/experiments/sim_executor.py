@@ -110,6 +110,7 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
     from timbertwin.twin.execution import execute_skill
     from timbertwin.twin.joint_cell import (
         INSERTED_STUD,
+        RECEIVING_STUD,
         joint_cell_spec,
         joint_state,
         open_joint_cell,
@@ -194,7 +195,7 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         )
         held_seated, held_locked = joint_state(robot, built)
         T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
-        T_held = robot.stud_pose("receiving").inverse() @ robot.stud_pose(INSERTED_STUD)
+        T_held = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
         held_m, held_rad = T_held.distance(T_goal)
         if robot.get_safety_status().protective_stop:
             robot.step_idle(0.1)
@@ -202,7 +203,7 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         robot.set_gripper(False)
         robot.step_idle(settings.release_s)
         seated, locked = joint_state(robot, built)
-        T_r = robot.stud_pose("receiving")
+        T_r = robot.stud_pose(RECEIVING_STUD)
         T_i = robot.stud_pose(INSERTED_STUD)
         err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
         # the stud's turn from held to released in R's frame; x: about the neck axis [rad]
