@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from timbertwin import __version__
+from timbertwin.cli._common import HelpFormatter
 from timbertwin.errors import TimbertwinError
 
 #: sub-command name -> (module, one-line help). Order is the order in ``--help``.
@@ -33,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="timbertwin",
         description="Robotic assembly of timber structures by learning from demonstration.",
+        formatter_class=HelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"timbertwin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -51,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
             p.set_defaults(_missing=str(e))
             continue
         p = module.add_parser(sub)
+        p.formatter_class = HelpFormatter  # every command shows its defaults
         p.set_defaults(_run=module.run)
     return parser
 

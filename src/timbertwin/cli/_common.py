@@ -1,10 +1,103 @@
-"""Shared command-line options and printing."""
+"""Shared command-line options, help formatting, output paths and printing."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+from pathlib import Path
 from typing import Any
+
+from timbertwin.errors import ConfigurationError
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's layout and shows every option's default.
+
+    An option whose help already says its default (the word "default") is left as it
+    is; a flag shows ``(default: off)``, an option without a value ``(default: not
+    set)``, any other ``(default: VALUE)``. Applied to every sub-command by
+    :func:`timbertwin.cli.build_parser`.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        help_text = action.help or ""
+        if (
+            "default" in help_text.lower()
+            or action.default is argparse.SUPPRESS
+            or action.required
+            or not action.option_strings
+            or isinstance(action, argparse._HelpAction | argparse._VersionAction)
+        ):
+            return action.help
+        if isinstance(action, argparse._StoreTrueAction):
+            shown = "on" if action.default else "off"
+        elif isinstance(action, argparse._StoreFalseAction):
+            shown = "off" if action.default else "on"
+        elif action.default is None:
+            shown = "not set"
+        elif isinstance(action.default, list | tuple):
+            shown = " ".join(str(v) for v in action.default)
+        else:
+            shown = "%(default)s"
+        return f"{help_text} (default: {shown})" if help_text else f"(default: {shown})"
+
+
+def step_label(index: int, stud: str | None = None) -> str:
+    """How a plan step is named in every user-facing message: ``step N (stud S)``.
+
+    ``N`` counts from 1 (:func:`timbertwin.design.plan.step_label`, the one rule).
+
+    Args:
+        index: the step's 0-based index in the plan (``AssemblyStep.index``).
+        stud: the name of the stud the step places, if known.
+    """
+    from timbertwin.design.plan import step_label as label
+
+    return label(index, stud)
+
+
+def output_dir(path: Path, option: str = "--out") -> Path:
+    """Create the output folder ``path`` (and its parents), or refuse in one line.
+
+    Raises:
+        ConfigurationError: ``path`` cannot be a folder (a file is in the way, no
+            permission, read-only file system); the message names the option, the path
+            and the reason.
+    """
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigurationError(
+            f"{option} {path}: cannot create this folder ({e.strerror or e}); "
+            f"give {option} a folder you can write to"
+        ) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ConfigurationError(
+            f"{option} {path}: this folder is not writable; give {option} a folder you can write to"
+        )
+    return path
+
+
+def output_file(path: Path, option: str = "--out") -> Path:
+    """Make sure the file ``path`` can be written (its folder is created), or refuse.
+
+    Raises:
+        ConfigurationError: ``path`` is a folder, or its folder cannot be created or
+            written; the message names the option, the path and the reason.
+    """
+    if path.is_dir():
+        raise ConfigurationError(
+            f"{option} {path}: this is a folder; give {option} a file name (a file inside "
+            "it, or elsewhere)"
+        )
+    folder = path.parent if str(path.parent) else Path(".")
+    output_dir(folder, option)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ConfigurationError(
+            f"{option} {path}: this file is not writable; give {option} another file"
+        )
+    return path
 
 
 def add_db_option(p: argparse.ArgumentParser) -> None:

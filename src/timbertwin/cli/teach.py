@@ -42,7 +42,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         default=5.0,
         help="operator's nominal duration (about 8.8 s recorded with pauses and holds)",
     )
-    p.add_argument("--joint-xy-m", type=float, nargs=2, default=(-0.75, 0.2), metavar=("X", "Y"))
+    p.add_argument(
+        "--joint-xy-m",
+        type=float,
+        nargs=2,
+        default=(-0.75, 0.2),
+        metavar=("X", "Y"),
+        help="joint centre on the table, world frame [m]",
+    )
     p.add_argument("--joint-z-m", type=float, default=0.15, help="joint centre height [m]")
     p.add_argument("--joint-yaw-deg", type=float, default=17.0, help="joint yaw [deg]")
     p.add_argument("--interactive", action="store_true", help="guide the arm in the viewer")
