@@ -21,6 +21,20 @@ StepMode = Literal["insert_skill", "place"]
 OPERATIONS = ("pick", "approach", "insert_skill", "place", "release", "screw")
 
 
+def step_number(index: int) -> int:
+    """The number a person reads for the step at 0-based ``index``: steps count from 1.
+
+    Code, ``plan.json`` and the store keep 0-based indices; every drawing, message,
+    report and flag a person reads numbers steps from 1, converted here only.
+    """
+    return index + 1
+
+
+def step_label(index: int, stud: str | None = None) -> str:
+    """``"step 3 (stud S05)"``: the step at 0-based ``index`` as a person reads it."""
+    return f"step {step_number(index)}" + (f" (stud {stud})" if stud else "")
+
+
 @dataclass(frozen=True, eq=False)
 class StudRecord:
     """A stud as the twin and the fabrication see it.
@@ -63,7 +77,8 @@ class AssemblyStep:
     """One stud put in place.
 
     Attributes:
-        index: position in the execution order (0-based).
+        index: position in the execution order (0-based; people read
+            :attr:`label`, numbered from 1).
         stud: stud name.
         robot: the robot that reaches every pose of the step, or None (unreachable).
         mode: ``"insert_skill"`` (interlocks at ``primary_joint``) or ``"place"``
@@ -103,9 +118,14 @@ class AssemblyStep:
     def __post_init__(self) -> None:
         bad = [s for s in self.services if s not in OPERATIONS]
         if bad:
-            raise DesignError(f"step {self.index}: unknown operations {bad}; known: {OPERATIONS}")
+            raise DesignError(f"{self.label}: unknown operations {bad}; known: {OPERATIONS}")
         if self.primary_joint is not None and self.primary_joint not in self.joints:
-            raise DesignError(f"step {self.index}: primary joint must be one of its joints")
+            raise DesignError(f"{self.label}: primary joint must be one of its joints")
+
+    @property
+    def label(self) -> str:
+        """``"step 3 (stud S05)"``: numbered from 1, with the stud (:func:`step_label`)."""
+        return step_label(self.index, self.stud)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,5 +1,6 @@
 """Spatial maths: unit quaternions (Hamilton, ``quat_wxyz``), rotations and poses."""
 
+from timbertwin.spatial.frames import axis_label, format_position, frame_phrase
 from timbertwin.spatial.pose import Pose
 from timbertwin.spatial.quaternion import (
     UNIT_NORM_TOLERANCE,
@@ -31,7 +32,10 @@ __all__ = [
     "UNIT_NORM_TOLERANCE",
     "FloatArray",
     "Pose",
+    "axis_label",
     "check_quat_wxyz",
+    "format_position",
+    "frame_phrase",
     "matrix_from_quat_wxyz",
     "quat_angle",
     "quat_canonical",
