@@ -1,6 +1,10 @@
 """A drawing of the truss (PNG and SVG): studs coloured by axial force, joints
-numbered, the assembly order written on every stud. matplotlib (Agg) is imported
-only inside :func:`draw_truss`."""
+numbered, every stud's step number and name on it. matplotlib (Agg) is imported
+only inside :func:`draw_truss`.
+
+The drawing is a plan view in the world frame (the frame of ``plan.json``, of the
+messages and of ``assembly.stl``), and its step numbers are the ones every message
+uses (:func:`~timbertwin.design.plan.step_number`, from 1)."""
 
 from __future__ import annotations
 
@@ -10,7 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from timbertwin.design.plan import step_number
 from timbertwin.errors import DesignError
+from timbertwin.spatial import FloatArray, axis_label
 
 if TYPE_CHECKING:
     from timbertwin.design.planner import PlannedDesign
@@ -27,14 +33,16 @@ def draw_truss(
 ) -> list[Path]:
     """Write the drawing to each path (format from the suffix: ``.png``, ``.svg``).
 
-    Studs are drawn to scale in the truss frame, coloured by axial force (red
-    tension, blue compression, white zero); a white disc on each stud carries its
-    step number; joints are labelled with their number (``J`` omitted), interlocking
-    ones with a filled marker, layered ones with a hollow one; supports are black.
-    With ``show_cell`` the tables (grey outline), the robot bases and a circle of
-    ``reach_radius_m`` about each (a UR10e with its TCP pointing down reaches about
-    1.25 m; the plan itself checks the inverse kinematics) are drawn in the truss
-    frame; the step number's ring has the colour of its robot, red if unreachable.
+    A plan view in the world frame (x, y; the truss placed by ``T_world_truss``).
+    Studs are drawn to scale, coloured by axial force (red tension, blue
+    compression, white zero); a white label on each stud carries its step number
+    (from 1, as in every message) over its name; joints are labelled with their
+    number (``J`` omitted), interlocking ones with a filled marker, layered ones with
+    a hollow one; supports are black. With ``show_cell`` the tables (grey outline),
+    the robot bases and a circle of ``reach_radius_m`` about each (a UR10e with its
+    TCP pointing down reaches about 1.25 m; the plan itself checks the inverse
+    kinematics) are drawn; the label's ring has the colour of its robot, red if
+    unreachable.
     """
     try:
         import matplotlib
@@ -47,35 +55,43 @@ def draw_truss(
     except ImportError as e:  # pragma: no cover - optional dependency
         raise DesignError("the drawing needs matplotlib: pip install 'timbertwin[plot]'") from e
     st = design.structure
+    plan = design.plan
+    T_world_truss = plan.T_world_truss
+    R_xy = T_world_truss.rotation_matrix[:2, :2]
+
+    def world(xy: FloatArray) -> FloatArray:
+        """Truss-frame points (N, 2) in the slab plane -> world (N, 2) (plan view)."""
+        a = np.atleast_2d(np.asarray(xy, dtype=float))
+        pts3 = np.column_stack([a, np.zeros(len(a))])
+        out: FloatArray = T_world_truss.transform_points(pts3)[:, :2]
+        return out
+
     forces = np.array([s.force_n for s in st.studs]) / 1000.0
     fmax = max(float(np.max(np.abs(forces))), 1e-9)
     norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
     cmap = plt.get_cmap("coolwarm")
-    pts = np.concatenate([s.corners_m() for s in st.studs])
+    polys = [world(s.corners_m()) for s in st.studs]
+    pts = np.concatenate(polys)
     span = pts.max(axis=0) - pts.min(axis=0)
     fig_w = 12.0
     fig_h = max(4.0, fig_w * span[1] / max(span[0], 1e-9) * 0.92 + 1.2)
     fig, ax = plt.subplots(figsize=(fig_w, fig_h))
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.07, top=0.95)
-    polys = [s.corners_m() for s in st.studs]
     pc = PolyCollection(polys, facecolors=cmap(norm(forces)), edgecolors="0.25", linewidths=0.4)
     ax.add_collection(pc)
-    step_of = {name: k for k, name in enumerate(design.plan.order)}
-    plan = design.plan
+    step_of = {name: step_number(k) for k, name in enumerate(plan.order)}
     palette = ["tab:green", "tab:purple", "tab:orange", "tab:cyan"]
     robot_colour = {r.name: palette[k % len(palette)] for k, r in enumerate(plan.cell.robots)}
     ring = {st_.stud: robot_colour.get(st_.robot or "", "red") for st_ in plan.steps}
     lim_pts = [pts]
     if show_cell:
-        T_truss_world = plan.T_world_truss.inverse()
         for x0, y0, x1, y1 in plan.cell.tables_m:
-            corners = np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0], [x0, y0, 0]])
-            c = T_truss_world.transform_points(corners)
+            c = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
             ax.plot(c[:, 0], c[:, 1], "-", color="0.6", lw=0.8, zorder=0)
-            lim_pts.append(c[:, :2])
+            lim_pts.append(c)
         ax.plot([], [], "-", color="0.6", lw=0.8, label="tables")
         for rb in plan.cell.robots:
-            b = T_truss_world.transform_points(rb.T_world_base.position[None])[0, :2]
+            b = rb.T_world_base.position[:2]
             col = robot_colour[rb.name]
             ax.add_patch(Circle((float(b[0]), float(b[1])), 0.095, fc=col, ec="k", zorder=3))
             ax.add_patch(
@@ -85,42 +101,46 @@ def draw_truss(
             ax.plot([], [], "o", ms=7, mfc=col, mec="k", ls="", label=f"{rb.name} base, reach")
             lim_pts.append(b[None])
     for s in st.studs:
-        c = s.centre_m
+        c = world(s.centre_m)[0]
         ax.text(
-            c[0],
-            c[1],
-            str(step_of[s.name] + 1),
+            float(c[0]),
+            float(c[1]),
+            f"{step_of[s.name]}\n{s.name}",
             ha="center",
             va="center",
-            fontsize=6.5,
+            fontsize=5.5,
             fontweight="bold",
+            linespacing=1.0,
             zorder=5,
-            bbox={"boxstyle": "circle,pad=0.18", "fc": "white", "ec": ring[s.name], "lw": 0.9},
+            gid=f"step-{step_of[s.name]}-{s.name}",
+            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": ring[s.name], "lw": 0.9},
         )
     kinds = {jp.crossing: jp.kind for jp in design.placements}
-    xy = np.array([c.point_m for c in st.crossings])
+    xy = world(np.array([c.point_m for c in st.crossings]))
     inter = np.array([kinds[c.index] == "interlocking" for c in st.crossings])
     ax.scatter(xy[inter, 0], xy[inter, 1], s=9, c="k", zorder=6, linewidths=0.5)
     ax.scatter(
         xy[~inter, 0], xy[~inter, 1], s=9, c="white", edgecolors="k", zorder=6, linewidths=0.5
     )
     off = 0.006 * max(span)
-    for cr in st.crossings:
+    for cr, p_cr in zip(st.crossings, xy, strict=True):
         ax.text(
-            float(cr.point_m[0] + off),
-            float(cr.point_m[1] + off),
+            float(p_cr[0] + off),
+            float(p_cr[1] + off),
             str(cr.index),
             fontsize=4.5,
             color="0.1",
             zorder=7,
         )
     net = st.net
-    sup = net.nodes_m[net.supports]
+    nodes = world(net.nodes_m)
+    sup = nodes[net.supports]
     ax.plot(sup[:, 0], sup[:, 1], "k^", ms=7, zorder=4, label="support")
     if net.kind == "spiral":
+        centre = world(net.support_centre_m)[0]
         ax.add_patch(
             Circle(
-                (float(net.support_centre_m[0]), float(net.support_centre_m[1])),
+                (float(centre[0]), float(centre[1])),
                 net.support_radius_m,
                 fill=False,
                 ls="--",
@@ -129,9 +149,13 @@ def draw_truss(
             )
         )
     for k, r in st.hub_radius_m.items():
-        ax.add_patch(Circle(net.nodes_m[k], r, fill=False, ls=":", lw=0.6, ec="0.3"))
-    tip = net.nodes_m[net.load_node]
-    f = st.tip_force_n
+        ax.add_patch(
+            Circle(
+                (float(nodes[k, 0]), float(nodes[k, 1])), r, fill=False, ls=":", lw=0.6, ec="0.3"
+            )
+        )
+    tip = nodes[net.load_node]
+    f = R_xy @ np.asarray(st.tip_force_n, dtype=float)
     scale = 0.12 * max(span) / max(float(np.hypot(*f)), 1e-9)
     ax.annotate("", xy=tip + f * scale, xytext=tip, arrowprops={"arrowstyle": "-|>", "lw": 1.5})
     label_at = tip + f * scale * 1.1
@@ -145,7 +169,7 @@ def draw_truss(
     )
     ax.plot([], [], "o", ms=4, mfc="k", mec="k", ls="", label="interlocking joint (number)")
     ax.plot([], [], "o", ms=4, mfc="white", mec="k", ls="", label="layered joint, screwed")
-    ax.plot([], [], "o", ms=7, mfc="white", mec="0.2", ls="", label="assembly step")
+    ax.plot([], [], "s", ms=7, mfc="white", mec="0.2", ls="", label="step number, stud name")
     ax.set_aspect("equal")
     pad = 0.06 * max(span)
     allp = np.concatenate(lim_pts)
@@ -154,8 +178,8 @@ def draw_truss(
     ax.set_ylim(lo_y, allp[:, 1].max() + pad)
     view = allp.max(axis=0) - np.array([allp[:, 0].min(), lo_y]) + 2 * pad
     fig.set_size_inches(fig_w, max(4.0, fig_w * view[1] / max(view[0], 1e-9) * 0.92 + 1.2))
-    ax.set_xlabel("x [m] (span)")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel(axis_label("x", "world"))
+    ax.set_ylabel(axis_label("y", "world"))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, shrink=0.8, pad=0.01)
@@ -164,8 +188,8 @@ def draw_truss(
     ax.set_title(
         title
         or f"{net.kind} Michell truss: {len(st.studs)} studs, {len(st.crossings)} joints "
-        f"({n_int} interlocking); numbers on studs = assembly order (ring: robot, "
-        f"red: unreachable); {1000 * plan.cell.support_height_m:.0f} mm supports",
+        f"({n_int} interlocking); on studs: step and name (ring: robot, red: "
+        f"unreachable); {1000 * plan.cell.support_height_m:.0f} mm supports",
         fontsize=9,
     )
     out = []

@@ -11,7 +11,7 @@ from timbertwin.design.cell import CellSpec, ReachCheck, always_reachable
 from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.structure import stress_check
-from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_matrix
+from timbertwin.spatial import FloatArray, Pose, format_position, quat_wxyz_from_matrix
 
 if TYPE_CHECKING:
     from timbertwin.design.placement import JointPlacement
@@ -94,9 +94,8 @@ def _assign(
         p = T.position
         rel = (T_base_world @ T).position
         why.append(
-            f"{r.name} cannot reach the {label} pose: TCP at ({p[0]:.3f}, {p[1]:.3f}, "
-            f"{p[2]:.3f}) m in the world, {float(np.hypot(rel[0], rel[1])):.3f} m from "
-            "its base axis"
+            f"{r.name} cannot reach the {label} pose: TCP at {format_position(p, 'world')}, "
+            f"{float(np.hypot(rel[0], rel[1])):.3f} m from its base axis"
         )
     return None, first_pick, "; ".join(why)
 

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from timbertwin.errors import ConfigurationError, UnreachableError
 from timbertwin.robot import ik as _ik
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray, Pose, format_position
 
 #: The UR10e DH lengths [m].
 UR10E_GEOMETRY = _ik.URGeometry(
@@ -218,13 +218,14 @@ def inverse_kinematics(
         p = T_base_flange.position
         if not raw:
             raise UnreachableError(
-                f"flange pose at {np.round(p, 4).tolist()} m (distance "
+                f"flange pose at {format_position(p, 'robot base', digits=4)} (distance "
                 f"{float(np.linalg.norm(p)):.3f} m from the base) is outside the UR10e "
                 f"workspace (reach about {REACH_M} m; the wrist centre must also stay "
                 f"outside the {UR10E_GEOMETRY.d4:.3f} m shoulder cylinder)"
             )
         raise UnreachableError(
-            f"flange pose at {np.round(p, 4).tolist()} m has {len(raw)} IK solutions but "
+            f"flange pose at {format_position(p, 'robot base', digits=4)} has {len(raw)} IK "
+            "solutions but "
             f"none inside the joint limits (elbow within ±180°, others ±360°)"
         )
     best = sols[0]

@@ -26,7 +26,7 @@ import numpy as np
 from timbertwin.errors import UnreachableError
 from timbertwin.robot import ik
 from timbertwin.robot.ur10e import JOINT_LIMITS_RAD, MAX_JOINT_SPEED_RAD_S, UR10E_GEOMETRY
-from timbertwin.spatial import FloatArray
+from timbertwin.spatial import FloatArray, format_position
 
 _TWO_PI = 2.0 * math.pi
 
@@ -153,8 +153,8 @@ class ServoIK:
             if not ik.ik_all(self.geom, rows):
                 p = T_base_flange[:3, 3]
                 raise UnreachableError(
-                    f"servo target flange position {np.round(p, 4).tolist()} m (base frame) "
-                    f"is outside the UR10e workspace"
+                    "servo target flange position "
+                    f"{format_position(p, 'robot base', digits=4)} is outside the UR10e workspace"
                 )
             out = ik.dls_step_fast(self.geom, q_seed, T_base_flange, self.damping).tolist()
             self.stats.branch_rejected += 1
