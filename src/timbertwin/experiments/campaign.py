@@ -15,7 +15,6 @@ finished, and running the same campaign again resumes where it stopped.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import json
 import multiprocessing as mp
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -23,9 +22,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from timbertwin.errors import ConfigurationError, StoreError
+from timbertwin.errors import ConfigurationError
 from timbertwin.experiments.profiles import Disturbance, get_profile
 from timbertwin.spatial import Pose, quat_mul, quat_wxyz_from_axis_angle
+from timbertwin.twin.resume import check_resumable
 
 ARMS = ("adaptive", "position")
 
@@ -244,11 +244,13 @@ def run_campaign(
         )
     else:
         campaign_id = int(existing.id)
-        if dict(existing.config) != json.loads(json.dumps(config.to_dict())):
-            raise StoreError(
-                f"campaign {config.name!r} already exists with a different configuration; "
-                "choose another name to start a new campaign"
-            )
+        check_resumable(
+            "campaign",
+            config.name,
+            existing.config,
+            config.to_dict(),
+            proceed="choose another --name to start a new campaign",
+        )
     done = store.completed_executions(campaign_id)
     todo = [
         s

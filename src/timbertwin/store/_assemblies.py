@@ -107,6 +107,18 @@ class AssembliesMixin(StoreCore):
             row.status = status
             row.finished_at = utcnow()
 
+    def reopen_assembly(self, assembly_id: int) -> None:
+        """Mark a stopped or failed assembly ``"running"`` again, to resume it.
+
+        Its summary (the last run's, with the failure if there was one) is kept until
+        :meth:`finish_assembly` replaces it; the steps already recorded stay.
+        """
+        assembly_id = check_id(assembly_id, "assembly_id")
+        with self._session("reopen_assembly", write=True) as session:
+            row = self._get(session, AssemblyRow, assembly_id, "assembly")
+            row.status = "running"
+            row.finished_at = None
+
     def record_step(
         self,
         assembly_id: int,

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError, SkillError, TimbertwinError, UnreachableError
 from timbertwin.experiments.profiles import DisturbanceProfile
 from timbertwin.spatial import Pose
@@ -119,7 +120,7 @@ class ConsoleHuman:
 
     def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
         answer = input(
-            f"step {step.index} ({getattr(step, 'stud', '')}) needs help: {reason}\n"
+            f"{step_label(step.index, step.stud)} needs help: {reason}\n"
             "Realign the stud by hand, then type 'ok' (anything else aborts): "
         )
         return answer.strip().lower() == "ok"
@@ -153,8 +154,17 @@ def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
             raise SkillError(f"the skill does not fit the plan's joint: {why}")
 
 
+DEFAULT_ADAPTATION = AdaptationConfig()
+"""The force adaptation an insertion runs with unless told otherwise."""
+
+
 class SimAssemblyCell:
-    """The :class:`~timbertwin.twin.sequencer.Cell` of a design's plan in simulation."""
+    """The :class:`~timbertwin.twin.sequencer.Cell` of a design's plan in simulation.
+
+    ``adaptation`` is the insertions' force coupling (eqs. 16-17), by default
+    :data:`DEFAULT_ADAPTATION`; ``None`` runs them in pure position control (no
+    coupling), as :class:`~timbertwin.twin.skill_service.InsertSkillRequest` does.
+    """
 
     def __init__(
         self,
@@ -163,7 +173,7 @@ class SimAssemblyCell:
         *,
         profile: DisturbanceProfile,
         rng: np.random.Generator,
-        adaptation: AdaptationConfig | None = None,
+        adaptation: AdaptationConfig | None = DEFAULT_ADAPTATION,
         thresholds: EvaluationThresholds | None = None,
     ) -> None:
         self.plan = plan
@@ -171,7 +181,7 @@ class SimAssemblyCell:
         self.joint = joint_of(skill)
         self.profile = profile
         self.rng = rng
-        self.adaptation = adaptation or AdaptationConfig()
+        self.adaptation = adaptation  # None: pure position control
         self.thresholds = thresholds or thresholds_for(skill)
         self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
         self._state = _StepState()
@@ -193,7 +203,7 @@ class SimAssemblyCell:
     # --- cell protocol --------------------------------------------------------------
     def begin_step(self, step: Any) -> ServiceContext:
         if step.robot is None:
-            raise UnreachableError(f"step {step.index} ({step.stud}): {step.unreachable}")
+            raise UnreachableError(f"{step_label(step.index, step.stud)}: {step.unreachable}")
         T_base_world = self._bases[step.robot].inverse()
         self._state = _StepState()
         if step.mode != "insert_skill":
