@@ -119,7 +119,7 @@ def test_unreachable_step(files, capsys):
     )
     assert code == 1
     err = _err(capsys)
-    assert "step 0 (stud S00) is unreachable: ur10e_a cannot reach the target pose" in err
+    assert "step 1 (stud S00) is unreachable: ur10e_a cannot reach the target pose" in err
 
 
 def test_database_that_cannot_be_opened(files, capsys, tmp_path):

@@ -126,7 +126,7 @@ def test_the_command_lists_unreachable_steps_for_a_large_truss(tmp_path: Path, c
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "UNREACHABLE:" in out and "of 50 steps" in out
-    line = next(x for x in out.splitlines() if x.strip().startswith("S") and "cannot reach" in x)
+    line = next(x for x in out.splitlines() if x.strip().startswith("step") and "cannot reach" in x)
     assert "TCP at (" in line
     assert main([*argv, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)

@@ -15,6 +15,7 @@ from timbertwin.twin.services import ServiceContext, ServiceRegistry, ServiceRes
 class Step:
     index: int
     services: tuple[str, ...] = ("pick", "approach", "insert_skill", "release")
+    stud: str = "S00"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -115,11 +116,13 @@ def test_forced_failure_goes_to_collaboration_and_the_assembly_resumes():
     human = Human(cell)
     store = MemoryStore()
     seq = Sequencer(cell, human=human, store=store, assembly_id=1)
-    results = seq.run([Step(0), Step(1), Step(2)])
+    results = seq.run([Step(0), Step(1, stud="S07"), Step(2)])
     assert human.asked == [1]
     assert [r.status for r in results] == [StepStatus.DONE, StepStatus.ASSISTED, StepStatus.DONE]
     assert [a.mode for a in results[1].attempts] == ["first", "retry", "collaboration"]
-    assert ("collaboration", "step 1: asking the human") in store.events
+    # people read steps from 1, with the stud; the index stays 0-based in the store
+    assert ("collaboration", "step 2 (stud S07): asking the human") in store.events
+    assert results[1].label == "step 2 (stud S07)" and 1 in store.steps
     assert store.steps[1]["status"] == "assisted"
 
 

@@ -40,7 +40,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("-n", "--n", type=int, default=100, help="campaign executions per arm")
     p.add_argument("--workers", type=int, default=2, help="campaign worker processes")
     p.add_argument("--seed", type=int, default=0, help="seed of everything random")
-    p.add_argument("--assemble-steps", type=int, default=8, help="plan steps to assemble")
+    p.add_argument(
+        "--assemble-steps",
+        type=int,
+        default=8,
+        help="how many of the plan's first steps to assemble (a count)",
+    )
     add_json_option(p)
     return p
 
@@ -140,7 +145,9 @@ def run(args: argparse.Namespace) -> int:
     if k == 0:
         _say(quiet, "[5/6] assemble: skipped, the plan's first step is unreachable in the cell")
     else:
-        _say(quiet, f"[5/6] assemble: the plan's first {k} steps in the simulated cell")
+        _say(
+            quiet, f"[5/6] assemble: the plan's first {k} steps (steps 1-{k}) in the simulated cell"
+        )
         t0 = time.perf_counter()
         assembly = run_assembly(
             out / "design" / "plan.json",

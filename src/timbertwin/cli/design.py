@@ -262,8 +262,8 @@ def run(args: argparse.Namespace) -> int:
     n_bad = len(summary["unreachable_steps"])
     if n_bad:
         print(f"  UNREACHABLE: {n_bad} of {summary['studs']} steps")
-        for stud, why in summary["unreachable_reasons"].items():
-            print(f"    {stud}: {why}")
+        for step in pd.plan.unreachable_steps:
+            print(f"    {step.label}: {step.unreachable}")
     else:
         print(f"  every step reachable ({', '.join(sorted(summary['steps_per_robot']))})")
     print(f"  done in {summary['time_s']:.2f} s")

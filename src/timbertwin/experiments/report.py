@@ -1,6 +1,8 @@
 """Campaign report: the paper's figures redone for a run, and a self-contained HTML page.
 
-* ``success_map.png`` — where the joints were, and which executions placed the stud;
+* ``success_map.png`` — where the joints were, and which executions placed the stud,
+  in the robot base frame (a campaign's cell has one robot, its base at the world
+  origin: there the world frame is the base frame);
 * ``trajectories.png`` — executed position and orientation at five poses against the
   rigidly re-posed demonstration (the paper's Fig. 9);
 * ``wrench.png`` — force and torque magnitude with and without adaptation, and the
@@ -23,7 +25,19 @@ from typing import Any
 import numpy as np
 
 from timbertwin.experiments.summary import ExecutionLike
-from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_mul, quat_rotate
+from timbertwin.spatial import (
+    FloatArray,
+    Pose,
+    axis_label,
+    frame_phrase,
+    quat_make_continuous,
+    quat_mul,
+    quat_rotate,
+)
+
+#: the frame of a campaign's poses: its cell's one robot stands at the world origin
+#: (``robot.sim.cell.CellSpec.base_pose`` is the identity), so world = robot base
+BASE_FRAME = "robot base"
 
 ARM_STYLE = {"adaptive": ("-", "tab:green"), "position": ("--", "tab:red")}
 
@@ -108,10 +122,13 @@ def write_figures(
         n_ok = sum(bool(e.ground_truth.get("placed")) for e in ex)
         ax.set_title(f"{arm}: {n_ok}/{len(ex)} placed (ground truth)")
         ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
+        ax.set_xlabel(axis_label("x", BASE_FRAME))
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("y [m]")
-    fig.suptitle("Joint poses over the table: green placed, red not; ▲ tilted in six axes")
+    axes[0].set_ylabel(axis_label("y", BASE_FRAME))
+    fig.suptitle(
+        "Joint poses over the table in the robot base frame (the campaign cell's world "
+        "frame): green placed, red not; ▲ tilted in six axes"
+    )
     fig.tight_layout()
     paths["success_map"] = out_dir / "success_map.png"
     fig.savefig(paths["success_map"], dpi=110)
@@ -148,7 +165,7 @@ def write_figures(
             td = demonstration["t"] - demonstration["t"][0]
             axes[0].plot(td, p, color=col, lw=0.8, ls="--")
             axes[1].plot(td, qd, color=col, lw=0.8, ls="--")
-    axes[0].set_ylabel("TCP position [m]")
+    axes[0].set_ylabel(f"TCP position in {frame_phrase(BASE_FRAME)} [m]")
     axes[1].set_ylabel("TCP quaternion (w, x, y, z)")
     axes[1].set_xlabel("time [s]")
     axes[0].legend(fontsize=8, ncol=3)

@@ -25,6 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError
 from timbertwin.twin.evaluation import GroundTruth, classify
 from timbertwin.twin.services import ServiceContext, ServiceRegistry
@@ -94,14 +95,23 @@ class Attempt:
 
 @dataclass(frozen=True)
 class StepResult:
+    """How a step ended: ``index`` 0-based as in the plan; people read :attr:`label`."""
+
     index: int
     status: StepStatus
     attempts: tuple[Attempt, ...] = ()
     message: str = ""
+    stud: str = ""
+
+    @property
+    def label(self) -> str:
+        """``"step 3 (stud S05)"``, numbered from 1 (:func:`~timbertwin.design.plan.step_label`)."""
+        return step_label(self.index, self.stud or None)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "index": self.index,
+            "stud": self.stud,
             "status": self.status.value,
             "attempts": [a.to_dict() for a in self.attempts],
             "message": self.message,
@@ -200,7 +210,11 @@ class Sequencer:
             if self.on_step is not None:
                 self.on_step(result)
             if result.status is StepStatus.FAILED and self.policy.stop_on_failure:
-                self._emit("assembly", f"stopped at step {step.index}", {"message": result.message})
+                self._emit(
+                    "assembly",
+                    f"stopped at {step_label(step.index, step.stud)}",
+                    {"message": result.message},
+                )
                 break
         return results
 
@@ -216,7 +230,7 @@ class Sequencer:
                     continue
                 if name not in self.policy.recoverable:
                     return StepResult(
-                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}"
+                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
                     )
                 for _ in range(self.policy.max_retries):
                     self._recover(ctx, step)
@@ -226,7 +240,9 @@ class Sequencer:
                 if not ok and self.policy.collaboration:
                     assert self.human is not None
                     self._emit(
-                        "collaboration", f"step {step.index}: asking the human", {"reason": msg}
+                        "collaboration",
+                        f"{step_label(step.index, step.stud)}: asking the human",
+                        {"reason": msg},
                     )
                     self._back_out(ctx, step)
                     if self.human.assist(ctx, step, msg):
@@ -237,12 +253,12 @@ class Sequencer:
                         msg = f"human did not confirm: {msg}"
                 if not ok:
                     return StepResult(
-                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}"
+                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
                     )
         finally:
             self.cell.end_step(step)
         status = StepStatus.ASSISTED if assisted else StepStatus.DONE
-        return StepResult(step.index, status, tuple(attempts))
+        return StepResult(step.index, status, tuple(attempts), stud=step.stud)
 
     def _call(
         self, ctx: ServiceContext, step: Any, name: str, mode: str, log: list[Attempt]
@@ -257,7 +273,11 @@ class Sequencer:
             vdict = verdict.to_dict() if verdict is not None else {}
             cls = classify(verdict, truth) if verdict is not None else "unknown"
             if cls == "false_accept":
-                self._emit("false_accept", f"FALSE ACCEPT at step {step.index}", {"verdict": vdict})
+                self._emit(
+                    "false_accept",
+                    f"FALSE ACCEPT at {step_label(step.index, step.stud)}",
+                    {"verdict": vdict},
+                )
             log.append(
                 Attempt(
                     name, mode, ok, vdict, truth.to_dict() if truth is not None else None, cls, msg
