@@ -120,6 +120,7 @@ def test_unreachable_step(files, capsys):
     assert code == 1
     err = _err(capsys)
     assert "step 1 (stud S00) is unreachable: ur10e_a cannot reach the target pose" in err
+    assert "move the truss within their reach" in err and "--steps" not in err
 
 
 def test_database_that_cannot_be_opened(files, capsys, tmp_path):
