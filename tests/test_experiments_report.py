@@ -1,6 +1,7 @@
 """Campaign summary numbers and the report files (constructed executions)."""
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -102,3 +103,23 @@ def test_reposed_demo_is_rigid():
     np.testing.assert_allclose(pp[-1], goal.position, atol=1e-12)
     np.testing.assert_allclose(pp[0], [1.0, 2.0 - 0.1, 3.0], atol=1e-12)
     np.testing.assert_allclose(np.abs(qq[-1] @ goal.quat_wxyz), 1.0, atol=1e-12)
+
+
+def test_the_success_map_names_the_frame_of_its_axes(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from timbertwin.experiments.report import write_figures
+
+    labels = {}
+    original = Figure.savefig
+
+    def record(fig, fname, *args, **kwargs):
+        labels[Path(fname).stem] = [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
+        return original(fig, fname, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    write_figures(_records(3), tmp_path)
+    (x_left, y_left), (x_right, _) = labels["success_map"]
+    assert x_left == x_right == "x in the robot base frame [m]"
+    assert y_left == "y in the robot base frame [m]"
+    assert labels["trajectories"][0][1] == "TCP position in the robot base frame [m]"
