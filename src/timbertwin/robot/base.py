@@ -139,6 +139,20 @@ class Robot(ABC):
     def reset_protective_stop(self) -> None:
         """Clear a protective stop so that motion commands are accepted again."""
 
+    # --- control-rate forms (a backend may override them with faster ones) --------
+    def get_tcp_matrix(self) -> FloatArray:
+        """Measured ``T_world_tcp`` as a (4, 4) homogeneous matrix.
+
+        The execution loop reads the pose this way every control period; a backend that
+        has the matrix at hand (the simulated cell's forward kinematics) returns it
+        without building a :class:`Pose`.
+        """
+        return np.asarray(self.get_tcp_pose().as_matrix(), dtype=np.float64)
+
+    def servo_cartesian_pq(self, position: FloatArray, quat_wxyz: FloatArray) -> None:
+        """:meth:`servo_cartesian` of ``Pose(position, quat_wxyz)``, same validation."""
+        self.servo_cartesian(Pose(position, quat_wxyz))
+
     # --- convenience ------------------------------------------------------------
     def get_tcp_pose_vector(self) -> FloatArray:
         """``getActualTCPPose`` in UR's own format ``[x, y, z, rx, ry, rz]``."""

@@ -23,10 +23,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from timbertwin.dmp import CartesianDMP, CartesianDMPState, ForceCoupling
+from timbertwin.dmp import CartesianDMP, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_wxyz_from_matrix
@@ -36,6 +37,15 @@ from timbertwin.twin.execution_coupling import (
     Payload,
     Press,
     desired_from_replay,
+)
+from timbertwin.twin.phases import (
+    BiasDriftEstimate,
+    DeviationShaping,
+    GravityCompensation,
+    HandoverPhase,
+    PressPhase,
+    ReleasePhase,
+    settle_term,
 )
 
 __all__ = [
@@ -158,19 +168,67 @@ class ExecutionResult:
         return cols
 
 
-def _settle(state: CartesianDMPState) -> FloatArray | None:
-    """Past ``tau``: a term cancelling the forcing, so the DMP settles on its goal.
+class _Recorder:
+    """The executed series, preallocated for ``n_max`` control periods."""
 
-    Beyond the demonstration's duration the learned forcing term (eq. 6) is an
-    extrapolation: with the last basis function dominating, ``f = s w_K`` stays large
-    (measured: a taught 13.6 s skill drifted 7 mm from its goal 0.5 s after ``tau`` and
-    20 mm after 1 s, pushing a seated stud into a protective stop). During
-    ``settle_s`` the loop therefore runs the attractor and the coupling only. When the
-    DMP's forcing is zero past ``tau`` this is a no-op.
-    """
-    if state.t < state.tau:
-        return None
-    return -np.asarray(state.forcing, dtype=np.float64)
+    def __init__(self, n_max: int) -> None:
+        self.t = np.empty(n_max)
+        self.cmd_p = np.empty((n_max, 3))
+        self.cmd_q = np.empty((n_max, 4))
+        self.meas_m = np.empty((n_max, 4, 4))
+        self.wrench = np.empty((n_max, 6))
+        self.terms = np.zeros((n_max, 6))
+        self.n = 0
+
+    def record(
+        self,
+        t_s: float,
+        position: FloatArray,
+        quat_wxyz: FloatArray,
+        T_world_tcp: FloatArray,
+        wrench_ext: FloatArray,
+        term: FloatArray | None,
+    ) -> None:
+        k = self.n
+        self.t[k] = t_s
+        self.cmd_p[k] = position
+        self.cmd_q[k] = quat_wxyz
+        self.meas_m[k] = T_world_tcp
+        self.wrench[k] = wrench_ext
+        if term is not None:
+            self.terms[k] = term
+        self.n = k + 1
+
+    def result(
+        self, final_pose: Pose, start: Pose, failed_target: Pose | None, **kw: Any
+    ) -> ExecutionResult:
+        """The series so far; ``failed_target``: the command the robot refused, if any."""
+        n = self.n
+        target = start if n == 0 else Pose(self.cmd_p[n - 1], self.cmd_q[n - 1])
+        if failed_target is not None:
+            target = failed_target
+        meas_q = np.empty((0, 4))
+        if n > 0:
+            meas_q = quat_make_continuous(quat_wxyz_from_matrix(self.meas_m[:n, :3, :3]))
+        return ExecutionResult(
+            t=self.t[:n],
+            commanded_position=self.cmd_p[:n],
+            commanded_quat_wxyz=self.cmd_q[:n],
+            measured_position=self.meas_m[:n, :3, 3],
+            measured_quat_wxyz=meas_q,
+            wrench_ext=self.wrench[:n],
+            coupling=self.terms[:n],
+            final_pose=final_pose,
+            final_commanded=target,
+            **kw,
+        )
+
+
+def _check_duration(name: str, value: float, *, positive: bool = False) -> float:
+    ok = math.isfinite(value) and (value > 0 if positive else value >= 0)
+    if not ok:
+        raise ConfigurationError(f"{name} must be {'> 0' if positive else '>= 0'}, got {value}")
+    return float(value)
 
 
 def execute_skill(
@@ -199,244 +257,129 @@ def execute_skill(
             reset here. None: pure position control (open loop, the baseline).
         settle_s: time after the DMP's duration ``tau`` during which the loop keeps
             running so the DMP reaches its goal [s].
-        max_duration_s: hard limit on the execution time [s] (None: ``tau + settle_s``).
+        max_duration_s: hard limit on the execution time [s] (None: until the end of
+            the settling, press and hand-over).
         on_tick: called after every control period as ``on_tick(k, t, robot)``;
             returning True ends the run early (disturbance hooks, live displays).
         zero_ft_sensor: zero the F/T sensor before the first step (the tool is in
             free space at the skill's start: removes the tool's and stud's weight).
         start_tolerance_m, start_tolerance_rad: the measured TCP must be this close
             to ``cdmp.start``.
-        payload: the load below the sensor (tool + part, :class:`Payload`): its weight
-            change since the zeroing is removed from the measured wrench (as a UR does
-            with ``setPayload``), for the coupling and in the returned ``wrench_ext``.
-            None: the zeroed reading is used as it is.
-        handover: the part (:class:`Payload`) whose weight the joint takes over during
-            ``handover_s`` after ``tau + settle_s``: the coupling's desired wrench ramps
-            to :meth:`Payload.weight_wrench` while the translational stiffness of an
-            :class:`AdmittanceCoupling` ramps to zero, so the tool lets the part settle
-            on its seat as gravity would, and opening the gripper changes little.
-            Only with a coupling. Without it a stud held off-centre in its clearance
-            drops onto the neck when released and rolls on it: measured, 0.4 mm of
-            clearance turned into 1.4° about the neck axis (ratio hole radius to
-            clearance, 18.5 mm / 0.5 mm).
+        payload: the load below the sensor (tool + part): its weight change since the
+            zeroing is removed from the measured wrench (as a UR does with
+            ``setPayload``; :class:`~timbertwin.twin.phases.GravityCompensation`), for
+            the coupling and in the returned ``wrench_ext``. None: the zeroed reading.
+        handover: the part whose weight the joint takes over during ``handover_s``
+            after ``tau + settle_s`` (:class:`~timbertwin.twin.phases.HandoverPhase`),
+            or, after a ``press``, the time over which the press ramps down. Only with
+            a coupling.
         handover_s: duration of the hand-over [s] (0: none).
-        press: seat the part before the hand-over (:class:`Press`, only with a
-            coupling): for ``press.duration_s`` after ``tau + settle_s`` the desired
-            wrench ramps to ``press.force_n`` along the joint normal, the translational
-            stiffness to zero, and the measured torque about the neck axis is ignored
-            (the orientation about it stays at the nominal final one); a decaying
-            dither across the neck axis slides the part past friction. The hand-over
-            that follows then ramps the press down to ``press.release_force_n`` (instead
-            of to the part's weight), still holding the neck axis. Measured: see
-            :class:`Press` and BENCHMARKS.md ("Campaign").
-        bias_window_s: the first seconds of the run in which the part is known to be
-            in free space (from the design's approach phase): the sensor's bias drift is
-            estimated there by least squares of the (compensated) wrench on ``t``
-            through the origin (the drift starts at the zeroing), and ``rate * t`` is
-            removed afterwards. A linear drift of up to 0.2 N/s per axis (the paper
-            profile) is 2 N after 10 s: as much as the dead band, and enough to press a
-            stud against the side of its clearance during the hand-over. 0: off.
+        bias_window_s: the first seconds of the run in which the part is surely in
+            free space: the sensor's linear bias drift is estimated there and removed
+            afterwards (:class:`~timbertwin.twin.phases.BiasDriftEstimate`). 0: off.
+        press: seat the part before the hand-over (:class:`Press`,
+            :class:`~timbertwin.twin.phases.PressPhase`; only with a coupling).
 
     Returns:
         The executed time series; ``stopped`` tells whether the controller stopped.
 
     Raises:
         SkillError: the robot is too far from the skill's start.
-        ConfigurationError: a duration is not positive.
+        ConfigurationError: a duration is not valid.
     """
+    # --- everything is validated before anything is commanded ---------------------
     dt = float(robot.control_period_s)
-    if not (math.isfinite(settle_s) and settle_s >= 0):
-        raise ConfigurationError(f"settle_s must be >= 0, got {settle_s}")
-    if not (math.isfinite(handover_s) and handover_s >= 0):
-        raise ConfigurationError(f"handover_s must be >= 0, got {handover_s}")
+    settle_s = _check_duration("settle_s", settle_s)
+    handover_s = _check_duration("handover_s", handover_s)
+    bias_window_s = _check_duration("bias_window_s", bias_window_s)
+    if max_duration_s is not None:
+        max_duration_s = _check_duration("max_duration_s", max_duration_s, positive=True)
     if coupling is None:
         press = None
     if (handover is None and press is None) or coupling is None:
         handover_s = 0.0
-    t_press = float(cdmp.tau) + settle_s
-    press_s = press.duration_s if press is not None else 0.0
-    t_handover = t_press + press_s
-    duration = t_handover + handover_s
+    t_release = float(cdmp.tau) + settle_s
+    release: ReleasePhase | None = None
+    if press is not None:
+        release = PressPhase(press, t_release, handover_s)
+    elif handover is not None and handover_s > 0.0:
+        release = HandoverPhase(handover, t_release, handover_s)
+    duration = t_release + (press.duration_s if press is not None else 0.0) + handover_s
     if max_duration_s is not None:
-        if not (math.isfinite(max_duration_s) and max_duration_s > 0):
-            raise ConfigurationError(f"max_duration_s must be > 0, got {max_duration_s}")
-        duration = min(duration, float(max_duration_s))
-    start: Pose = cdmp.start
-    d_m, d_rad = robot.get_tcp_pose().distance(start)
-    if d_m > start_tolerance_m or d_rad > start_tolerance_rad:
-        raise SkillError(
-            f"the robot's TCP is {d_m * 1e3:.1f} mm / {math.degrees(d_rad):.1f}° from the "
-            f"skill's start; at most {start_tolerance_m * 1e3:.1f} mm / "
-            f"{math.degrees(start_tolerance_rad):.1f}° is allowed: move to cdmp.start first"
-        )
-    n_max = max(1, round(duration / dt))
-    t = np.empty(n_max)
-    cmd_p = np.empty((n_max, 3))
-    cmd_q = np.empty((n_max, 4))
-    meas_p = np.empty((n_max, 3))
-    meas_q = np.empty((n_max, 4))
-    wrench = np.empty((n_max, 6))
-    terms = np.zeros((n_max, 6))
-    # SimRobot's T_world_tcp as a 4x4 matrix skips a Pose per tick
-    tcp_matrix = getattr(robot, "get_tcp_matrix", None)
-    tcp_matrix = tcp_matrix if callable(tcp_matrix) else None
-    meas_m = np.empty((n_max, 4, 4)) if tcp_matrix is not None else np.empty((0, 4, 4))
-    # ... and its servo_cartesian_pq skips building the commanded Pose (same numbers)
-    servo_pq = getattr(robot, "servo_cartesian_pq", None)
-    servo_pq = servo_pq if callable(servo_pq) else None
+        duration = min(duration, max_duration_s)
+    _check_start(robot, cdmp.start, start_tolerance_m, start_tolerance_rad)
 
+    # --- the phases ---------------------------------------------------------------
     if zero_ft_sensor:
         robot.zero_ft_sensor()
-    # gravity compensation (floats: called at 500 Hz); R = the TCP orientation now
     R = robot.get_tcp_pose().rotation_matrix
-    comp = payload is not None
-    if payload is not None:
-        g_m = payload.mass_kg * 9.81
-        f0x, f0y, f0z = payload.weight_in_tcp(R).tolist()
-        cx, cy, cz = payload.com_tcp_m
+    gravity = GravityCompensation(payload, R) if payload is not None else None
+    drift = BiasDriftEstimate(bias_window_s) if bias_window_s > 0.0 else None
     if coupling is not None:
         coupling.reset()
-    state = cdmp.initial_state()
-    shaping = coupling if isinstance(coupling, AdmittanceCoupling) else None
-    if shaping is not None:
-        shaping.translation_scale = 1.0
+    shaping = None
+    if isinstance(coupling, AdmittanceCoupling):
+        shaping = DeviationShaping(cdmp, coupling)
     band_f = coupling.dead_band_force_n if coupling is not None else 0.0
-    nominal = cdmp.initial_state() if shaping is not None else None
-    stopped = False
-    reason = ""
-    target = start
-    failed = False  # a servo command raised: ``target`` is the one that failed
-    n = 0
-    if not (math.isfinite(bias_window_s) and bias_window_s >= 0):
-        raise ConfigurationError(f"bias_window_s must be >= 0, got {bias_window_s}")
-    if press is not None:
-        n_x, n_y, n_z = press.normal_world
-        a_x, a_y, a_z = press.axis_world
-        # the dither's direction: across the neck axis and the normal (joint y)
-        d_x, d_y, d_z = a_y * n_z - a_z * n_y, a_z * n_x - a_x * n_z, a_x * n_y - a_y * n_x
-    sum_tw = np.zeros(6)
-    sum_tt = 0.0
-    rate: FloatArray | None = None
-    for k in range(n_max):
-        w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
-        if comp:
-            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-            ax = -(r00 * f0x + r01 * f0y + r02 * f0z)
-            ay = -(r10 * f0x + r11 * f0y + r12 * f0z)
-            az = -g_m - (r20 * f0x + r21 * f0y + r22 * f0z)
-            rx = r00 * cx + r01 * cy + r02 * cz
-            ry = r10 * cx + r11 * cy + r12 * cz
-            rz = r20 * cx + r21 * cy + r22 * cz
-            w = w - np.array([ax, ay, az, ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax])
+
+    # --- the loop: one control period per pass ------------------------------------
+    state = cdmp.initial_state()
+    rec = _Recorder(max(1, round(duration / dt)))
+    failed: Pose | None = None  # the command the robot refused
+    stopped, reason = False, ""
+    for k in range(rec.t.shape[0]):
         t_k = (k + 1) * dt
-        if bias_window_s > 0.0:
-            if t_k <= bias_window_s:
-                sum_tw += t_k * w
-                sum_tt += t_k * t_k
-            else:
-                if rate is None:
-                    rate = sum_tw / sum_tt
-                w = w - rate * t_k
+        w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
+        if gravity is not None:
+            w = gravity.remove(w, R)
+        if drift is not None:
+            w = drift.correct(w, t_k)
         w_used = w
-        if press is not None and t_k > t_press:
-            f_d = 0.0  # the dither, across the neck axis and the normal
-            if t_k <= t_handover:
-                s_d = t_k - t_press
-                u = min(1.0, s_d / (press.ramp_share * press_s))
-                u = u * u * (3.0 - 2.0 * u)
-                f_press, hold_neck, scale = u * press.force_n, u, 1.0 - u
-                if press.dither_force_n > 0.0:
-                    amp = press.dither_force_n * u * (1.0 - s_d / press_s)
-                    f_d = amp * math.sin(2.0 * math.pi * press.dither_hz * s_d)
-            else:
-                v = min(1.0, (t_k - t_handover) / (0.6 * handover_s)) if handover_s > 0 else 1.0
-                v = v * v * (3.0 - 2.0 * v)
-                f_press = press.force_n + v * (press.release_force_n - press.force_n)
-                hold_neck, scale = 1.0, 0.0
-            m_neck = hold_neck * float(w[3] * a_x + w[4] * a_y + w[5] * a_z)
-            fx = f_press * n_x + f_d * d_x
-            fy = f_press * n_y + f_d * d_y
-            fz = f_press * n_z + f_d * d_z
-            w_used = w - np.array([fx, fy, fz, m_neck * a_x, m_neck * a_y, m_neck * a_z])
+        phase = release.apply(w, t_k, R) if release is not None else None
+        if phase is not None and coupling is not None:
+            w_used, scale, band_factor = phase
             if shaping is not None:
-                shaping.translation_scale = scale
-            if coupling is not None:
-                coupling.dead_band_force_n = band_f * (0.4 + 0.6 * scale)
-        elif handover_s > 0.0 and handover is not None and (k + 1) * dt > t_handover:
-            u = min(1.0, ((k + 1) * dt - t_handover) / (0.6 * handover_s))
-            u = u * u * (3.0 - 2.0 * u)
-            w_used = w - u * handover.weight_wrench(R)
-            if shaping is not None:
-                shaping.translation_scale = 1.0 - u
-            if coupling is not None:
-                coupling.dead_band_force_n = band_f * (1.0 - 0.6 * u)
+                shaping.coupling.translation_scale = scale
+            coupling.dead_band_force_n = band_f * band_factor
         term = coupling.update(w_used, dt) if coupling is not None else None
-        if shaping is not None and nominal is not None and term is not None:
-            term = term + shaping.shaping(
-                state.position,
-                state.z,
-                state.quat_wxyz,
-                state.eta,
-                nominal.position,
-                nominal.z,
-                nominal.quat_wxyz,
-                nominal.eta,
-            )
-            cdmp.step(nominal, dt, coupling=_settle(nominal))
-        hold = _settle(state)
+        if shaping is not None and term is not None:
+            term = shaping.add(term, state, dt)
+        hold = settle_term(state)
         if hold is not None:
             term = hold if term is None else term + hold
         state = cdmp.step(state, dt, coupling=term)
         p, q = state.position, state.quat_wxyz
         try:
-            if servo_pq is not None:
-                servo_pq(p, q)
-            else:
-                robot.servo_cartesian(Pose(p, q))
+            robot.servo_cartesian_pq(p, q)
         except RobotError as e:
             stopped = (
                 isinstance(e, ProtectiveStopError) or robot.get_safety_status().protective_stop
             )
             reason = str(e) or type(e).__name__
-            target, failed = Pose(p, q), True
+            failed = Pose(p, q)
             break
-        t[k] = (k + 1) * dt
-        cmd_p[k] = p
-        cmd_q[k] = q
-        if tcp_matrix is not None:  # fast path: orientations converted once, at the end
-            meas_m[k] = tcp_matrix()
-            R = meas_m[k, :3, :3]
-        else:
-            meas = robot.get_tcp_pose()
-            meas_p[k] = meas.position
-            meas_q[k] = meas.quat_wxyz
-            if comp or handover_s > 0.0:
-                R = meas.rotation_matrix
-        wrench[k] = w
-        if term is not None:
-            terms[k] = term
-        n = k + 1
-        if on_tick is not None and on_tick(k, t[k], robot):
+        T = robot.get_tcp_matrix()
+        R = T[:3, :3]
+        rec.record(t_k, p, q, T, w, term)
+        if on_tick is not None and on_tick(k, t_k, robot):
             break
     if coupling is not None:
         coupling.dead_band_force_n = band_f
-    if not failed and n > 0:
-        target = Pose(cmd_p[n - 1], cmd_q[n - 1])
-    if tcp_matrix is not None and n > 0:
-        meas_p[:n] = meas_m[:n, :3, 3]
-        meas_q[:n] = quat_make_continuous(quat_wxyz_from_matrix(meas_m[:n, :3, :3]))
-    final = robot.get_tcp_pose()
-    return ExecutionResult(
-        t=t[:n],
-        commanded_position=cmd_p[:n],
-        commanded_quat_wxyz=cmd_q[:n],
-        measured_position=meas_p[:n],
-        measured_quat_wxyz=meas_q[:n],
-        wrench_ext=wrench[:n],
-        coupling=terms[:n],
-        final_pose=final,
-        final_commanded=target,
-        stopped=stopped,
+    return rec.result(
+        robot.get_tcp_pose(),
+        cdmp.start,
+        failed,
         stop_reason=reason,
-        press_start_s=t_press if press is not None else math.inf,
+        stopped=stopped,
+        press_start_s=t_release if press is not None else math.inf,
     )
+
+
+def _check_start(robot: Robot, start: Pose, tol_m: float, tol_rad: float) -> None:
+    d_m, d_rad = robot.get_tcp_pose().distance(start)
+    if d_m > tol_m or d_rad > tol_rad:
+        raise SkillError(
+            f"the robot's TCP is {d_m * 1e3:.1f} mm / {math.degrees(d_rad):.1f}° from the "
+            f"skill's start; at most {tol_m * 1e3:.1f} mm / "
+            f"{math.degrees(tol_rad):.1f}° is allowed: move to cdmp.start first"
+        )
