@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -114,7 +115,20 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 
 
 def print_json(obj: Any) -> None:
-    print(json.dumps(obj, default=_default))
+    """Print ``obj`` as strict JSON: NaN and infinities become ``null``."""
+    print(json.dumps(_finite(obj), default=_default, allow_nan=False))
+
+
+def _finite(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_finite(v) for v in o]
+    if hasattr(o, "tolist") and not isinstance(o, str):  # numpy scalars and arrays
+        return _finite(o.tolist())
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
 
 
 def _default(o: Any) -> Any:

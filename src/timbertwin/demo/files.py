@@ -24,6 +24,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from timbertwin.demo.columns import ROTVEC_COLUMNS, ColumnMap
 from timbertwin.demo.demonstration import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -32,6 +33,7 @@ from timbertwin.demo.demonstration import (
     SampleError,
 )
 from timbertwin.errors import DemonstrationError, DemonstrationFileError
+from timbertwin.spatial import quat_wxyz_from_rotvec
 
 #: Column names (with units) of each array, in file order.
 COLUMNS: dict[str, tuple[str, ...]] = {
@@ -153,11 +155,16 @@ def save_demonstration(demo: Demonstration, path: PathLike) -> Path:
 # --- loading ----------------------------------------------------------------------
 
 
-def load_demonstration(path: PathLike) -> Demonstration:
+def load_demonstration(path: PathLike, *, columns: ColumnMap | None = None) -> Demonstration:
     """Read a demonstration written by :func:`save_demonstration` (or by hand, for CSV).
 
     Args:
         path: a ``.csv`` or ``.npz`` file.
+        columns: for a CSV log with other column names (an RTDE log, xyzw quaternions,
+            a rotation vector): which source column holds which native column
+            (:class:`~timbertwin.demo.columns.ColumnMap`); the other columns are ignored,
+            and the header may be separated by whitespace instead of commas. ``None``:
+            the native header of ``docs/demonstration_format.md``.
 
     Returns:
         The validated demonstration.
@@ -176,7 +183,9 @@ def load_demonstration(path: PathLike) -> Demonstration:
             text = p.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as e:
             raise DemonstrationFileError(f"{p}: cannot read as UTF-8 text: {e}") from e
-        return _parse_csv(p, text)
+        return _parse_csv(p, text, columns)
+    if columns is not None:
+        raise DemonstrationFileError(f"{p}: a column mapping applies to CSV files only")
     return _load_npz(p)
 
 
@@ -247,10 +256,29 @@ def _header(p: Path, lineno: int, line: str) -> dict[str, int]:
     return index
 
 
-def _parse_csv(p: Path, text: str) -> Demonstration:
+def _mapped_header(p: Path, lineno: int, line: str, columns: ColumnMap) -> dict[str, int]:
+    names = [n.strip() for n in (line.split(",") if "," in line else line.split())]
+    where = {n: j for j, n in reversed(list(enumerate(names)))}
+    index: dict[str, int] = {}
+    for native, source in columns.source_of.items():
+        if source not in where:
+            raise DemonstrationFileError(
+                f"{p}: line {lineno}: the column mapping reads {native} from column "
+                f"{source!r}, which the header does not have; it has {', '.join(names)}"
+            )
+        if names.count(source) > 1:
+            raise DemonstrationFileError(f"{p}: line {lineno}: column {source!r} repeated")
+        index[native] = where[source]
+    return index
+
+
+def _parse_csv(p: Path, text: str, columns: ColumnMap | None = None) -> Demonstration:
     meta: dict[str, Any] = {}
     seen: set[str] = set()
-    names: list[str] = []
+    names: dict[int, str] = {}
+    width = 0
+    split: str | None = ","  # the mapped reader also takes whitespace-separated logs
+    wanted: list[int] = []
     header: dict[str, int] | None = None
     header_line = 0
     rows: list[list[float]] = []
@@ -268,17 +296,27 @@ def _parse_csv(p: Path, text: str) -> Demonstration:
             _metadata_line(p, lineno, line, meta, seen)
             continue
         if header is None:
-            header, header_line = _header(p, lineno, line), lineno
-            names = sorted(header, key=header.__getitem__)
+            if columns is None:
+                header = _header(p, lineno, line)
+            else:
+                header = _mapped_header(p, lineno, line, columns)
+                split = "," if "," in line else None
+                width = len(line.split(split))
+            header_line = lineno
+            names = {j: c for c, j in header.items()}
+            if columns is not None:
+                names = {j: f"{columns.source_of[c]}, read as {c}" for c, j in header.items()}
+            width = width or len(header)
+            wanted = sorted(header.values())
             continue
-        fields = line.split(",")
-        if len(fields) != len(header):
+        fields = line.split(split)
+        if len(fields) != width:
             raise DemonstrationFileError(
-                f"{p}: line {lineno}: expected {len(header)} values (as in the header on "
+                f"{p}: line {lineno}: expected {width} values (as in the header on "
                 f"line {header_line}), got {len(fields)}"
             )
         row = []
-        for j, field in enumerate(fields):
+        for j, field in ((j, fields[j]) for j in wanted):
             try:
                 v = float(field)
             except ValueError:
@@ -299,7 +337,14 @@ def _parse_csv(p: Path, text: str) -> Demonstration:
             f"{p}: no header row; expected e.g. '{','.join(_ALL_COLUMNS[:8])}' "
             "after the '#' metadata lines"
         )
-    table = np.array(rows, dtype=np.float64).reshape(len(rows), len(header))
+    table = np.zeros((len(rows), width))
+    if rows:
+        table[:, wanted] = np.array(rows, dtype=np.float64)
+    if columns is not None and columns.rotvec:
+        # Convert at the boundary: UR's axis-angle rotation vector -> quat_wxyz.
+        quat = quat_wxyz_from_rotvec(table[:, [header[c] for c in ROTVEC_COLUMNS]])
+        table = np.concatenate([table, quat], axis=1)
+        header = {**header, **{c: width + k for k, c in enumerate(COLUMNS["quat_wxyz"])}}
     arrays = {
         g: table[:, [header[c] for c in COLUMNS[g]]]
         for g in (*_REQUIRED, *_OPTIONAL)
@@ -318,8 +363,11 @@ def _parse_csv(p: Path, text: str) -> Demonstration:
     except SampleError as e:
         lineno = row_lines[e.sample_index]
         col = COLUMNS[e.array][e.column or 0]
+        if columns is not None and columns.rotvec and e.array == "quat_wxyz":
+            col = ROTVEC_COLUMNS[0]
+        source = col if columns is None else f"{columns.source_of[col]}, read as {col}"
         raise DemonstrationFileError(
-            f"{p}: line {lineno}, column {header[col] + 1} ({col}): {e}"
+            f"{p}: line {lineno}, column {header[col] + 1} ({source}): {e}"
         ) from e
     except DemonstrationError as e:
         raise DemonstrationFileError(f"{p}: {e}") from e
