@@ -3,9 +3,9 @@
 Frames of the project (``docs/design.md``, "Frames and numbering"):
 
 * ``world`` — the cell's frame, z up: the plan, its messages, ``assembly.stl``, the
-  truss drawing. In the design's paper cell it lies on the floor under the tables
-  (on the table top when ``table_height_m`` is 0); in a campaign's one-robot cell it
-  is that robot's base frame.
+  truss drawing. In the design's paper cell it is at a corner of the row of tables,
+  z = 0 on the table top (``table_height_m`` > 0 puts it on the floor); in a
+  campaign's one-robot cell it is that robot's base frame.
 * ``truss`` — the truss's own frame (x along the span, y across it, z normal to the
   slab), placed in the world by ``T_world_truss``.
 * ``<robot> base`` — a robot's base frame (the UR controller's frame), placed in the
