@@ -91,5 +91,6 @@ def test_studs_that_share_no_joint_keep_clear_and_forces_come_from_the_net() -> 
     ],
 )
 def test_refusals_name_the_stud_or_joint(make, kwargs, match: str) -> None:  # type: ignore[no-untyped-def]
+    """With ``resolve=False`` the parameters are taken as given: the first conflict."""
     with pytest.raises(DesignError, match=match):
-        reciprocal_structure(make(), **kwargs)
+        reciprocal_structure(make(), resolve=False, **kwargs)

@@ -21,13 +21,19 @@ which two studs that do not share a joint overlap (self-intersecting).
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 
+from timbertwin.design.layout import (
+    Layout,
+    LayoutError,
+    LayoutRules,
+    layout_at_offset,
+    rect_overlap,
+)
 from timbertwin.design.michell import Family, MichellNet
 from timbertwin.design.structure import member_forces
 from timbertwin.errors import DesignError
@@ -126,7 +132,8 @@ class Crossing:
 
 @dataclass(frozen=True, eq=False)
 class ReciprocalStructure:
-    """Studs and crossings of a reciprocal truss, with the net it came from."""
+    """Studs and crossings of a reciprocal truss, with the net it came from;
+    ``adjustments``: what the layout changed from the requested offset and overhang."""
 
     net: MichellNet
     studs: tuple[Stud, ...]
@@ -135,6 +142,7 @@ class ReciprocalStructure:
     tip_force_n: FloatArray
     width_m: float
     height_m: float
+    adjustments: tuple[str, ...] = ()
 
     def crossings_of(self, stud: int) -> list[Crossing]:
         """The crossings on one stud."""
@@ -153,28 +161,24 @@ class ReciprocalStructure:
 
 def _rect_overlap(p: FloatArray, q: FloatArray) -> bool:
     """Separating-axis test of two convex quadrilaterals (4, 2): True if they overlap."""
-    for poly in (p, q):
-        for k in range(4):
-            e = poly[(k + 1) % 4] - poly[k]
-            ax = np.array([-e[1], e[0]])
-            a, b = p @ ax, q @ ax
-            if a.max() <= b.min() or b.max() <= a.min():
-                return False
-    return True
+    return rect_overlap(p, q)
 
 
-def _line_intersection(p: FloatArray, u: FloatArray, q: FloatArray, v: FloatArray) -> FloatArray:
-    m = np.array([[u[0], -v[0]], [u[1], -v[1]]])
-    st = np.linalg.solve(m, q - p)
-    return np.asarray(st)
+#: Sideways offsets the resolver tries [m]: from the requested one outwards in steps
+#: of ``OFFSET_STEP_M`` within ``OFFSET_SEARCH_M`` (tuned on the tuning grid of
+#: benchmarks/design_grid.py; docs/design.md).
+OFFSET_SEARCH_M = (0.045, 0.100)
+OFFSET_STEP_M = 0.005
 
 
-def _parity(net: MichellNet, m: int, fam: Family) -> int:
-    a = net.labels[int(net.members[m, 0])]
-    if "," not in a:  # fan ray from a pin: the line's chord before (i, 0) or (0, j)
-        return -1
-    i, j = map(int, a.split(","))
-    return i if fam == "alpha" else j
+def offset_candidates(offset_m: float) -> list[float]:
+    """The requested offset first, then the search range nearest first [m]."""
+    lo, hi = OFFSET_SEARCH_M
+    grid = np.arange(lo, hi + 1e-9, OFFSET_STEP_M)
+    others = sorted(
+        (float(g) for g in grid if abs(g - offset_m) > 1e-6), key=lambda g: abs(g - offset_m)
+    )
+    return [offset_m, *others]
 
 
 def reciprocal_structure(
@@ -191,6 +195,7 @@ def reciprocal_structure(
     min_crossing_angle_rad: float = math.radians(60.0),
     min_end_distance_m: float = 0.025,
     min_joint_spacing_m: float = 0.095,
+    resolve: bool = True,
 ) -> ReciprocalStructure:
     """The reciprocal stud structure of a net (paper Fig. 1B/C), validated.
 
@@ -206,6 +211,11 @@ def reciprocal_structure(
         min_end_distance_m: wood left between a notch and the stud end [m].
         min_joint_spacing_m: least distance between two crossings along a stud, so that
             their notches (the joint's neck is about 90 mm long) do not overlap [m].
+        resolve: settle conflicts (module :mod:`~timbertwin.design.layout`): extend or
+            trim free overhangs, lengthen short studs, and try other offsets
+            (:func:`offset_candidates`) when the requested one fails; what was changed
+            is in :attr:`ReciprocalStructure.adjustments`. False: refuse at the first
+            conflict with the parameters as given.
 
     Raises:
         DesignError: naming the stud or joint: too short / long, a crossing too
@@ -214,165 +224,80 @@ def reciprocal_structure(
     if not (width_m > 0 and height_m > 0 and offset_m >= 0 and overhang_m >= 0 and gap_m >= 0):
         raise DesignError("stud section must be > 0; offset, overhang and gap must be >= 0")
     forces = member_forces(net, tip_force_n)
-    supports = set(net.supports.tolist())
-    ends: dict[int, list[tuple[int, int]]] = {}  # node -> [(member, 0 start | 1 end)]
-    for m, (a, b) in enumerate(net.members):
-        ends.setdefault(int(a), []).append((m, 0))
-        ends.setdefault(int(b), []).append((m, 1))
-    lines: list[tuple[FloatArray, FloatArray]] = []
-    for m, (a, b) in enumerate(net.members):
-        p, q = net.nodes_m[a], net.nodes_m[b]
-        d = (q - p) / np.linalg.norm(q - p)
-        sign = 1.0 if _parity(net, m, net.families[m]) % 2 == 0 else -1.0
-        shift = sign * offset_m * np.array([-d[1], d[0]])
-        lines.append((p + shift, d))
-    # hub radius at each support: studs stop there, clear of one another
-    hub: dict[int, float] = {}
-    for s in supports:
-        members = ends.get(s, [])
-        r = 0.5 * width_m + gap_m
-        for _ in range(400):
-            polys = []
-            for m, which in members:
-                p0, d = lines[m]
-                node = net.nodes_m[s]
-                start = p0 + d * float((node - p0) @ d)
-                out = d if which == 0 else -d
-                polys.append(_quad(start + out * r, start + out * (r + 0.3), width_m + gap_m))
-            if not any(
-                _rect_overlap(polys[x], polys[y])
-                for x in range(len(polys))
-                for y in range(x + 1, len(polys))
-            ):
+    rules = LayoutRules(
+        width_m=width_m,
+        height_m=height_m,
+        gap_m=gap_m,
+        min_length_m=min_length_m,
+        max_length_m=max_length_m,
+        min_crossing_angle_rad=min_crossing_angle_rad,
+        min_end_distance_m=min_end_distance_m,
+        min_joint_spacing_m=min_joint_spacing_m,
+    )
+    first: LayoutError | None = None
+    layout: Layout | None = None
+    for off in offset_candidates(offset_m) if resolve else [offset_m]:
+        try:
+            layout = layout_at_offset(net, off, overhang_m, rules, resolve=resolve)
+        except LayoutError as e:
+            first = first or e
+            if e.net_level:
                 break
-            r += 0.005
-        hub[s] = r
-    studs: list[Stud] = []
-    for m, (a, b) in enumerate(net.members):
-        p0, d = lines[m]
-        ta = float((net.nodes_m[a] - p0) @ d)
-        tb = float((net.nodes_m[b] - p0) @ d)
-        ta = ta + hub[int(a)] if int(a) in supports else ta - overhang_m
-        tb = tb - hub[int(b)] if int(b) in supports else tb + overhang_m
-        studs.append(
-            Stud(
-                index=m,
-                member=m,
-                family=net.families[m],
-                start_m=p0 + ta * d,
-                end_m=p0 + tb * d,
-                width_m=width_m,
-                height_m=height_m,
-                on_support=(
-                    int(a) if int(a) in supports else -1,
-                    int(b) if int(b) in supports else -1,
+            continue
+        if off != offset_m:
+            layout = replace(
+                layout,
+                notes=(
+                    f"offset {1000 * offset_m:.0f} mm -> {1000 * off:.0f} mm "
+                    f"({first}: at the requested offset)",
+                    *layout.notes,
                 ),
-                force_n=float(forces[m]),
             )
-        )
-    for st in studs:
-        if not min_length_m <= st.length_m <= max_length_m:
+        break
+    if layout is None:
+        assert first is not None
+        if resolve and not first.net_level:
+            lo, hi = OFFSET_SEARCH_M
             raise DesignError(
-                f"stud {st.name} (net member {st.member}, {st.family}) is {st.length_m:.3f} m "
-                f"long; the gripper takes studs of {min_length_m:g}-{max_length_m:g} m: "
-                "change the subdivisions, fan angle or size"
+                f"{first} (at the requested offset; no offset in {1000 * lo:.0f}-"
+                f"{1000 * hi:.0f} mm settles it)"
             )
-    crossings = _crossings(net, studs, ends, supports, min_crossing_angle_rad, min_end_distance_m)
-    for st in studs:
-        along = sorted(
-            (c.along_m[c.studs.index(st.index)], c.name) for c in crossings if st.index in c.studs
+        raise DesignError(str(first))
+    studs = [
+        Stud(
+            index=ln.member,
+            member=ln.member,
+            family=ln.family,
+            start_m=ln.p0 + ln.t0 * ln.d,
+            end_m=ln.p0 + ln.t1 * ln.d,
+            width_m=width_m,
+            height_m=height_m,
+            on_support=ln.on_support,
+            force_n=float(forces[ln.member]),
         )
-        for (ta, na), (tb, nb) in itertools.pairwise(along):
-            if tb - ta < min_joint_spacing_m:
-                raise DesignError(
-                    f"joints {na} and {nb} on stud {st.name} are {tb - ta:.3f} m apart; their "
-                    f"notches need {min_joint_spacing_m:.3f} m (raise the offset)"
-                )
-    crossing_pairs = {c.studs for c in crossings}
-    _check_overlaps(studs, crossing_pairs, gap_m)
+        for ln in layout.lines
+    ]
+    crossings = [
+        Crossing(
+            index=k,
+            studs=c.studs,
+            node=c.node,
+            point_m=c.point_m,
+            angle_rad=c.angle_rad,
+            along_m=(
+                c.t[0] - layout.lines[c.studs[0]].t0,
+                c.t[1] - layout.lines[c.studs[1]].t0,
+            ),
+        )
+        for k, c in enumerate(layout.crossings)
+    ]
     return ReciprocalStructure(
         net=net,
         studs=tuple(studs),
         crossings=tuple(crossings),
-        hub_radius_m=hub,
+        hub_radius_m=layout.hub_radius_m,
         tip_force_n=np.asarray(tip_force_n, dtype=np.float64),
         width_m=width_m,
         height_m=height_m,
+        adjustments=layout.notes,
     )
-
-
-def _quad(a: FloatArray, b: FloatArray, width: float) -> FloatArray:
-    d = (b - a) / np.linalg.norm(b - a)
-    n = np.array([-d[1], d[0]]) * 0.5 * width
-    return np.array([a - n, b - n, b + n, a + n])
-
-
-def _crossings(
-    net: MichellNet,
-    studs: list[Stud],
-    ends: dict[int, list[tuple[int, int]]],
-    supports: set[int],
-    min_angle: float,
-    min_end: float,
-) -> list[Crossing]:
-    out: list[Crossing] = []
-    for node in range(net.n_nodes):
-        if node in supports:
-            continue
-        here = [m for m, _ in ends.get(node, [])]
-        for x in here:
-            for y in here:
-                if x >= y or studs[x].family == studs[y].family:
-                    continue
-                sx, sy = studs[x], studs[y]
-                name = f"J{len(out):02d}"
-                cos = abs(float(sx.direction @ sy.direction))
-                angle = math.acos(min(cos, 1.0))
-                if angle < min_angle:
-                    raise DesignError(
-                        f"joint {name} between studs {sx.name} and {sy.name} crosses at "
-                        f"{math.degrees(angle):.1f}°, shallower than the joint allows "
-                        f"({math.degrees(min_angle):.0f}°)"
-                    )
-                st = _line_intersection(sx.start_m, sx.direction, sy.start_m, sy.direction)
-                point = sx.start_m + st[0] * sx.direction
-                # the notch of the partner spans width / sin(angle) along each stud
-                need = 0.5 * sx.width_m / math.sin(angle) + min_end
-                for stud, t in ((sx, st[0]), (sy, st[1])):
-                    room = min(t, stud.length_m - t)
-                    if room < need:
-                        raise DesignError(
-                            f"joint {name} between studs {sx.name} and {sy.name}: the crossing "
-                            f"lies {room:.3f} m from an end of {stud.name}; the notch needs "
-                            f"{need:.3f} m (raise the overhang or lower the offset)"
-                        )
-                out.append(
-                    Crossing(
-                        index=len(out),
-                        studs=(x, y),
-                        node=node,
-                        point_m=np.asarray(point),
-                        angle_rad=angle,
-                        along_m=(float(st[0]), float(st[1])),
-                    )
-                )
-    return out
-
-
-def _check_overlaps(studs: list[Stud], crossing_pairs: set[tuple[int, int]], gap_m: float) -> None:
-    polys = [s.corners_m(0.5 * gap_m) for s in studs]
-    centres = np.array([s.centre_m for s in studs])
-    radii = np.array([0.5 * math.hypot(s.length_m + gap_m, s.width_m + gap_m) for s in studs])
-    for x in range(len(studs)):
-        near = np.flatnonzero(np.linalg.norm(centres - centres[x], axis=1) < radii + radii[x])
-        for y in (int(k) for k in near):
-            if y <= x or (x, y) in crossing_pairs:
-                continue
-            if _rect_overlap(polys[x], polys[y]):
-                where = 0.5 * (centres[x] + centres[y])
-                raise DesignError(
-                    f"studs {studs[x].name} and {studs[y].name} overlap without a joint near "
-                    f"({where[0]:.2f}, {where[1]:.2f}) m: the layout self-intersects "
-                    f"(clear gap {gap_m * 1000:.0f} mm needed; change offset, overhang, "
-                    "fan angle or subdivisions)"
-                )
