@@ -111,7 +111,7 @@ def evaluate(p: dict[str, Any], parser: argparse.ArgumentParser) -> dict[str, An
         pd = build(args)
     except TimbertwinError as e:
         out.update(outcome="refused", reason=str(e))
-    except Exception:  # noqa: BLE001  (the benchmark counts them: the goal is none)
+    except Exception:  # the benchmark counts them: the goal is none
         out.update(outcome="traceback", reason=traceback.format_exc())
     else:
         bad = pd.plan.unreachable_steps

@@ -254,6 +254,12 @@ def hencky_net(depth_m: float, fan_angle_rad: float, n_subdivisions: int) -> Mic
         for j in range(1, n + 1):
             u = _dir(quarter + (i - 0.5 - j) * delta)  # α chord (i-1, j) -> (i, j)
             v = _dir(quarter + (i - j + 0.5) * delta - math.pi / 2)  # β chord (i, j-1) -> (i, j)
+            if abs(float(u[0] * v[1] - u[1] * v[0])) < 1e-6:
+                raise DesignError(
+                    f"the Hencky net's chords at node ({i}, {j}) are parallel for a fan angle "
+                    f"of {math.degrees(fan_angle_rad):.3g}° with {n} subdivisions: lower the fan "
+                    "angle or raise the subdivisions"
+                )
             P[i, j] = _intersect(P[i - 1, j], u, P[i, j - 1], v)
     nodes = [A, B]
     labels = ["A", "B"]
@@ -310,11 +316,18 @@ def fan_angle_for_span(kind: NetKind, span_m: float, size_m: float, n_subdivisio
         return hencky_net(size_m, g, n_subdivisions).span_m
 
     lo, hi = 1e-6, math.pi / 2
-    s_hi = span(hi)
+    while True:  # the widest fan the net is defined for (a Hencky net with n = 1 stops short)
+        try:
+            s_hi = span(hi)
+            break
+        except DesignError:
+            if hi < math.radians(10.0):
+                raise
+            hi -= math.radians(1.0)
     if not 0 < span_m <= s_hi:
         raise DesignError(
             f"span {span_m:.3g} m is out of reach for a {kind} net of size {size_m:.3g} m: "
-            f"the widest fan (90°) reaches {s_hi:.3g} m"
+            f"the widest fan ({math.degrees(hi):.0f}°) reaches {s_hi:.3g} m"
         )
     for _ in range(60):
         mid = 0.5 * (lo + hi)
