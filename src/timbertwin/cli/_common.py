@@ -58,24 +58,41 @@ def step_label(index: int, stud: str | None = None) -> str:
     return label(index, stud)
 
 
-def output_dir(path: Path, option: str = "--out") -> Path:
+def _why_not_a_folder(path: Path, error: OSError) -> str:
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            return f"{part} is a file, not a folder"
+    return f"cannot create it: {error.strerror or error}"
+
+
+def output_dir(path: Path, option: str = "--out", *, given: Path | None = None) -> Path:
     """Create the output folder ``path`` (and its parents), or refuse in one line.
+
+    Every command checks its output paths with this (or :func:`output_file`) before
+    it starts its work.
+
+    Args:
+        path: the folder.
+        option: the command-line option that named it (for the message).
+        given: the path as the user gave it, if ``path`` was derived from it.
 
     Raises:
         ConfigurationError: ``path`` cannot be a folder (a file is in the way, no
             permission, read-only file system); the message names the option, the path
             and the reason.
     """
+    shown = given if given is not None else path
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise ConfigurationError(
-            f"{option} {path}: cannot create this folder ({e.strerror or e}); "
-            f"give {option} a folder you can write to"
+            f"{option} {shown}: {_why_not_a_folder(path, e)}; give {option} a place you can "
+            "write to"
         ) from None
     if not os.access(path, os.W_OK | os.X_OK):
         raise ConfigurationError(
-            f"{option} {path}: this folder is not writable; give {option} a folder you can write to"
+            f"{option} {shown}: the folder {path} is not writable; give {option} a place you "
+            "can write to"
         )
     return path
 
@@ -92,8 +109,7 @@ def output_file(path: Path, option: str = "--out") -> Path:
             f"{option} {path}: this is a folder; give {option} a file name (a file inside "
             "it, or elsewhere)"
         )
-    folder = path.parent if str(path.parent) else Path(".")
-    output_dir(folder, option)
+    output_dir(path.parent, option, given=path)
     if path.exists() and not os.access(path, os.W_OK):
         raise ConfigurationError(
             f"{option} {path}: this file is not writable; give {option} another file"

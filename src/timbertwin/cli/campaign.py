@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from timbertwin.cli._common import add_db_option, add_json_option, print_json
+from timbertwin.cli._common import add_db_option, add_json_option, output_dir, print_json
 from timbertwin.errors import ConfigurationError
 
 
@@ -151,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
     arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
     if args.n < 1:
         raise ConfigurationError(f"-n must be >= 1, got {args.n}")
+    if args.report is not None:
+        output_dir(args.report, "--report")
     summary = run_campaign_cli(
         args.skill,
         db=args.db,

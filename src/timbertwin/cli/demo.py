@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from timbertwin.cli._common import add_json_option, print_json
+from timbertwin.cli._common import add_json_option, output_dir, print_json
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -73,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
     from timbertwin.design.exchange import plan_from_json
     from timbertwin.store import open_store
 
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out: Path = output_dir(args.out)
     db = args.db or f"sqlite:///{(out / 'timbertwin.db').resolve()}"
     quiet = bool(args.json)
     t_start = time.perf_counter()

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.cli._common import output_dir
 from timbertwin.design.cell import ReachCheck, paper_cell
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.michell import fan_angle_for_span, hencky_net, spiral_net
@@ -222,10 +223,9 @@ def run(args: argparse.Namespace) -> int:
     from timbertwin.design.drawing import draw_truss
     from timbertwin.design.fabrication import write_fabrication_table, write_meshes
 
+    out: Path = output_dir(args.out)  # before the work: a bad --out fails at once
     t0 = time.perf_counter()
     pd = build(args)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     (out / "plan.json").write_text(pd.plan.to_json())
     write_fabrication_table(out / "fabrication.csv", pd)
     summary = summarize(pd, args.strength)

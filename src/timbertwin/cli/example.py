@@ -2,7 +2,7 @@
 
 Needs no simulator: a minimum-jerk demonstration with a 120° rotation is generated,
 a Cartesian DMP is fitted to it (eqs. 3–8), rolled out, and re-posed rigidly to
-three new goal frames (PAPER.md, ``method="rigid"``) and with the paper's
+three new goal frames (docs/method.md, ``method="rigid"``) and with the paper's
 eqs. 9–15 (``method="paper"``). Writes ``example.png`` and prints the errors.
 """
 
@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.cli._common import output_dir
 from timbertwin.demo.synthetic import minimum_jerk_demo
 from timbertwin.dmp import CartesianDMP
 from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_axis_angle
@@ -36,6 +37,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def run_example(out: Path, n_basis: int = 50, seed: int = 0) -> dict[str, Any]:
     """The example's computation; returns its summary (errors in mm and degrees)."""
+    output_dir(out)
     rng = np.random.default_rng(seed)
     demo = minimum_jerk_demo(duration_s=2.0, n_samples=1000)
     skill = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=n_basis)
@@ -60,7 +62,6 @@ def run_example(out: Path, n_basis: int = 50, seed: int = 0) -> dict[str, Any]:
         for m, trs in (("rigid", moved), ("paper", paper))
         for i, (tr, g) in enumerate(zip(trs, goals, strict=True))
     ]
-    out.mkdir(parents=True, exist_ok=True)
     png = out / "example.png"
     _plot(png, demo.position, traj.position, moved, paper, goals)
     (out / "skill.json").write_text(skill.to_json(), encoding="utf-8")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from timbertwin.cli._common import add_db_option, add_json_option, print_json
+from timbertwin.cli._common import add_db_option, add_json_option, output_dir, print_json
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from timbertwin.experiments.report import report_campaign
     from timbertwin.store import open_store
 
-    out = args.out or Path("timbertwin_out") / f"report-{args.campaign}"
+    out = output_dir(args.out or Path("timbertwin_out") / f"report-{args.campaign}")
     with open_store(args.db) as store:
         summary, paths = report_campaign(store, args.campaign, out)
     if args.json:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from timbertwin.cli._common import add_json_option, print_json
+from timbertwin.cli._common import add_json_option, output_file, print_json
 from timbertwin.errors import ConfigurationError, DemonstrationError
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from timbertwin.twin.joint_cell import joint_cell_spec
     from timbertwin.twin.teach import OperatorVariability, teach_demonstration
 
+    output_file(args.out)  # before the work: a bad --out fails at once
     joint = CrossLapJoint()
     T = joint_pose(args)
     spec = joint_cell_spec(joint, T)

@@ -1,6 +1,6 @@
 """Dynamic movement primitives: position, quaternion and Cartesian DMPs (eqs. 3-17).
 
-After Kramberger et al. (2022) and Ude et al. (2014); see ``PAPER.md`` for the
+After Kramberger et al. (2022) and Ude et al. (2014); see ``docs/method.md`` for the
 equations and the decisions taken where the article is ambiguous.
 """
 

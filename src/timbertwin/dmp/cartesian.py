@@ -286,7 +286,7 @@ class CartesianDMP:
     def modulated(
         self, goal: Pose, method: Method = "rigid", *, start: Pose | None = None
     ) -> CartesianDMP:
-        """The skill moved to a new goal pose (eqs. 9-15, PAPER.md "Decision (start pose)").
+        """The skill moved to a new goal pose (eqs. 9-15; docs/method.md, "Start pose").
 
         Always relative to the learned demonstration (modulating a modulated skill
         equals modulating the learned one).

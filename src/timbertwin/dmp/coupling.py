@@ -1,4 +1,4 @@
-"""Force adaptation: the PI coupling of eqs. 16-17 (PAPER.md "Decision (sign)").
+"""Force adaptation: the PI coupling of eqs. 16-17 (docs/method.md, "Sign").
 
 ``F_c = K_pF (F_ext - F_d) + K_iF integral (F_ext - F_d) dt`` and the same for the
 torque, where ``F_ext`` is :data:`wrench_ext` (what the environment exerts on the

@@ -9,7 +9,7 @@ order in ``dt``):
   ``z <- a z + (1 - a) u / alpha`` with ``a = exp(-alpha dt / (2 tau))``; the same for
   ``eta`` with ``u = alpha beta 2 log(g * conj(q)) + phi``;
 * drift (a full step, velocity fixed): ``p <- p + dt / tau z`` and, on the sphere,
-  ``q <- exp(dt / (2 tau) eta) * q`` (the integration after eq. 5 in PAPER.md).
+  ``q <- exp(dt / (2 tau) eta) * q`` (Ude et al. 2014; docs/method.md).
 
 ``phi`` is the (rotated) forcing term plus the coupling, evaluated at the exactly
 integrated phase ``s(t) = exp(-alpha_s t / tau)`` at both ends of the step. All

@@ -54,7 +54,7 @@ def position_targets(
 def angular_velocity(t: FloatArray, quat_wxyz: FloatArray) -> FloatArray:
     """World-frame angular velocity [rad/s] (T, 3) of a sign-continuous path (T, 4).
 
-    On each interval ``omega_{i+1/2} = 2 log(q_{i+1} conj(q_i)) / dt_i`` (PAPER.md); the
+    On each interval ``omega_{i+1/2} = 2 log(q_{i+1} conj(q_i)) / dt_i`` (Ude et al. 2014); the
     value at a sample interpolates the two neighbouring intervals linearly in time
     (second order), and the end samples extrapolate linearly.
     """

@@ -1,6 +1,6 @@
-"""Modulation of a learned skill to a new goal (eqs. 9-15; PAPER.md "Decision (start pose)").
+"""Modulation of a learned skill to a new goal (eqs. 9-15; docs/method.md, "Start pose").
 
-Two methods, as decided in PAPER.md:
+Two methods (docs/method.md):
 
 * ``"rigid"``: the demonstration is re-posed with the goal frame,
   ``T = T_goal_new @ inv(T_goal_train)``, ``p0_new = T(p0)``, ``q0_new = q_T * q0``,

@@ -1,17 +1,18 @@
 """The UR10e: DH table, dynamics, limits, forward and inverse kinematics.
 
 Source: Universal Robots, "DH parameters for calculations of kinematics and dynamics"
-(standard DH, masses, centres of mass), and the UR10e datasheet (limits); see
-``SIM_NOTES.md``. The published link inertias are not used (UR's link-6 inertia
-violates the triangle inequality); :data:`LINK_INERTIA_DIAG` approximates each link
-as a solid cylinder along its main axis with the published mass (documented estimate).
+(standard DH, masses, centres of mass), and the UR10e datasheet (limits). The
+published link inertias are not used (UR's link-6 inertia violates the triangle
+inequality); :data:`LINK_INERTIA_DIAG` approximates each link as a solid cylinder
+along its main axis with the published mass (documented estimate).
 
 Frames: ``base`` is the DH frame 0 of the robot (z up through joint 1); ``flange`` is
 DH frame 6 (z out of the tool flange). Joint angles are the DH angles (UR has no
 offsets), in rad.
 
-Checks (``SIM_NOTES.md``): ``q = 0`` puts the flange at (-1.18425, -0.2907, 0.06085);
-the home pose (0, -90°, 0, -90°, 0, 0) at (0, -0.2907, 1.4848).
+Checks (``tests/test_robot_kinematics.py``): ``q = 0`` puts the flange at
+(-1.18425, -0.2907, 0.06085); the home pose (0, -90°, 0, -90°, 0, 0) at
+(0, -0.2907, 1.4848).
 """
 
 from __future__ import annotations

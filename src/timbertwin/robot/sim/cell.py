@@ -26,7 +26,7 @@ from timbertwin.spatial import FloatArray, Pose
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_\-]*$")
 
-#: Contact parameters that keep 0.5 mm clearances meaningful (SIM_NOTES.md).
+#: Contact parameters that keep 0.5 mm clearances meaningful (docs/joint.md).
 DEFAULT_SOLREF = (0.004, 1.0)
 DEFAULT_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
 

@@ -15,7 +15,7 @@ import numpy as np
 from timbertwin.design.geometry import Box, ConvexPiece
 from timbertwin.errors import ConfigurationError
 
-# Contact parameters that held a 0.5 mm clearance on this machine (SIM_NOTES.md).
+# Contact parameters that held a 0.5 mm clearance on this machine (docs/joint.md).
 DEFAULT_SOLREF = (0.004, 1.0)
 DEFAULT_SOLIMP = (0.95, 0.99, 0.0005, 0.5, 2.0)
 DEFAULT_FRICTION = (0.4, 0.005, 0.0001)
@@ -48,7 +48,7 @@ def geoms_xml(
             names are ``prefix + piece.name`` (or ``prefix + "piece<k>"``).
         rgba: colour (4,).
         friction: MuJoCo friction (1 to 3 values: sliding, torsional, rolling).
-        solref, solimp: contact softness (SIM_NOTES: ``0.004 1`` and
+        solref, solimp: contact softness (docs/joint.md: ``0.004 1`` and
             ``0.95 0.99 0.0005 0.5 2`` for a 0.5 mm clearance).
         contype, conaffinity: collision bit masks.
         margin: contact margin [m]; keep it below the clearance (0 recommended).

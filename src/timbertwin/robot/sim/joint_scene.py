@@ -4,7 +4,7 @@ The receiving stud R is fixed with the joint frame J at the world origin. The in
 stud I is a free body, driven by a stiff but compliant 6-D spring-damper from its own
 origin towards a moving target pose (a stand-in for a force-compliant robot holding
 it), with its weight compensated (as a robot would). Contact forces between the studs
-are read out every step. Contact parameters follow SIM_NOTES.md.
+are read out every step. Contact parameters as in docs/joint.md ("Scene").
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ class JointSceneConfig:
 
     Attributes:
         friction: sliding friction coefficient wood on wood.
-        solref, solimp: contact softness (SIM_NOTES).
+        solref, solimp: contact softness (docs/joint.md).
         timestep_s: physics step [s].
         kp_n_m: translational spring stiffness [N/m].
         kd_n_s_m: translational damping [N s/m].

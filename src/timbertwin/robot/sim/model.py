@@ -15,7 +15,7 @@ table, studs 1         3             arm, tool, studs
 visual      0          0             nothing (fingers, floor, legs, markers)
 ==========  =========  ============  ===========================================
 
-Contact follows SIM_NOTES.md: margin 0, ``solref 0.004 1``, ``solimp 0.95 0.99 0.0005
+Contact as in docs/joint.md ("Scene"): margin 0, ``solref 0.004 1``, ``solimp 0.95 0.99 0.0005
 0.5 2``, elliptic cones, ``impratio 10``.
 """
 
