@@ -3,7 +3,9 @@
 Each stud's solid is the union of its convex pieces
 (:mod:`timbertwin.design.stud_geometry`), pieces that only touch being welded by
 ``weld_m``; hole pieces of a joint slightly off 90° are first intersected with the
-stud's section. manifold3d guarantees a closed, oriented, 2-manifold result.
+stud's section. manifold3d guarantees a closed, oriented, 2-manifold result by vertex
+index; :func:`~timbertwin.design.joint_solid.export_ready` makes it one by position too,
+and :func:`write_stl` refuses any mesh that is not watertight as the file stores it.
 """
 
 from __future__ import annotations
@@ -16,8 +18,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from timbertwin.design.geometry import Box, ConvexPiece
+from timbertwin.design.joint_solid import export_ready
+from timbertwin.design.joint_solid import mesh_arrays as mesh_arrays
+from timbertwin.design.plan import step_number
 from timbertwin.errors import DesignError
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import FloatArray
 
 if TYPE_CHECKING:
     from timbertwin.design.planner import PlannedDesign
@@ -59,16 +64,6 @@ def stud_solid(geometry: StudGeometry, weld_m: float = 1e-6) -> Any:
     return solid
 
 
-def mesh_arrays(solid: Any, T: Pose | None = None) -> tuple[FloatArray, np.ndarray]:
-    """``(vertices (V, 3) [m], triangles (F, 3))`` of a manifold, moved by ``T``."""
-    mesh = solid.to_mesh()
-    v = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    f = np.asarray(mesh.tri_verts, dtype=np.int64)
-    if T is not None:
-        v = T.transform_points(v)
-    return v, f
-
-
 def is_watertight(faces: np.ndarray) -> bool:
     """Every undirected edge is shared by exactly two triangles, with opposite directions."""
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -78,9 +73,45 @@ def is_watertight(faces: np.ndarray) -> bool:
     return all((b, a) in directed for a, b in directed)
 
 
+READER_MERGE_M = 1e-8
+"""Mesh readers merge vertices closer than this [m] (trimesh's merge tolerance)."""
+
+
+def stl_defects(vertices: FloatArray, faces: np.ndarray) -> list[str]:
+    """Why a triangle mesh is not watertight as an STL file stores it ([] if it is).
+
+    The file keeps float32 positions only; a reader merges equal positions (and, like
+    trimesh, positions closer than ``READER_MERGE_M``). The merged mesh must have no
+    degenerate triangle and every edge in exactly two triangles, in opposite directions.
+    """
+    from scipy.spatial import cKDTree
+
+    v32 = np.asarray(vertices, dtype=np.float32)
+    uniq, inverse = np.unique(v32, axis=0, return_inverse=True)
+    f = inverse.reshape(-1)[np.asarray(faces, dtype=np.int64)]
+    defects: list[str] = []
+    n_close = len(cKDTree(uniq.astype(np.float64)).query_pairs(READER_MERGE_M))
+    if n_close:
+        defects.append(f"{n_close} pairs of vertices closer than {READER_MERGE_M} m")
+    n_degenerate = int(np.sum((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])))
+    if n_degenerate:
+        defects.append(f"{n_degenerate} triangles with a repeated vertex")
+    elif not is_watertight(f):
+        defects.append("edges not shared by exactly two triangles in opposite directions")
+    return defects
+
+
 def write_stl(path: str | Path, vertices: FloatArray, faces: np.ndarray, name: str = "") -> Path:
-    """Binary STL of a triangle mesh [m]; returns the path."""
+    """Binary STL of a triangle mesh [m]; returns the path.
+
+    Raises:
+        DesignError: if the mesh would not be watertight in the file (:func:`stl_defects`);
+            nothing is written then.
+    """
     p = Path(path)
+    defects = stl_defects(vertices, faces)
+    if defects:
+        raise DesignError(f"{p.name}: the mesh is not watertight as an STL: {'; '.join(defects)}")
     tri = vertices[faces]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
@@ -99,7 +130,8 @@ def fabrication_table(design: PlannedDesign) -> list[dict[str, Any]]:
     """One row per notch (and one per plain stud): stud, length, notch position and angle.
 
     Positions are measured along the stud from its start end [m]; angles are the
-    crossing angles [deg] between the stud and its partner.
+    crossing angles [deg] between the stud and its partner; ``step`` is the stud's
+    assembly step as the drawing and the messages number it (from 1).
     """
     rows: list[dict[str, Any]] = []
     plan = design.plan
@@ -107,6 +139,7 @@ def fabrication_table(design: PlannedDesign) -> list[dict[str, Any]]:
         rec = next(s for s in plan.studs if s.name == st.name)
         base = {
             "stud": st.name,
+            "step": step_number(plan.step_of(st.name).index),
             "family": st.family,
             "length_mm": round(st.length_m * 1000.0, 2),
             "section_mm": f"{st.width_m * 1000:.0f}x{st.height_m * 1000:.0f}",
@@ -135,6 +168,7 @@ def write_fabrication_table(path: str | Path, design: PlannedDesign) -> Path:
     rows = fabrication_table(design)
     keys = [
         "stud",
+        "step",
         "family",
         "length_mm",
         "section_mm",
@@ -159,30 +193,30 @@ def write_fabrication_table(path: str | Path, design: PlannedDesign) -> Path:
 def write_meshes(folder: str | Path, design: PlannedDesign) -> dict[str, Any]:
     """STL per stud (stud frame) and one of the whole assembly (world frame).
 
+    The assembly is the union of the studs (studs that touch are one body in it), so that
+    it too is a closed solid. Every file is checked by :func:`write_stl`.
+
     Returns:
-        ``{"files": [...], "watertight": bool, "volume_m3": float}`` (net timber volume).
+        ``{"files": [...], "watertight": True, "volume_m3": float}`` (net timber volume).
+
+    Raises:
+        DesignError: if a mesh would not be watertight as an STL.
     """
+    m3d = _m3d()
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     files: list[str] = []
-    all_v: list[FloatArray] = []
-    all_f: list[np.ndarray] = []
-    offset = 0
+    in_world = []
     volume = 0.0
-    tight = True
     for g, st, rec in zip(
         design.geometries, design.structure.studs, design.plan.studs, strict=True
     ):
-        solid = stud_solid(g)
+        solid = export_ready(stud_solid(g))
         volume += float(solid.volume())
         v, f = mesh_arrays(solid)
-        tight = tight and is_watertight(f)
         files.append(str(write_stl(out / f"{st.name}.stl", v, f, st.name)))
-        vw = rec.T_world_stud.transform_points(v)
-        all_v.append(vw)
-        all_f.append(f + offset)
-        offset += len(v)
-    files.append(
-        str(write_stl(out / "assembly.stl", np.concatenate(all_v), np.concatenate(all_f), "truss"))
-    )
-    return {"files": files, "watertight": tight, "volume_m3": volume}
+        in_world.append(solid.transform(rec.T_world_stud.as_matrix()[:3, :]))
+    assembly = export_ready(m3d.Manifold.batch_boolean(in_world, m3d.OpType.Add))
+    v, f = mesh_arrays(assembly)
+    files.append(str(write_stl(out / "assembly.stl", v, f, "truss")))
+    return {"files": files, "watertight": True, "volume_m3": volume}

@@ -1,6 +1,16 @@
 """Watertight solids from convex pieces (manifold3d) and mesh export (trimesh).
 
 Both libraries are optional (``timbertwin[design]``) and imported here only.
+
+A manifold is closed by vertex *index*; a mesh file (STL) keeps only positions, and
+its readers merge equal positions. A union can leave edges far shorter than any
+feature (the 1 µm welds, the 2-D offsets that close slivers), and then two vertices
+that the manifold keeps apart share one position in the file: the mesh read back is
+not watertight. manifold3d 3.5 left such edges about 1e-8 m long (just apart in
+float32); manifold3d 4 (its own 2-D engine instead of Clipper2, a relative precision
+of float epsilon, Boolean results not simplified) leaves some at exactly zero length.
+:func:`export_ready` collapses every edge shorter than ``EXPORT_RESOLUTION_M`` in
+both versions before a solid is meshed.
 """
 
 from __future__ import annotations
@@ -12,6 +22,10 @@ import numpy as np
 from timbertwin.design.geometry import Box, ConvexPiece
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_angle, quat_identity
+
+EXPORT_RESOLUTION_M = 1e-6
+"""Edges shorter than this are collapsed before export [m] (1 µm: ten times float32's
+resolution over the workspace, far below any fabrication tolerance)."""
 
 
 def _manifold3d() -> Any:
@@ -140,15 +154,35 @@ def pieces_to_manifold(pieces: list[ConvexPiece], weld_m: float = 1e-6) -> Any:
     return solid
 
 
+def export_ready(solid: Any, resolution_m: float = EXPORT_RESOLUTION_M) -> Any:
+    """The solid with every edge shorter than ``resolution_m`` [m] collapsed.
+
+    ``as_original`` first drops the relations to the input pieces, so that edges between
+    faces that came from different pieces may collapse too (manifold3d keeps those
+    otherwise). Works with manifold3d 3.5 and 4.
+    """
+    m3d = _manifold3d()
+    out = solid.as_original().simplify(resolution_m)
+    if out.status() != m3d.Error.NoError or out.is_empty():
+        raise DesignError(f"simplifying a solid at {resolution_m} m failed: {out.status()}")
+    return out
+
+
+def mesh_arrays(solid: Any, T: Pose | None = None) -> tuple[FloatArray, np.ndarray]:
+    """``(vertices (V, 3) [m], triangles (F, 3))`` of a manifold (float64), moved by ``T``."""
+    mesh = solid.to_mesh64()
+    v = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    f = np.asarray(mesh.tri_verts, dtype=np.int64)
+    if T is not None:
+        v = T.transform_points(v)
+    return v, f
+
+
 def manifold_to_trimesh(solid: Any, T: Pose | None = None) -> Any:
-    """A manifold as a ``trimesh.Trimesh`` (metres), optionally moved by ``T``."""
+    """A manifold, made :func:`export_ready`, as a ``trimesh.Trimesh`` [m], moved by ``T``."""
     try:
         import trimesh
     except ImportError as e:  # pragma: no cover
         raise DesignError("mesh export needs trimesh: pip install 'timbertwin[design]'") from e
-    mesh = solid.to_mesh()
-    verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-    faces = np.asarray(mesh.tri_verts, dtype=np.int64)
-    if T is not None:
-        verts = T.transform_points(verts)
+    verts, faces = mesh_arrays(export_ready(solid), T)
     return trimesh.Trimesh(vertices=verts, faces=faces, process=True)
