@@ -107,12 +107,15 @@ def quad(a: FloatArray, b: FloatArray, width: float) -> FloatArray:
 
 def rect_overlap(p: FloatArray, q: FloatArray) -> bool:
     """Separating-axis test of two convex quadrilaterals (4, 2): True if they overlap."""
-    for poly in (p, q):
+    pp = [(float(x), float(y)) for x, y in p]
+    qq = [(float(x), float(y)) for x, y in q]
+    for poly in (pp, qq):
         for k in range(4):
-            e = poly[(k + 1) % 4] - poly[k]
-            ax = np.array([-e[1], e[0]])
-            a, b = p @ ax, q @ ax
-            if a.max() <= b.min() or b.max() <= a.min():
+            (x0, y0), (x1, y1) = poly[k], poly[(k + 1) % 4]
+            ax, ay = y0 - y1, x1 - x0
+            a = [x * ax + y * ay for x, y in pp]
+            b = [x * ax + y * ay for x, y in qq]
+            if max(a) <= min(b) or max(b) <= min(a):
                 return False
     return True
 
@@ -125,10 +128,12 @@ def _hubs(
 ) -> dict[int, float]:
     """Per support node, the radius where its studs stop, clear of one another."""
     hub: dict[int, float] = {}
+    r0 = 0.5 * rules.width_m + rules.gap_m
     for s in net.supports.tolist():
         members = ends.get(s, [])
-        r = 0.5 * rules.width_m + rules.gap_m
-        for _ in range(400):
+
+        def clear(k: int, s: int = s, members: list[tuple[int, int]] = members) -> bool:
+            r = r0 + 0.005 * k
             polys = []
             for m, which in members:
                 p0, d = axes[m]
@@ -137,10 +142,17 @@ def _hubs(
                 polys.append(
                     quad(start + out * r, start + out * (r + 0.3), rules.width_m + rules.gap_m)
                 )
-            if not any(rect_overlap(a, b) for a, b in itertools.combinations(polys, 2)):
-                break
-            r += 0.005
-        hub[int(s)] = r
+            return not any(rect_overlap(a, b) for a, b in itertools.combinations(polys, 2))
+
+        # the least k in 5 mm steps (studs leaving a pin diverge: clear stays clear)
+        hi = 1
+        while hi < 400 and not clear(hi):
+            hi *= 2
+        lo, hi = (-1, 0) if clear(0) else (hi // 2, min(hi, 399))
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if clear(mid) else (mid, hi)
+        hub[int(s)] = r0 + 0.005 * hi
     return hub
 
 
