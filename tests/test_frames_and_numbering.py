@@ -131,3 +131,15 @@ def test_assemble_steps_is_a_count_of_steps_numbered_from_one(
     text = " ".join(capsys.readouterr().out.split())
     assert "--steps N run only the plan's first N steps: a count" in text
     assert "numbered from 1" in text
+
+
+def test_the_fabrication_table_numbers_each_stud_s_step_as_the_drawing(
+    drawn: Any, default_design: PlannedDesign
+) -> None:
+    from timbertwin.design.fabrication import fabrication_table
+
+    on_drawing = {t.split("\n")[1]: int(t.split("\n")[0]) for t, _ in drawn["texts"] if "\n" in t}
+    rows = fabrication_table(default_design)
+    assert {r["stud"] for r in rows} == set(on_drawing)
+    for r in rows:
+        assert r["step"] == on_drawing[r["stud"]]
