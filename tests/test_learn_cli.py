@@ -260,3 +260,18 @@ def test_the_reproduction_error_is_measured_against_the_recording(tmp_path):
     )
     assert 0.4 < learned.reproduction.rms_position_mm < REPRODUCTION_BOUND.rms_position_mm
     assert math.isfinite(learned.goal_mismatch_mm)
+
+
+def test_the_learn_service_takes_the_same_path_and_bound():
+    from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.skill_service import LearnRequest, LearnService
+
+    demo = _demo(14)
+    T = Pose.from_dict(demo.metadata.extra["T_world_joint"])
+    request = LearnRequest(demonstration=demo, joint=joint_params(CrossLapJoint()), T_world_joint=T)
+    refused = LearnService()(ServiceContext(robot=None), request)
+    assert not refused.ok and refused.skill is None and "exceeds the bound" in refused.message
+    filtered = replace(request, preprocessing=Preprocessing(lowpass_hz=5.0))
+    learned = LearnService()(ServiceContext(robot=None), filtered)
+    assert learned.ok and learned.skill is not None and learned.learned is not None
+    assert learned.learned.reproduction.rms_position_mm <= REPRODUCTION_BOUND.rms_position_mm

@@ -19,6 +19,7 @@ from timbertwin.spatial import Pose
 from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
 from timbertwin.twin.execution import ExecutionResult, execute_skill
 from timbertwin.twin.execution_coupling import AdaptationConfig, Payload, Press
+from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill
 
@@ -212,37 +213,66 @@ class TeachService:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class LearnRequest:
-    """Fit the Cartesian DMP (eqs. 3–8) to ``demonstration`` (a Demonstration)."""
+    """Fit the Cartesian DMP (eqs. 3–8) to ``demonstration`` (a Demonstration).
+
+    Attributes:
+        demonstration: the recording (eq. 1, with the replay wrench of eq. 2 if any).
+        joint: the joint's parameters; T_world_joint: its pose during teaching.
+        n_basis: basis functions per dimension; name: the skill's name.
+        preprocessing: resampling / low-pass before the fit
+            (:class:`~timbertwin.twin.learning.Preprocessing`; default: none).
+        force: accept a skill beyond :data:`~timbertwin.twin.learning.REPRODUCTION_BOUND`
+            or the goal check (the response is then ok, its message lists the problems).
+    """
 
     demonstration: object
     joint: dict[str, object]
     T_world_joint: Pose
     n_basis: int = 50
     name: str = "insertion"
+    preprocessing: Preprocessing | None = None
+    force: bool = False
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class LearnResponse(ServiceResponse):
     skill: Skill | None = None
+    learned: LearnedSkill | None = None
 
 
 class LearnService:
-    """``learn``: no robot needed; the skill carries its joint and replay wrench."""
+    """``learn``: no robot needed; the skill carries its joint and replay wrench.
+
+    The same path as ``timbertwin learn`` (:func:`~timbertwin.twin.learning.learn_skill`):
+    a skill beyond the reproduction bound or the goal check is refused (``ok=False``,
+    no skill) unless ``force``.
+    """
 
     name = "learn"
 
     def __call__(self, ctx: ServiceContext, request: LearnRequest) -> LearnResponse:
         from timbertwin.demo import Demonstration
-        from timbertwin.dmp import CartesianDMP
 
         demo = request.demonstration
         if not isinstance(demo, Demonstration):
             return LearnResponse(ok=False, message="learn needs a Demonstration")
-        dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=request.n_basis)
-        f = m = float("nan")
-        if demo.wrench is not None:
-            f = float(np.mean(np.linalg.norm(demo.wrench[:, :3], axis=1)))
-            m = float(np.mean(np.linalg.norm(demo.wrench[:, 3:], axis=1)))
-        skill = Skill(dmp, dict(request.joint), request.T_world_joint, f, m, name=request.name)
-        ctx.emit("learn", f"skill {request.name} learned", {"tau_s": dmp.tau})
-        return LearnResponse(ok=True, skill=skill)
+        learned = learn_skill(
+            demo,
+            joint=request.joint,
+            T_world_joint=request.T_world_joint,
+            n_basis=request.n_basis,
+            name=request.name,
+            preprocessing=request.preprocessing,
+        )
+        message = "; ".join(learned.problems)
+        if learned.problems and not request.force:
+            ctx.emit(
+                "learn", f"skill {request.name} refused: {message}", learned.reproduction.to_dict()
+            )
+            return LearnResponse(ok=False, message=message, learned=learned)
+        ctx.emit(
+            "learn",
+            f"skill {request.name} learned",
+            {"tau_s": learned.skill.dmp.tau, **learned.reproduction.to_dict()},
+        )
+        return LearnResponse(ok=True, message=message, skill=learned.skill, learned=learned)
