@@ -9,6 +9,7 @@ from mocks.fake_robot import FakeRobot
 from timbertwin.demo import Demonstration
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import ConfigurationError, DemonstrationError
+from timbertwin.robot.base import Robot
 from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_axis_angle
 from timbertwin.twin.joint_cell import tcp_goal_for_joint, tcp_path_for_joint
 from timbertwin.twin.teach import (
@@ -152,8 +153,8 @@ def test_free_drive_recording_and_replay_on_a_fake_robot() -> None:
 
 
 def test_teaching_needs_a_drivable_robot() -> None:
-    class Stiff(FakeRobot):
-        apply_operator_wrench = None  # type: ignore[assignment]
+    class Stiff(FakeRobot):  # a backend without the capability: the interface's default
+        apply_operator_wrench = Robot.apply_operator_wrench
 
     op = operator_for_joint(JOINT, T_WORLD_JOINT, rng=np.random.default_rng(0))
     with (

@@ -39,6 +39,10 @@ class RobotError(TimbertwinError):
     """A robot backend failed or refused a command."""
 
 
+class NotSupportedError(RobotError):
+    """The robot backend does not offer this optional capability (the message names it)."""
+
+
 class ProtectiveStopError(RobotError):
     """The robot entered a protective stop (wrench or joint limit exceeded)."""
 
@@ -52,6 +56,7 @@ __all__ = [
     "DemonstrationError",
     "DemonstrationFileError",
     "DesignError",
+    "NotSupportedError",
     "ProtectiveStopError",
     "RobotError",
     "SkillError",

@@ -22,6 +22,7 @@ from types import TracebackType
 
 import numpy as np
 
+from timbertwin.errors import NotSupportedError
 from timbertwin.spatial import FloatArray, Pose
 
 
@@ -152,6 +153,40 @@ class Robot(ABC):
     def servo_cartesian_pq(self, position: FloatArray, quat_wxyz: FloatArray) -> None:
         """:meth:`servo_cartesian` of ``Pose(position, quat_wxyz)``, same validation."""
         self.servo_cartesian(Pose(position, quat_wxyz))
+
+    # --- optional capabilities: a backend that lacks one raises NotSupportedError ---
+    def _not_supported(self, what: str) -> NotSupportedError:
+        return NotSupportedError(f"{type(self).__name__} does not support {what}")
+
+    def inverse_kinematics(self, T_world_tcp: Pose) -> FloatArray:
+        """Joint angles (6,) [rad] that put the TCP at ``T_world_tcp``, nearest the current.
+
+        Raises:
+            NotSupportedError: the backend cannot solve IK.
+            UnreachableError: no solution inside the joint limits.
+        """
+        raise self._not_supported("inverse_kinematics (a Cartesian PTP target)")
+
+    def servo_joints(self, joints: FloatArray) -> None:
+        """Track joint angles (6,) [rad] for one control period (``servoJ``)."""
+        raise self._not_supported("servo_joints (servoJ)")
+
+    def grasped_stud(self) -> str | None:
+        """The name of the part held by the gripper, or None (a grip sensor's reading)."""
+        raise self._not_supported("grasped_stud (telling what the gripper holds)")
+
+    def step_idle(self, duration_s: float) -> None:
+        """Hold the current state for ``duration_s`` [s] of controller time."""
+        raise self._not_supported("step_idle (waiting in controller time)")
+
+    # --- the simulated cell's extras (ground truth and the simulated human) ---------
+    def true_wrench_ext(self) -> FloatArray:
+        """The noise-free ``wrench_ext`` (6,) [N, N·m] (a simulation's ground truth)."""
+        raise self._not_supported("true_wrench_ext (only a simulation has a noise-free wrench)")
+
+    def apply_operator_wrench(self, wrench_world_at_tcp: FloatArray) -> None:
+        """A simulated hand's wrench (6,) on the tool at the TCP, world frame, held."""
+        raise self._not_supported("apply_operator_wrench (a simulated operator's hand)")
 
     # --- convenience ------------------------------------------------------------
     def get_tcp_pose_vector(self) -> FloatArray:

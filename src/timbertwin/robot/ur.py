@@ -254,6 +254,11 @@ class URRobot(Robot):
         if c.moveJ(q.tolist(), float(speed_rad_s), float(acceleration_rad_s2)) is False:
             raise RobotError("moveJ failed (see the controller log)")
 
+    def inverse_kinematics(self, T_world_tcp: Pose) -> FloatArray:
+        """UR10e closed-form IK for ``T_world_tcp``, the solution nearest the measured joints."""
+        T_base_flange = self._T_base_world @ T_world_tcp @ self.config.tcp_in_flange.inverse()
+        return inverse_kinematics(T_base_flange, q_near=self.get_joint_positions())
+
     def move_linear(
         self, T_world_tcp: Pose, speed_m_s: float = 0.25, acceleration_m_s2: float = 1.2
     ) -> None:

@@ -9,13 +9,20 @@ sequencer.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
-from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError
+from timbertwin.errors import (
+    ConfigurationError,
+    NotSupportedError,
+    ProtectiveStopError,
+    RobotError,
+    UnreachableError,
+)
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose
 
@@ -101,7 +108,7 @@ class MovePTPService:
                 assert request.T_world_tcp is not None
                 q = _ik_for(robot, request.T_world_tcp)
             robot.move_joints(q, speed_rad_s=request.speed_rad_s)
-        except (RobotError, ProtectiveStopError) as e:
+        except (RobotError, UnreachableError) as e:
             return MoveResponse(ok=False, message=str(e), duration_s=robot.get_time() - t0)
         return MoveResponse(
             ok=True, duration_s=robot.get_time() - t0, final_tcp=robot.get_tcp_pose()
@@ -124,10 +131,7 @@ class MoveLinearService:
 
 
 def _ik_for(robot: Robot, T_world_tcp: Pose) -> FloatArray:
-    solve = getattr(robot, "inverse_kinematics", None)
-    if solve is None:
-        raise RobotError(f"{type(robot).__name__} cannot solve IK for a Cartesian PTP target")
-    return np.asarray(solve(T_world_tcp), dtype=np.float64)
+    return np.asarray(robot.inverse_kinematics(T_world_tcp), dtype=np.float64)
 
 
 # --- tools -------------------------------------------------------------------------
@@ -153,9 +157,12 @@ class GripperService:
             robot.set_gripper(request.closed)
         except (RobotError, ProtectiveStopError) as e:
             return GripperResponse(ok=False, message=str(e), duration_s=robot.get_time() - t0)
-        grasped_fn = getattr(robot, "grasped_stud", None)
-        grasped = grasped_fn() if callable(grasped_fn) else None
-        ok = (grasped is not None) if (request.closed and callable(grasped_fn)) else True
+        try:
+            grasped = robot.grasped_stud()
+            can_tell = True
+        except NotSupportedError:  # no grip sensor: trust the command
+            grasped, can_tell = None, False
+        ok = (grasped is not None) if (request.closed and can_tell) else True
         msg = "" if ok else "gripper closed on nothing"
         return GripperResponse(
             ok=ok, message=msg, duration_s=robot.get_time() - t0, grasped=grasped
@@ -194,9 +201,8 @@ class SimulatedScrewdriverService:
             ctx.emit("screw", "screw (kinematic step, no robot)", request.T_world_screw.to_dict())
             return ScrewResponse(ok=True, message="simulated screwdriver: kinematic step")
         t0 = robot.get_time()
-        idle = getattr(robot, "step_idle", None)
-        if callable(idle):
-            idle(self.screw_time_s)
+        with contextlib.suppress(NotSupportedError):
+            robot.step_idle(self.screw_time_s)
         ctx.emit(
             "screw", "screw driven (simulated, no screw physics)", request.T_world_screw.to_dict()
         )

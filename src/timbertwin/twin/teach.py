@@ -22,7 +22,12 @@ import numpy as np
 
 from timbertwin.demo import DemoMetadata, Demonstration
 from timbertwin.design.joint import CrossLapJoint, JointPhase
-from timbertwin.errors import ConfigurationError, DemonstrationError, ProtectiveStopError
+from timbertwin.errors import (
+    ConfigurationError,
+    DemonstrationError,
+    NotSupportedError,
+    ProtectiveStopError,
+)
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_error
 from timbertwin.twin.joint_cell import (
@@ -103,10 +108,10 @@ def _felt_wrench(robot: Robot, applied: FloatArray) -> FloatArray:
     The noise-free external wrench where the robot has one (``true_wrench_ext``, which
     includes the hand's own wrench ``applied``: subtracted), else the measured one.
     """
-    true = getattr(robot, "true_wrench_ext", None)
-    if callable(true):
-        return np.asarray(true(), dtype=np.float64) - applied
-    return np.asarray(robot.get_wrench_ext(), dtype=np.float64)
+    try:
+        return np.asarray(robot.true_wrench_ext(), dtype=np.float64) - applied
+    except NotSupportedError:
+        return np.asarray(robot.get_wrench_ext(), dtype=np.float64)
 
 
 def record_free_drive(
@@ -130,13 +135,14 @@ def record_free_drive(
         ConfigurationError: the robot cannot be driven by an operator wrench.
         DemonstrationError: the operator did not reach the end of the path in time.
     """
-    apply = getattr(robot, "apply_operator_wrench", None)
-    idle = getattr(robot, "step_idle", None)
-    if not (callable(apply) and callable(idle)):
+    try:
+        robot.apply_operator_wrench(np.zeros(6))
+    except NotSupportedError as e:
         raise ConfigurationError(
-            f"{type(robot).__name__} has no apply_operator_wrench / step_idle: simulated "
-            "teaching needs the simulated cell (SimRobot); on a real robot a person guides it"
-        )
+            f"{e}: simulated teaching needs the simulated cell (SimRobot); on a real "
+            "robot a person guides it"
+        ) from e
+    apply, idle = robot.apply_operator_wrench, robot.step_idle
     dt = float(robot.control_period_s)
     var = operator.variability
     if max_duration_s is None:
@@ -202,8 +208,8 @@ def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Po
     Returns:
         ``(pose, applied)``: the TCP pose after the hold and the hand's last wrench (6,).
     """
-    apply = robot.apply_operator_wrench  # type: ignore[attr-defined]
-    idle = robot.step_idle  # type: ignore[attr-defined]
+    apply = robot.apply_operator_wrench
+    idle = robot.step_idle
     prev = robot.get_tcp_pose()
     applied = np.zeros(6)
     still = 0.0
@@ -222,10 +228,9 @@ def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Po
 
 
 def _servo_joints(robot: Robot, q: FloatArray, pose: Pose) -> None:
-    servo = getattr(robot, "servo_joints", None)
-    if callable(servo):
-        servo(q)
-    else:
+    try:
+        robot.servo_joints(q)
+    except NotSupportedError:
         robot.servo_cartesian(pose)
 
 

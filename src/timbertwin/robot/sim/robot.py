@@ -422,6 +422,13 @@ class SimRobot(SceneMixin, Robot):
         s = trapezoid_profile(1.0, v, a, self.control_period_s)
         self._run_path(q0 + s[:, None] * dq)
 
+    def inverse_kinematics(self, T_world_tcp: Pose) -> FloatArray:
+        """UR10e closed-form IK for ``T_world_tcp``, the solution nearest the measured joints."""
+        from timbertwin.robot.ur10e import inverse_kinematics
+
+        T = self.cell.base_pose.inverse() @ T_world_tcp @ self.tcp_in_flange.inverse()
+        return inverse_kinematics(T, self.get_joint_positions())
+
     def move_linear(
         self, T_world_tcp: Pose, speed_m_s: float = 0.25, acceleration_m_s2: float = 1.2
     ) -> None:
