@@ -64,6 +64,7 @@ def a_file(tmp_path) -> Path:
         (["design", "--no-meshes", "--no-drawing", "--out", "{bad}"], "--out"),
         (["example", "--out", "{bad}"], "--out"),
         (["teach", "--out", "{bad}/demo.csv"], "--out"),
+        (["learn", "{tmp}/no_demo.csv", "--out", "{bad}/skill.json"], "--out"),
         (["demo", "--out", "{bad}"], "--out"),
         (["campaign", "--skill", "{bad}/skill.json", "--report", "{bad}"], "--report"),
         (["report", "c", "--db", "{tmp}/r.db", "--out", "{bad}"], "--out"),
