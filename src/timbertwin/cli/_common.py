@@ -130,9 +130,14 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
+def strict_json(obj: Any, indent: int | None = None) -> str:
+    """``obj`` as strict JSON text: NaN and infinities become ``null``."""
+    return json.dumps(_finite(obj), default=_default, allow_nan=False, indent=indent)
+
+
 def print_json(obj: Any) -> None:
-    """Print ``obj`` as strict JSON: NaN and infinities become ``null``."""
-    print(json.dumps(_finite(obj), default=_default, allow_nan=False))
+    """Print ``obj`` as strict JSON (:func:`strict_json`)."""
+    print(strict_json(obj))
 
 
 def _finite(o: Any) -> Any:

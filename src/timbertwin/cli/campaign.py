@@ -12,6 +12,7 @@ finishes; running the same ``--name`` again resumes.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -90,11 +91,15 @@ def run_campaign_cli(
     )
     from timbertwin.experiments.summary import summarize
     from timbertwin.store import open_store
+    from timbertwin.twin.resume import sha256_of_json
     from timbertwin.twin.skill import load_skill
     from timbertwin.twin.skill_service import thresholds_for
 
     skill = load_skill(skill_path)
     name = name or f"{skill.name}-{profile}-n{n}-seed{seed}"
+    settings = SimExecutionSettings(
+        skill=skill.to_dict(), thresholds=thresholds_for(skill).to_dict()
+    )
     config = CampaignConfig(
         name=name,
         n=n,
@@ -103,9 +108,7 @@ def run_campaign_cli(
         arms=arms,
         workspace=default_workspace(skill, tilted_share),
         workers=workers,
-    )
-    settings = SimExecutionSettings(
-        skill=skill.to_dict(), thresholds=thresholds_for(skill).to_dict()
+        executor_sha256=sha256_of_json(dataclasses.asdict(settings)),
     )
     t0 = time.perf_counter()
     specs = plan_campaign(config, pose_ok=reachable_filter(skill))

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from timbertwin.cli._common import add_json_option, output_dir, print_json
+from timbertwin.cli._common import add_json_option, output_dir, print_json, strict_json
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -175,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
         },
         "timings_s": timings,
     }
-    (out / "demo_summary.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    (out / "demo_summary.json").write_text(strict_json(result, indent=2), encoding="utf-8")
     files["summary"] = str(out / "demo_summary.json")
     if quiet:
         print_json(result)

@@ -9,13 +9,12 @@ eqs. 9–15 (``method="paper"``). Writes ``example.png`` and prints the errors.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from timbertwin.cli._common import output_dir
+from timbertwin.cli._common import output_dir, print_json
 from timbertwin.demo.synthetic import minimum_jerk_demo
 from timbertwin.dmp import CartesianDMP
 from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_axis_angle
@@ -100,7 +99,7 @@ def _plot(png: Path, demo_p: Any, repro_p: Any, moved: Any, paper: Any, goals: A
 def run(args: argparse.Namespace) -> int:
     summary = run_example(args.out, n_basis=args.n_basis, seed=args.seed)
     if args.json:
-        print(json.dumps(summary))
+        print_json(summary)
         return 0
     print(f"reproduction RMSE: {summary['reproduction_rmse_mm']:.4f} mm")
     for g in summary["goals"]:

@@ -29,6 +29,9 @@ from timbertwin.twin.resume import check_resumable
 
 ARMS = ("adaptive", "position")
 
+#: What identifies a campaign when it is resumed (the number of workers may change).
+RESUME_KEYS = ("n", "profile", "seed", "arms", "workspace", "executor_sha256")
+
 
 @dataclass(frozen=True, kw_only=True)
 class Workspace:
@@ -96,6 +99,9 @@ class CampaignConfig:
     arms: tuple[str, ...] = ARMS
     workspace: Workspace = field(default_factory=Workspace)
     workers: int = 2
+    #: SHA-256 of what each execution runs (for the simulated cell: the skill and the
+    #: execution settings), part of the resume key; "" when not known.
+    executor_sha256: str = ""
 
     def __post_init__(self) -> None:
         if not self.name:
@@ -118,6 +124,7 @@ class CampaignConfig:
             "arms": list(self.arms),
             "workspace": self.workspace.to_dict(),
             "workers": self.workers,
+            "executor_sha256": self.executor_sha256,
         }
 
 
@@ -249,6 +256,8 @@ def run_campaign(
             config.name,
             existing.config,
             config.to_dict(),
+            keys=RESUME_KEYS,
+            labels={"executor_sha256": "what each execution runs (the skill, the settings)"},
             proceed="choose another --name to start a new campaign",
         )
     done = store.completed_executions(campaign_id)
