@@ -9,12 +9,14 @@ refused (a ``TimbertwinError``: its message's first clause is tallied) or a trac
 
 Grids (per layout; subdivisions take every integer of their range in both):
 
-* ``tuning`` — the ends and the middle of each range: size × fan angle × offset at 3
-  levels, overhang at its default, plus size × span at 3 levels (default offset). The
-  designer's constants are chosen on this grid only.
+* ``tuning`` — per layout and subdivisions n, the ends and the middle of each range:
+  size × fan angle × offset at 3 levels, overhang at its default, plus the spans of
+  size × fan angle passed as ``--span`` (default offset). The designer's constants are
+  chosen on this grid (and the ranges on the tuning scan, docs/design.md).
 * ``reporting`` — the same parameters at the quarter points (half a tuning step from
   the tuning levels), plus ``--random`` points drawn uniformly over every range
-  (overhang included; ``--seed``): the share reported in BENCHMARKS.md.
+  (overhang included, a quarter of them as spans; ``--seed``): the share reported in
+  BENCHMARKS.md.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import statistics
 import time
 import traceback
@@ -41,45 +44,44 @@ def _levels(r: ParamRange, grid: str) -> list[float]:
 
 def grid_points(grid: str, n_random: int, seed: int) -> list[dict[str, Any]]:
     """The design points of a grid: dicts of the command's arguments (flag units)."""
+    from timbertwin.design.michell import hencky_net, spiral_net
+
+    def span(layout: str, size: float, fan: float, n: int) -> float:
+        make = hencky_net if layout == "hencky" else spiral_net
+        return round(make(size, math.radians(fan), n).span_m, 3)
+
     pts: list[dict[str, Any]] = []
-    for layout, rg in RANGES.items():
-        ns = list(range(int(rg["subdivisions"].lo), int(rg["subdivisions"].hi) + 1))
-        for size, fan, n, off in itertools.product(
-            _levels(rg["size"], grid),
-            _levels(rg["fan_angle_deg"], grid),
-            ns,
-            _levels(rg["offset_mm"], grid),
-        ):
-            pts.append(
-                {
-                    "layout": layout,
-                    "size": size,
-                    "fan_angle": fan,
-                    "subdivisions": n,
-                    "offset_mm": off,
-                }
-            )
-        for size, span, n in itertools.product(
-            _levels(rg["size"], grid), _levels(rg["span_m"], grid), ns
-        ):
-            pts.append({"layout": layout, "size": size, "span": span, "subdivisions": n})
+    for layout, per_n in RANGES.items():
+        for n, rg in per_n.items():
+            for size, fan, off in itertools.product(
+                _levels(rg["size"], grid),
+                _levels(rg["fan_angle_deg"], grid),
+                _levels(rg["offset_mm"], grid),
+            ):
+                pts.append(
+                    {"layout": layout, "size": size, "fan_angle": fan, "subdivisions": n}
+                    | {"offset_mm": off}
+                )
+            # the span path: the spans of the same fan angles, solved back
+            for size, fan in itertools.product(
+                _levels(rg["size"], grid), _levels(rg["fan_angle_deg"], grid)
+            ):
+                s = span(layout, size, fan, n)
+                pts.append({"layout": layout, "size": size, "span": s, "subdivisions": n})
     if grid == "reporting" and n_random > 0:
         rng = np.random.default_rng(seed)
-        layouts = list(RANGES)
+        blocks = [(layout, n, rg) for layout, per_n in RANGES.items() for n, rg in per_n.items()]
         for _ in range(n_random):
-            layout = layouts[int(rng.integers(len(layouts)))]
-            rg = RANGES[layout]
-            p: dict[str, Any] = {"layout": layout}
+            layout, n, rg = blocks[int(rng.integers(len(blocks)))]
+            p: dict[str, Any] = {"layout": layout, "subdivisions": n}
             p["size"] = float(rng.uniform(rg["size"].lo, rg["size"].hi))
-            p["subdivisions"] = int(
-                rng.integers(int(rg["subdivisions"].lo), int(rg["subdivisions"].hi) + 1)
-            )
             p["offset_mm"] = float(rng.uniform(rg["offset_mm"].lo, rg["offset_mm"].hi))
             p["overhang_mm"] = float(rng.uniform(rg["overhang_mm"].lo, rg["overhang_mm"].hi))
+            fan = float(rng.uniform(rg["fan_angle_deg"].lo, rg["fan_angle_deg"].hi))
             if rng.random() < 0.25:
-                p["span"] = float(rng.uniform(rg["span_m"].lo, rg["span_m"].hi))
+                p["span"] = span(layout, p["size"], fan, n)
             else:
-                p["fan_angle"] = float(rng.uniform(rg["fan_angle_deg"].lo, rg["fan_angle_deg"].hi))
+                p["fan_angle"] = fan
             pts.append(p)
     return pts
 

@@ -11,7 +11,6 @@ and writes to the output folder: ``plan.json`` (schema in docs/design.md),
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from pathlib import Path
@@ -19,14 +18,15 @@ from typing import Any
 
 import numpy as np
 
-from timbertwin.cli._common import output_dir
-from timbertwin.design.cell import ReachCheck, paper_cell
+from timbertwin.cli._common import output_dir, print_json
+from timbertwin.design.cell import CellSpec, ReachCheck, cell_from_json, paper_cell
 from timbertwin.design.joint import CrossLapJoint
-from timbertwin.design.michell import fan_angle_for_span, hencky_net, spiral_net
+from timbertwin.design.michell import MichellNet, fan_angle_for_span, hencky_net, spiral_net
 from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
-from timbertwin.design.reciprocal import reciprocal_structure
+from timbertwin.design.ranges import RANGES, range_text
+from timbertwin.design.reciprocal import ReciprocalStructure, reciprocal_structure
 from timbertwin.design.structure import stress_check
-from timbertwin.errors import ConfigurationError, UnreachableError
+from timbertwin.errors import ConfigurationError, DesignError, UnreachableError
 from timbertwin.spatial import Pose
 
 #: Per layout: size (depth / support radius) [m], fan angle [deg], subdivisions, stud
@@ -36,6 +36,14 @@ _DEFAULTS: dict[str, dict[str, float]] = {
     "hencky": {"size": 1.8, "fan_angle_deg": 35.0, "subdivisions": 2, "offset_mm": 65.0},
     "spiral": {"size": 0.8, "fan_angle_deg": 75.0, "subdivisions": 3, "offset_mm": 55.0},
 }
+
+
+RANGES_OFFSET = RANGES["hencky"][2]["offset_mm"].text()
+RANGES_OVERHANG = RANGES["hencky"][2]["overhang_mm"].text()
+
+
+def _rng(layout: str, key: str) -> str:
+    return range_text(layout, key)
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -52,31 +60,38 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="hencky: two pins on a wall; spiral: circular support (default hencky)",
     )
     p.add_argument(
-        "--depth", type=float, default=None, help="pin spacing [m] (hencky; default 1.8)"
+        "--depth",
+        type=float,
+        default=None,
+        help=f"pin spacing [m] (hencky; default 1.8; range {_rng('hencky', 'size')})",
     )
     p.add_argument(
         "--support-radius",
         type=float,
         default=None,
-        help="support circle radius [m] (spiral; default 0.8)",
+        help=f"support circle radius [m] (spiral; default 0.8; range {_rng('spiral', 'size')})",
     )
     p.add_argument(
         "--fan-angle",
         type=float,
         default=None,
-        help="fan angle [deg] (default 35 hencky, 75 spiral)",
+        help="fan angle [deg] (default 35 hencky, 75 spiral; range "
+        f"{_rng('hencky', 'fan_angle_deg')} hencky, {_rng('spiral', 'fan_angle_deg')} spiral)",
     )
     p.add_argument(
         "--span",
         type=float,
         default=None,
-        help="span [m]: solve the fan angle for it (overrides --fan-angle)",
+        help="span [m]: solve the fan angle for it (overrides --fan-angle; the spans of "
+        "the fan angles' ranges)",
     )
     p.add_argument(
         "--subdivisions",
         type=int,
         default=None,
-        help="chords per net line n (default 2 hencky, 3 spiral)",
+        help="chords per net line n (default 2 hencky, 3 spiral; documented ranges for "
+        "n = 1, 2 hencky and n = 2 spiral: the default spiral is valid but not fully "
+        "reachable)",
     )
     p.add_argument("--load-kn", type=float, default=1.0, help="tip load [kN], downwards")
     p.add_argument("--strength", default="C24", help="timber strength class (C16 C24 C30 GL24h)")
@@ -84,9 +99,29 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--offset-mm",
         type=float,
         default=None,
-        help="sideways stud offset [mm] (default 65 hencky, 55 spiral)",
+        help="sideways stud offset [mm] (default 65 hencky, 55 spiral; range "
+        f"{RANGES_OFFSET}; the layout tries others if it conflicts)",
     )
-    p.add_argument("--overhang-mm", type=float, default=150.0, help="stud overhang [mm]")
+    p.add_argument(
+        "--overhang-mm",
+        type=float,
+        default=150.0,
+        help="stud overhang past a free node [mm] (default 150; range "
+        f"{RANGES_OVERHANG}; extended or trimmed where a notch or a neighbour "
+        "needs it)",
+    )
+    p.add_argument(
+        "--no-resolve",
+        action="store_true",
+        help="take offset and overhang as given: refuse at the first layout conflict",
+    )
+    p.add_argument(
+        "--cell",
+        type=Path,
+        default=None,
+        help="execution cell as JSON (robots, tables, supports, tool offset; docs/design.md); "
+        "default the paper's two-UR10e, three-table cell",
+    )
     p.add_argument("--clearance-mm", type=float, default=0.5, help="joint clearance [mm]")
     p.add_argument(
         "--tool-offset-m",
@@ -126,6 +161,59 @@ def ur10e_reach(tool_offset_m: float = 0.20) -> ReachCheck:
     return reach
 
 
+def _cell(args: argparse.Namespace) -> CellSpec:
+    """The paper cell on ``--support-height-mm`` blocks, or the ``--cell`` file (with its
+    own support height and, if it names one, tool offset)."""
+    if args.cell is None:
+        return paper_cell(support_height_m=args.support_height_mm / 1000.0)
+    path = Path(args.cell)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ConfigurationError(f"--cell {path}: cannot read it ({e.strerror})") from e
+    return cell_from_json(text, source=f"--cell {path}")
+
+
+def _structure_or_nearest(
+    args: argparse.Namespace,
+    net: MichellNet,
+    load: tuple[float, float],
+    offset_mm: float,
+    size: float,
+    gamma: float,
+    n: int,
+) -> ReciprocalStructure:
+    """The reciprocal structure; if refused, the message names the nearest fan angle or
+    subdivisions (same size, offset, overhang) whose layout works."""
+
+    def structure(net: MichellNet) -> ReciprocalStructure:
+        return reciprocal_structure(
+            net,
+            tip_force_n=load,
+            offset_m=offset_mm / 1000.0,
+            overhang_m=args.overhang_mm / 1000.0,
+            resolve=not getattr(args, "no_resolve", False),
+        )
+
+    try:
+        return structure(net)
+    except DesignError as e:
+        make = hencky_net if args.layout == "hencky" else spiral_net
+        tries = [(gamma + math.radians(dg), n) for dg in (5, -5, 10, -10)]
+        tries += [(gamma, n + dn) for dn in (-1, 1) if n + dn >= 1]
+        for g, k in tries:
+            if not 0 < g <= math.pi / 2:
+                continue
+            try:
+                structure(make(size, g, k))
+            except DesignError:
+                continue
+            raise DesignError(
+                f"{e}; nearest that works: --fan-angle {math.degrees(g):.1f} --subdivisions {k}"
+            ) from e
+        raise
+
+
 def build(args: argparse.Namespace) -> PlannedDesign:
     """Net, structure and plan from the command's arguments."""
     d = _DEFAULTS[args.layout]
@@ -141,17 +229,13 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         raise ConfigurationError(f"--load-kn must be > 0, got {args.load_kn}")
     load = (0.0, -1000.0 * float(args.load_kn))
     offset_mm = float(args.offset_mm if args.offset_mm is not None else d["offset_mm"])
-    structure = reciprocal_structure(
-        net,
-        tip_force_n=load,
-        offset_m=offset_mm / 1000.0,
-        overhang_m=args.overhang_mm / 1000.0,
-    )
+    structure = _structure_or_nearest(args, net, load, offset_mm, size, gamma, n)
     joint = CrossLapJoint(clearance_m=args.clearance_mm / 1000.0)
     if not math.isfinite(args.support_height_mm) or args.support_height_mm < 0:
         raise ConfigurationError(f"--support-height-mm must be >= 0, got {args.support_height_mm}")
-    cell = paper_cell(support_height_m=args.support_height_mm / 1000.0)
-    reach = None if args.no_robots else ur10e_reach(args.tool_offset_m)
+    cell = _cell(args)
+    tool_offset_m = float(cell.extras.get("tool_offset_m", args.tool_offset_m))
+    reach = None if args.no_robots else ur10e_reach(tool_offset_m)
     design = {
         "layout": args.layout,
         "size_m": size,
@@ -162,8 +246,9 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         "offset_m": offset_mm / 1000.0,
         "overhang_m": args.overhang_mm / 1000.0,
         "clearance_m": args.clearance_mm / 1000.0,
-        "tool_offset_m": args.tool_offset_m,
+        "tool_offset_m": tool_offset_m,
         "support_height_m": cell.support_height_m,
+        "layout_adjustments": list(structure.adjustments),
     }
     return plan_design(
         structure,
@@ -215,6 +300,7 @@ def summarize(pd: PlannedDesign, strength: str) -> dict[str, Any]:
         "support_height_m": plan.cell.support_height_m,
         "table_clearance_m": round(float(pd.extras.get("table_clearance_m", math.nan)), 4),
         "precedence_edges": len(plan.precedence),
+        "layout_adjustments": list(st.adjustments),
         "checks": plan.checks,
     }
 
@@ -238,7 +324,7 @@ def run(args: argparse.Namespace) -> int:
     summary["out"] = str(out)
     summary["time_s"] = round(time.perf_counter() - t0, 3)
     if args.json:
-        print(json.dumps(summary))
+        print_json(summary)
         return 0
     print(f"{summary['layout']} Michell truss, span {summary['span_m']:.2f} m -> {out}")
     print(
@@ -259,6 +345,8 @@ def run(args: argparse.Namespace) -> int:
         f"  slab on {1000 * summary['support_height_m']:.0f} mm supports; moving studs stay "
         f"{1000 * summary['table_clearance_m']:.0f} mm or more above the table"
     )
+    for note in summary["layout_adjustments"]:
+        print(f"  layout: {note}")
     n_bad = len(summary["unreachable_steps"])
     if n_bad:
         print(f"  UNREACHABLE: {n_bad} of {summary['studs']} steps")

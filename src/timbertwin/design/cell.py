@@ -169,3 +169,58 @@ def within_sphere(radius_m: float = 1.3) -> ReachCheck:
         return float(np.linalg.norm(T_base_tcp.position)) <= radius_m
 
     return reach
+
+
+def cell_from_json(text: str, source: str = "the cell file") -> CellSpec:
+    """A cell from JSON: the plan's ``cell`` object (docs/design.md, "Cell file").
+
+    Keys: ``robots`` (list of ``name``, ``model``, ``T_world_base``, ``T_world_feed``
+    frames), ``tables_m`` (``[x0, y0, x1, y1]`` rectangles, ``x0 < x1``, ``y0 < y1``),
+    ``table_height_m``, ``support_height_m`` and optionally ``tool_offset_m`` (the TCP
+    along the flange z axis [m], kept in :attr:`CellSpec.extras`).
+
+    Raises:
+        DesignError: not JSON, a key missing or of the wrong type, a bad value
+            (names the key and ``source``).
+    """
+    import json
+
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise DesignError(f"{source} is not JSON: {e}") from e
+    if not isinstance(d, dict):
+        raise DesignError(f"{source} must hold one JSON object, got {type(d).__name__}")
+    known = {"robots", "tables_m", "table_height_m", "support_height_m", "tool_offset_m"}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise DesignError(f"{source}: unknown keys {unknown}; allowed: {sorted(known)}")
+    robots = d.get("robots")
+    if not isinstance(robots, list) or not robots:
+        raise DesignError(f"{source}: 'robots' must be a non-empty list of robots")
+    for k, r in enumerate(robots):
+        missing = [
+            x
+            for x in ("name", "T_world_base", "T_world_feed")
+            if not isinstance(r, dict) or x not in r
+        ]
+        if missing:
+            raise DesignError(f"{source}: robots[{k}] lacks {missing}")
+    for k, t in enumerate(d.get("tables_m", [])):
+        ok = isinstance(t, list) and len(t) == 4 and all(isinstance(v, int | float) for v in t)
+        if not ok or not (t[0] < t[2] and t[1] < t[3]):
+            raise DesignError(
+                f"{source}: tables_m[{k}] must be [x0, y0, x1, y1] with x0 < x1, y0 < y1; got {t}"
+            )
+    for key in ("table_height_m", "support_height_m", "tool_offset_m"):
+        if key in d and (not isinstance(d[key], int | float) or not math.isfinite(d[key])):
+            raise DesignError(f"{source}: {key} must be a number, got {d[key]!r}")
+    if "tool_offset_m" in d and not 0.0 <= d["tool_offset_m"] <= 1.0:
+        raise DesignError(f"{source}: tool_offset_m must be in [0, 1] m, got {d['tool_offset_m']}")
+    try:
+        cell = CellSpec.from_dict(d)
+    except (KeyError, TypeError, ValueError) as e:
+        raise DesignError(f"{source}: {e}") from e
+    if "tool_offset_m" in d:
+        cell.extras["tool_offset_m"] = float(d["tool_offset_m"])
+    return cell

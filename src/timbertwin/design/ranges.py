@@ -35,23 +35,34 @@ class ParamRange:
         return f"{self.lo:g}-{self.hi:g} {self.unit}"
 
 
-#: Per layout, per parameter (keys: ``size`` = depth or support radius [m],
-#: ``fan_angle_deg``, ``subdivisions``, ``offset_mm``, ``overhang_mm``, ``span_m``).
-RANGES: dict[str, dict[str, ParamRange]] = {
-    "hencky": {
-        "size": ParamRange("--depth", 1.2, 2.0, "m"),
-        "fan_angle_deg": ParamRange("--fan-angle", 20.0, 50.0, "deg"),
-        "subdivisions": ParamRange("--subdivisions", 1, 3, ""),
+def _block(
+    size: tuple[float, float], fan: tuple[float, float], size_flag: str
+) -> dict[str, ParamRange]:
+    return {
+        "size": ParamRange(size_flag, *size, "m"),
+        "fan_angle_deg": ParamRange("--fan-angle", *fan, "deg"),
         "offset_mm": ParamRange("--offset-mm", 45.0, 85.0, "mm"),
         "overhang_mm": ParamRange("--overhang-mm", 100.0, 200.0, "mm"),
-        "span_m": ParamRange("--span", 1.6, 3.0, "m"),
+    }
+
+
+#: Per layout, per number of subdivisions ``n``, per parameter (``size`` = depth or
+#: support radius [m], ``fan_angle_deg``, ``offset_mm``, ``overhang_mm``). The valid
+#: and reachable designs form a diagonal band in (size, fan angle) that narrows with n
+#: (short chords near the fans at small fan angles, long studs and a truss larger than
+#: the cell at large ones): these rectangles lie inside it. They were chosen on the
+#: tuning scan (docs/design.md, "Ranges"), not on the reporting grid.
+RANGES: dict[str, dict[int, dict[str, ParamRange]]] = {
+    "hencky": {
+        1: _block((1.6, 2.0), (15.0, 30.0), "--depth"),
+        2: _block((1.6, 2.0), (30.0, 35.0), "--depth"),
     },
     "spiral": {
-        "size": ParamRange("--support-radius", 0.5, 1.0, "m"),
-        "fan_angle_deg": ParamRange("--fan-angle", 45.0, 90.0, "deg"),
-        "subdivisions": ParamRange("--subdivisions", 2, 3, ""),
-        "offset_mm": ParamRange("--offset-mm", 45.0, 85.0, "mm"),
-        "overhang_mm": ParamRange("--overhang-mm", 100.0, 200.0, "mm"),
-        "span_m": ParamRange("--span", 0.8, 2.0, "m"),
+        2: _block((0.5, 0.8), (60.0, 70.0), "--support-radius"),
     },
 }
+
+
+def range_text(layout: str, key: str) -> str:
+    """``"n=1: 1.6-2 m; n=2: 1.6-2 m"``: a parameter's range per subdivisions."""
+    return "; ".join(f"n={n}: {b[key].text()}" for n, b in RANGES[layout].items())
