@@ -9,11 +9,12 @@ import pytest
 
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
-from timbertwin.twin.execution_coupling import Payload, Press
 from timbertwin.twin.phases import (
     BiasDriftEstimate,
     GravityCompensation,
     HandoverPhase,
+    Payload,
+    Press,
     PressPhase,
     smoothstep,
 )

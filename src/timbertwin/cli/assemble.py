@@ -150,7 +150,7 @@ def run_assembly(
 
     from timbertwin.experiments.profiles import get_profile
     from timbertwin.store import open_store
-    from timbertwin.twin.execution_coupling import AdaptationConfig
+    from timbertwin.twin.admittance import AdaptationConfig
     from timbertwin.twin.resume import check_resumable, sha256_of_json
     from timbertwin.twin.sequencer import RetryPolicy, Sequencer
     from timbertwin.twin.sim_assembly import SimAssemblyCell, SimulatedHuman

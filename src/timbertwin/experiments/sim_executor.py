@@ -22,8 +22,9 @@ from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
 from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
-from timbertwin.twin.execution_coupling import AdaptationConfig, Press
+from timbertwin.twin.phases import Press
 from timbertwin.twin.skill import Skill
 
 
@@ -49,12 +50,12 @@ class SimExecutionSettings:
             free-space window of a short skill is 1.6 s, and its slope, extrapolated
             over the next 7 s, tilted the held stud by up to 1.3°.
         press_force_n: the adaptive arm's press before the hand-over
-            (:class:`~timbertwin.twin.execution_coupling.Press`, along the *nominal*
+            (:class:`~timbertwin.twin.phases.Press`, along the *nominal*
             joint normal) [N]; 0: no press (hand-over to the stud's weight only).
         press_s: duration of the press [s].
         release_force_n: press force left when the gripper opens [N].
         press_dither_n, press_dither_hz: the press's decaying sideways dither (peak [N],
-            frequency [Hz]; :class:`~timbertwin.twin.execution_coupling.Press`).
+            frequency [Hz]; :class:`~timbertwin.twin.phases.Press`).
     """
 
     skill: dict[str, Any]

@@ -13,9 +13,10 @@ The run lasts the skill's duration ``tau`` plus ``settle_s`` (the DMP converges 
 its goal while the coupling relaxes), or until ``max_duration_s``, a protective stop,
 or ``on_tick`` asks to stop. The executed time series is returned as an
 :class:`ExecutionResult`. :class:`AdaptationConfig` (in
-:mod:`timbertwin.twin.execution_coupling`) gives the coupling's gains as a Cartesian
-admittance; its :class:`AdmittanceCoupling` also shapes the deviation from the nominal
-DMP motion, which runs alongside here, uncoupled.
+:mod:`timbertwin.twin.admittance`) gives the coupling's gains as a Cartesian
+admittance; the rest (payload compensation, bias drift, the press and hand-over
+before release, the admittance's deviation shaping, settling past ``tau``) are the
+small objects of :mod:`timbertwin.twin.phases`, which the loop only combines.
 """
 
 from __future__ import annotations
@@ -31,18 +32,14 @@ from timbertwin.dmp import CartesianDMP, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_wxyz_from_matrix
-from timbertwin.twin.execution_coupling import (
-    AdaptationConfig,
-    AdmittanceCoupling,
-    Payload,
-    Press,
-    desired_from_replay,
-)
+from timbertwin.twin.admittance import AdaptationConfig, AdmittanceCoupling, desired_from_replay
 from timbertwin.twin.phases import (
     BiasDriftEstimate,
     DeviationShaping,
     GravityCompensation,
     HandoverPhase,
+    Payload,
+    Press,
     PressPhase,
     ReleasePhase,
     settle_term,

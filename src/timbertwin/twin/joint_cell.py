@@ -35,7 +35,7 @@ from timbertwin.spatial import FloatArray, Pose, quat_error
 
 if TYPE_CHECKING:
     from timbertwin.robot.sim import SensorSpec, SimRobot, WrenchLimit
-    from timbertwin.twin.execution_coupling import Payload
+    from timbertwin.twin.phases import Payload
 
 __all__ = [
     "INSERTED_STUD",
@@ -206,7 +206,7 @@ def payloads_for_cell(spec: JointCellSpec) -> tuple[Payload, Payload]:
     origin of I's frame) held at the *nominal* grasp ``T_inserted_tcp``. The drawn grasp
     offset is unknown to the twin and ignored (1 mm of COM error is 0.01 N·m).
     """
-    from timbertwin.twin.execution_coupling import Payload
+    from timbertwin.twin.phases import Payload
 
     tool = spec.cell.tool
     c = np.asarray(tool.com_m, dtype=np.float64) - np.array([0.0, 0.0, tool.tcp_offset_m])

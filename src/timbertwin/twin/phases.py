@@ -9,7 +9,7 @@
 3. a release phase after the skill, :class:`PressPhase` or :class:`HandoverPhase`,
    gives the wrench the coupling tracks and how stiff the tool stays;
 4. :class:`DeviationShaping` adds the admittance's shaping term against the nominal,
-   uncoupled DMP (:class:`~timbertwin.twin.execution_coupling.AdmittanceCoupling`);
+   uncoupled DMP (:class:`~timbertwin.twin.admittance.AdmittanceCoupling`);
 5. :func:`settle_term` cancels the forcing past ``tau`` so the DMP settles on its goal.
 
 Each is evaluated at 500 Hz, so they work on Python floats where numpy's per-call
@@ -20,6 +20,7 @@ reference (:meth:`Payload.artefact`, :meth:`Payload.weight_wrench`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -27,18 +28,198 @@ import numpy as np
 from timbertwin.dmp import CartesianDMP, CartesianDMPState
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial import FloatArray
-from timbertwin.twin.execution_coupling import GRAVITY_M_S2, AdmittanceCoupling, Payload, Press
+from timbertwin.twin.admittance import AdmittanceCoupling
 
 __all__ = [
+    "GRAVITY_M_S2",
     "BiasDriftEstimate",
     "DeviationShaping",
     "GravityCompensation",
     "HandoverPhase",
+    "Payload",
+    "Press",
     "PressPhase",
     "ReleasePhase",
     "settle_term",
     "smoothstep",
 ]
+
+
+#: Standard gravity [m/s²] (MuJoCo's default, and the cell does not change it).
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A rigid load below the wrist sensor: mass and centre of mass in the TCP frame.
+
+    What a UR controller is told with ``setPayload`` (the tool from its datasheet, the
+    part from the design: its mass and where the gripper holds it), so that it can
+    remove the load's weight from the wrench it reports.
+
+    **Why.** The sensor is zeroed once, in free space at the skill's start; the zero
+    removes the load's weight *at that orientation* only. When the tool turns (the
+    interlocking rotation turns it by the lock angle, 20°; a tilted joint more), the
+    zeroed reading changes by the weight seen from the turned sensor. Measured in the
+    cell: 0.7 N·m at the end of the insertion (2 kg tool, 0.9 kg stud), to which the
+    rotational admittance yielded 0.54°, leaving the stud short of its lock rotation and
+    off-centre in its clearance. :meth:`artefact` is that change; subtract it.
+
+    Attributes:
+        mass_kg: total mass below the sensor [kg] (tool + grasped part), > 0.
+        com_tcp_m: its centre of mass in the TCP frame [m], (3,).
+    """
+
+    mass_kg: float
+    com_tcp_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        c = tuple(float(v) for v in self.com_tcp_m)
+        if len(c) != 3 or not all(math.isfinite(v) for v in c):
+            raise ConfigurationError(f"Payload.com_tcp_m must be 3 finite numbers, got {c}")
+        if not (math.isfinite(self.mass_kg) and self.mass_kg > 0):
+            raise ConfigurationError(f"Payload.mass_kg must be > 0, got {self.mass_kg}")
+        object.__setattr__(self, "com_tcp_m", c)
+
+    @staticmethod
+    def combined(*parts: Payload) -> Payload:
+        """One payload of several rigidly joined ones (masses add, COM mass-weighted)."""
+        if not parts:
+            raise ConfigurationError("Payload.combined needs at least one part")
+        m = sum(p.mass_kg for p in parts)
+        c = np.sum([np.asarray(p.com_tcp_m) * p.mass_kg for p in parts], axis=0) / m
+        return Payload(m, (float(c[0]), float(c[1]), float(c[2])))
+
+    def weight_in_tcp(self, R_world_tcp: FloatArray) -> FloatArray:
+        """The load's weight ``R^T m g`` (3,) [N] in the TCP frame, ``g = (0, 0, -9.81)``."""
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        return np.asarray(-self.mass_kg * GRAVITY_M_S2 * R[2, :], dtype=np.float64)
+
+    def artefact(self, R_world_tcp: FloatArray, weight_at_zero_tcp: FloatArray) -> FloatArray:
+        """What the zeroed sensor adds to ``wrench_ext`` (6,) [N, N·m] (TCP, world frame).
+
+        With ``f0 = R0^T m g`` the weight in the TCP frame when the sensor was zeroed,
+        the zeroed reading carries ``F = m g - R f0`` and, about the TCP,
+        ``M = (R c) x F`` (``c`` = :attr:`com_tcp_m`): the change of the gravity wrench
+        between the two orientations (the sensor and the TCP are one rigid body, so a
+        wrench constant in the sensor frame is constant in the TCP frame).
+
+        Args:
+            R_world_tcp: (3, 3) current TCP orientation (measured).
+            weight_at_zero_tcp: (3,) :meth:`weight_in_tcp` at the zeroing pose.
+        """
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        f = np.array([0.0, 0.0, -self.mass_kg * GRAVITY_M_S2]) - R @ weight_at_zero_tcp
+        r = R @ np.asarray(self.com_tcp_m)
+        m = np.array(
+            [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]
+        )
+        return np.concatenate([f, m])
+
+    def weight_wrench(self, R_world_tcp: FloatArray) -> FloatArray:
+        """``wrench_ext`` (6,) of a support that carries this load: ``[-m g, (R c) x (-m g)]``.
+
+        The desired wrench of a hand-over (the joint takes the part's weight before the
+        gripper opens), at the TCP, world frame [N, N·m].
+        """
+        R = np.asarray(R_world_tcp, dtype=np.float64)
+        f = np.array([0.0, 0.0, self.mass_kg * GRAVITY_M_S2])
+        r = R @ np.asarray(self.com_tcp_m)
+        return np.array([0.0, 0.0, f[2], r[1] * f[2], -r[0] * f[2], 0.0])
+
+
+@dataclass(frozen=True)
+class Press:
+    """Seat the part before releasing it: a force-controlled press along the joint normal.
+
+    Only what a real cell knows: the *nominal* joint frame from the design (its normal
+    and the receiving stud's neck axis) and the part's weight.
+
+    **Why.** After the insertion the held stud is pressed against one side of its
+    0.5 mm clearance (the admittance's stiffness towards the nominal pose when the
+    receiving stud is misplaced, and the F/T bias drift). Released, it drops onto the
+    neck and rolls on the arc, turning about the neck axis by about ``Δθ c / R`` (``Δθ``
+    the contact's angle from the bottom of the hole, ``c`` the clearance, ``R`` the hole
+    radius: up to 2.4°; measured 1.0–2.8° in 27 of 100 campaign executions, all of them
+    seated and locked while held). During the press the execution loop
+
+    * tracks the desired ``wrench_ext = force_n * normal_world`` (the seat pushes back
+      along the joint normal: the tool pushes the stud into it with ``force_n``, a few
+      times its weight and well above the sideways force of the bias drift), ramped in
+      over ``ramp_share`` of ``duration_s``;
+    * lets the translational stiffness go to zero, so the stud slides down the arc to
+      the bottom of its clearance (as far as friction allows: to within ``atan μ``);
+    * ignores the measured torque about ``axis_world`` (the neck axis), so the
+      admittance does not yield about it and the DMP holds the nominal final orientation:
+      the stud slides and cannot roll while pressed;
+    * adds a *dither*: a force across the neck axis and the normal (the joint's y),
+      ``dither_force_n`` at ``dither_hz``, ramped in with the press and decaying linearly
+      to zero at its end. Without it the stud slides only to within the friction angle
+      of the bottom (``atan μ``: 17–31° for μ 0.3–0.6), always from the side the
+      insertion came from, and rolls by up to that angle × clearance / radius when
+      released (measured: 1.0–1.4° in 4 of 100 campaign executions, every one judged
+      placed by the twin). A sideways force above ``μ × force_n`` makes it slide (45 N
+      against 30 N: the press direction swings by up to 56°, beyond the friction cone of
+      μ ≤ 1.5); as the amplitude decays, the stud stops ever closer to the bottom
+      (like a backlash driven by a decaying oscillation). Measured on the same 100
+      poses: every roll after release at most 0.66°, no false accept; on 100 other
+      poses (seed 1) at most 0.74°, no false accept (was 4) (BENCHMARKS.md).
+
+    The hand-over (:func:`~timbertwin.twin.execution.execute_skill`, ``handover``) then
+    ramps the press down to ``release_force_n`` (the stud's weight plus a little) with
+    the neck axis still held, and the gripper opens while the tool still presses lightly.
+
+    Attributes:
+        normal_world: (3,) unit joint normal (z of the nominal joint frame), world frame.
+        axis_world: (3,) unit neck axis (x of the nominal joint frame), world frame.
+        force_n: press force [N], > 0.
+        duration_s: press duration before the hand-over [s], > 0.
+        ramp_share: share of ``duration_s`` over which the press ramps in, in (0, 1].
+        release_force_n: press force at the end of the hand-over [N], >= 0.
+        dither_force_n: peak of the decaying sideways dither [N], >= 0 (0: none).
+        dither_hz: frequency of the dither [Hz], > 0.
+    """
+
+    normal_world: tuple[float, float, float]
+    axis_world: tuple[float, float, float]
+    force_n: float = 30.0
+    duration_s: float = 1.5
+    ramp_share: float = 0.5
+    release_force_n: float = 10.0
+    dither_force_n: float = 45.0
+    dither_hz: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("normal_world", "axis_world"):
+            v = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
+            n = float(np.linalg.norm(v)) if v.shape == (3,) else 0.0
+            if not (np.all(np.isfinite(v)) and n > 1e-9):
+                raise ConfigurationError(f"Press.{name} must be a non-zero 3-vector, got {v}")
+            u = v / n
+            object.__setattr__(self, name, (float(u[0]), float(u[1]), float(u[2])))
+        checks = (
+            ("force_n", self.force_n > 0, "> 0"),
+            ("duration_s", self.duration_s > 0, "> 0"),
+            ("ramp_share", 0 < self.ramp_share <= 1, "in (0, 1]"),
+            ("release_force_n", self.release_force_n >= 0, ">= 0"),
+            ("dither_force_n", self.dither_force_n >= 0, ">= 0"),
+            ("dither_hz", self.dither_hz > 0, "> 0"),
+        )
+        for name, ok, allowed in checks:
+            x = float(getattr(self, name))
+            if not (math.isfinite(x) and ok):
+                raise ConfigurationError(f"Press.{name} must be {allowed}, got {x}")
+
+    @staticmethod
+    def for_joint_frame(R_world_joint: FloatArray, **kwargs: float) -> Press:
+        """The press of a joint whose nominal frame has rotation ``R_world_joint`` (3, 3)."""
+        R = np.asarray(R_world_joint, dtype=np.float64)
+        n, a = R[:, 2], R[:, 0]
+        return Press(
+            (float(n[0]), float(n[1]), float(n[2])),
+            (float(a[0]), float(a[1]), float(a[2])),
+            **kwargs,
+        )
 
 
 def smoothstep(u: float) -> float:

@@ -32,8 +32,8 @@ from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError, SkillError, TimbertwinError, UnreachableError
 from timbertwin.experiments.profiles import DisturbanceProfile
 from timbertwin.spatial import Pose
+from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
-from timbertwin.twin.execution_coupling import AdaptationConfig
 from timbertwin.twin.services import (
     GripperRequest,
     ScrewRequest,

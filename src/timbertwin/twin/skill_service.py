@@ -16,10 +16,11 @@ import numpy as np
 
 from timbertwin.errors import ProtectiveStopError, RobotError
 from timbertwin.spatial import Pose
+from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
 from timbertwin.twin.execution import ExecutionResult, execute_skill
-from timbertwin.twin.execution_coupling import AdaptationConfig, Payload, Press
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
+from timbertwin.twin.phases import Payload, Press
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill
 
@@ -40,7 +41,7 @@ class InsertSkillRequest:
             the gripper opens (only with ``adaptation``).
         handover_s: duration of that hand-over [s].
         press: press the stud into its seat along the *nominal* joint normal before the
-            hand-over (:class:`~timbertwin.twin.execution_coupling.Press` with its
+            hand-over (:class:`~timbertwin.twin.phases.Press` with its
             defaults; only with ``adaptation``). The verdict's force check uses the
             skill's own wrench, not the commanded press.
     """
