@@ -5,19 +5,18 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from support.fake_campaign import fake_executor
 from timbertwin.errors import ConfigurationError, StoreError
 from timbertwin.experiments.campaign import CampaignConfig, Workspace, plan_campaign, run_campaign
 from timbertwin.experiments.summary import summarize
 
-sys.path.insert(0, str(Path(__file__).parent))
-from helpers.fake_campaign import fake_executor
-
-store_mod = pytest.importorskip("timbertwin.store")
+store_mod = pytest.importorskip(
+    "timbertwin.store", reason="the store extra (sqlalchemy, alembic) is not installed"
+)
 
 
 def test_plan_is_reproducible_and_paired():
@@ -99,9 +98,7 @@ def test_changed_configuration_under_the_same_name_is_refused(tmp_path):
 
 
 SCRIPT = """
-import sys
-sys.path.insert(0, {tests!r})
-from helpers.fake_campaign import slow_fake_executor
+from support.fake_campaign import slow_fake_executor
 from timbertwin.experiments.campaign import CampaignConfig, run_campaign
 from timbertwin.store import open_store
 store = open_store({url!r})
@@ -110,10 +107,9 @@ run_campaign(cfg, store, slow_fake_executor, progress=False)
 """
 
 
-def test_a_campaign_killed_midway_resumes_to_the_same_totals(tmp_path):
+def test_a_campaign_killed_midway_resumes_to_the_same_totals(tmp_path, subprocess_env):
     url = f"sqlite:///{tmp_path / 'k.db'}"
-    code = SCRIPT.format(tests=str(Path(__file__).parent), url=url)
-    proc = subprocess.Popen([sys.executable, "-c", code])
+    proc = subprocess.Popen([sys.executable, "-c", SCRIPT.format(url=url)], env=subprocess_env)
     try:
         store = None
         deadline = time.monotonic() + 60

@@ -55,6 +55,8 @@ def test_solids_watertight_and_equal_to_the_sum_of_pieces(j: CrossLapJoint) -> N
 
 
 def test_solid_volume_matches_the_design() -> None:
+    pytest.importorskip("manifold3d", reason="solids need the design extra (manifold3d)")
+    pytest.importorskip("trimesh", reason="mesh export needs the design extra (trimesh)")
     j = CrossLapJoint()
     stud = j.width_m * j.height_m * j.inserted_length_m
     removed = stud - j.to_trimesh("inserted").volume

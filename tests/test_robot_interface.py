@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mocks.fake_robot import FakeRobot
+from support.fake_robot import FakeRobot
 from timbertwin.errors import NotSupportedError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import Pose

@@ -3,6 +3,8 @@
 The simulated tick, the servo's FK check, the F/T sensor model and the force coupling are
 written on Python floats for speed; these tests hold them to the array formulas they
 replace, operation for operation (exact equality where the arithmetic is the same).
+The tests marked ``sim`` need MuJoCo (``robot.sim.physics`` imports it); the others run
+without it.
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ import pytest
 from timbertwin.dmp import ForceCoupling
 from timbertwin.dmp.coupling import _dead_band, _limit
 from timbertwin.robot import ik
-from timbertwin.robot.sim.physics import cross3, external_wrench_at, external_wrench_list
 from timbertwin.robot.sim.sensor import FTSensor, LowPass, SensorSpec, wrench_ext_from_sensor
 from timbertwin.robot.sim.servo import ServoIK
 from timbertwin.robot.ur10e import UR10E_GEOMETRY
@@ -96,7 +97,10 @@ def test_lowpass_and_sensor_equal_the_array_formulas() -> None:
     assert np.array_equal(ft.zero, ref[-1]) and not np.any(ft.reading())
 
 
+@pytest.mark.sim
 def test_external_wrench_equals_the_array_sum() -> None:
+    from timbertwin.robot.sim.physics import cross3, external_wrench_at, external_wrench_list
+
     rng = np.random.default_rng(4)
     d = SimpleNamespace(cfrc_ext=rng.normal(size=(5, 6)), subtree_com=rng.normal(size=(5, 3)))
     m = SimpleNamespace(body_rootid=np.array([0, 1, 1, 3, 3]))
@@ -154,7 +158,6 @@ def test_force_coupling_update_equals_the_reference(band: float) -> None:
 
 @pytest.mark.sim
 def test_sim_wrench_ext_equals_the_sensor_formula() -> None:
-    pytest.importorskip("mujoco")
     from timbertwin.robot import SimRobot
 
     with SimRobot(rng=np.random.default_rng(6)) as robot:
@@ -175,7 +178,6 @@ def test_sim_wrench_ext_equals_the_sensor_formula() -> None:
 @pytest.mark.sim
 def test_servo_cartesian_pq_equals_servo_cartesian_of_the_pose() -> None:
     """The same commanded joints and the same state, tick for tick, bit for bit."""
-    pytest.importorskip("mujoco")
     from timbertwin.errors import ConfigurationError
     from timbertwin.robot import SimRobot
     from timbertwin.spatial import Pose

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.spatial.transform import Rotation
 
-from test_spatial_strategies import positions, rotvecs, same_rotation, unit_quats
+from support.strategies import positions, rotvecs, same_rotation, unit_quats
 from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_xyzw, random_quat_wxyz
 
 poses = st.builds(Pose, positions, unit_quats)

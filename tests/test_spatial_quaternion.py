@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.spatial.transform import Rotation
 
-from test_spatial_strategies import rotvecs, same_rotation, unit_quats, unit_vectors
+from support.strategies import rotvecs, same_rotation, unit_quats, unit_vectors
 from timbertwin.spatial import (
     UNIT_NORM_TOLERANCE,
     check_quat_wxyz,

@@ -16,69 +16,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-pytest.importorskip("sqlalchemy")
-pytest.importorskip("alembic")
+pytest.importorskip("sqlalchemy", reason="the store extra (sqlalchemy) is not installed")
+pytest.importorskip("alembic", reason="the store extra (alembic) is not installed")
 
 from sqlalchemy import event
 from sqlalchemy.orm import Session
 
+from support.store_campaign import ARMS, CAMPAIGN, N_RUNS, SEED, fake_execution, run_fake_campaign
 from timbertwin.store import DuplicateRecordError, Store, open_store
 from timbertwin.store.schema import ExecutionRow
-
-SEED = 1234
-N_RUNS = 10
-ARMS = ("adaptive", "open_loop")
-CAMPAIGN = "fake-campaign"
-
-
-def fake_execution(seed: int, index: int, arm: str) -> dict[str, Any]:
-    """A deterministic stand-in for one simulated execution.
-
-    Each (index, arm) draws from its own generator seeded by (seed, index, arm), so a
-    resumed campaign produces exactly what an uninterrupted one would.
-    """
-    rng = np.random.default_rng([seed, index, ARMS.index(arm)])
-    error_m = abs(rng.normal(0.0, 0.002 if arm == "adaptive" else 0.004))
-    wrench = rng.normal(0.0, 5.0, size=(200, 6))
-    peak_force_n = float(np.max(np.linalg.norm(wrench[:, :3], axis=1)))
-    return {
-        "request": {"goal_position": rng.uniform(-0.3, 0.3, size=3), "index": index},
-        "verdict": {"success": bool(error_m < 0.003)},
-        "ground_truth": {"misplacement_m": rng.normal(0.0, 0.001, size=3)},
-        "metrics": {"final_error_m": error_m, "peak_force_n": peak_force_n},
-        "timeseries": {"t": np.arange(200) * 0.002, "wrench_ext": wrench},
-    }
-
-
-def run_fake_campaign(
-    store: Store,
-    *,
-    name: str = CAMPAIGN,
-    seed: int = SEED,
-    progress: Callable[[int, str], None] | None = None,
-) -> int:
-    """Run (or resume) the fake campaign: skip what is stored, store the rest."""
-    found = store.find_campaign(name)
-    if found is None:
-        campaign_id = store.create_campaign(
-            name, {"arms": list(ARMS)}, seed=seed, n_planned=N_RUNS * len(ARMS)
-        )
-    else:
-        campaign_id = found.id
-        store.add_event("resume", f"resuming {name}", campaign_id=campaign_id)
-    done = store.completed_executions(campaign_id)
-    for index in range(N_RUNS):
-        for arm in ARMS:
-            if (index, arm) in done:
-                continue
-            result = fake_execution(seed, index, arm)
-            execution_id = store.add_execution(campaign_id, index, arm, **result)
-            store.add_event("executed", f"{index} {arm}", execution_id=execution_id)
-            if progress is not None:
-                progress(index, arm)
-    summary = store.campaign_summary(campaign_id)
-    store.finish_campaign(campaign_id, {"n_success_by_arm": summary.n_success_by_arm})
-    return campaign_id
 
 
 def totals(store: Store, campaign_id: int) -> dict[str, Any]:
@@ -141,14 +87,13 @@ def child_script(tmp_path: Path) -> Path:
     script = tmp_path / "campaign_child.py"
     script.write_text(
         textwrap.dedent(
-            f"""
+            """
             import os, signal, sys, time
-            sys.path.insert(0, {str(Path(__file__).parent)!r})
             from sqlalchemy import event
             from sqlalchemy.orm import Session
             from timbertwin.store import open_store
             from timbertwin.store.schema import ExecutionRow
-            from test_store_resume import run_fake_campaign
+            from support.store_campaign import run_fake_campaign
 
             url, kill_at, delay_s = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
             count = 0
@@ -239,12 +184,13 @@ def test_duplicate_execution_is_refused_and_changes_nothing(tmp_path: Path) -> N
 
 
 def test_process_killed_inside_a_transaction_resumes_to_the_same_totals(
-    tmp_path: Path, reference: dict[str, Any]
+    tmp_path: Path, reference: dict[str, Any], subprocess_env: dict[str, str]
 ) -> None:
     db = tmp_path / "killed.db"
     kill_at = 9  # dies after flushing, before committing, its 9th execution
     child = subprocess.run(
         [sys.executable, str(child_script(tmp_path)), str(db), str(kill_at), "0"],
+        env=subprocess_env,
         capture_output=True,
         text=True,
         timeout=120,
@@ -259,11 +205,12 @@ def test_process_killed_inside_a_transaction_resumes_to_the_same_totals(
 
 
 def test_process_killed_from_outside_resumes_to_the_same_totals(
-    tmp_path: Path, reference: dict[str, Any]
+    tmp_path: Path, reference: dict[str, Any], subprocess_env: dict[str, str]
 ) -> None:
     db = tmp_path / "sigkill.db"
     process = subprocess.Popen(
         [sys.executable, str(child_script(tmp_path)), str(db), "0", "0.02"],
+        env=subprocess_env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mocks.fake_robot import FakeRobot, PegInHole
+from support.fake_robot import FakeRobot, PegInHole
 from timbertwin.dmp import CartesianDMP, ForceCoupling
 from timbertwin.errors import ConfigurationError, SkillError
 from timbertwin.spatial import FloatArray, Pose, quat_error

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mocks.fake_robot import FakeRobot
+from support.fake_robot import FakeRobot
 from timbertwin.dmp import CartesianDMP
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial import FloatArray, Pose, quat_error

@@ -1,1 +1,0 @@
-"""Test doubles: a kinematic fake robot and simple contact models (no MuJoCo)."""
