@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mocks.fake_robot import FakeRobot
+from support.fake_robot import FakeRobot
 from timbertwin.demo import Demonstration
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import ConfigurationError, DemonstrationError
