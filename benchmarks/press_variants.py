@@ -53,7 +53,7 @@ def main() -> None:
     from timbertwin.experiments.campaign import CampaignConfig, plan_campaign
     from timbertwin.experiments.sim_executor import SimExecutionSettings, reachable_filter
     from timbertwin.twin.skill import load_skill
-    from timbertwin.twin.skill_service import thresholds_for
+    from timbertwin.twin.skill_services import thresholds_for
 
     skill_path = args.skill
     if skill_path is None:  # the same teaching and learning as benchmarks/campaign.py

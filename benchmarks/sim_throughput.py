@@ -23,17 +23,17 @@ import numpy as np
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.dmp import CartesianDMP
 from timbertwin.errors import UnreachableError
-from timbertwin.experiments.profiles import PAPER
 from timbertwin.robot.sim import SensorSpec
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.twin.execution import AdaptationConfig, execute_skill
-from timbertwin.twin.joint_cell import (
+from timbertwin.twin.sim.joint_cell import (
     joint_cell_spec,
     joint_state,
     open_joint_cell,
-    tcp_goal_for_joint,
 )
-from timbertwin.twin.teach import OperatorVariability, operator_for_joint, teach_demonstration
+from timbertwin.twin.sim.profiles import PAPER
+from timbertwin.twin.sim.teach import OperatorVariability, operator_for_joint, teach_demonstration
+from timbertwin.twin.skill import tcp_goal_for_joint
 
 JOINT = CrossLapJoint()
 T_WORLD_JOINT = Pose([-0.75, 0.2, 0.15], quat_wxyz_from_axis_angle([0, 0, 1], 0.3))

@@ -57,9 +57,9 @@ def _step(files: Path, index: int):
 
 def test_no_adaptation_runs_the_insertion_without_force_coupling(files, tmp_path, monkeypatch):
     pytest.importorskip("mujoco")
-    from timbertwin.twin.execution_coupling import AdaptationConfig
+    from timbertwin.twin.admittance import AdaptationConfig
     from timbertwin.twin.services import ServiceResponse
-    from timbertwin.twin.skill_service import InsertSkillService
+    from timbertwin.twin.skill_services import InsertSkillService
 
     seen = []
 
@@ -234,7 +234,7 @@ def test_a_crash_is_recorded_as_failed_and_a_later_run_resumes(
     files, tmp_path, capsys, monkeypatch, exc, code, reason
 ):
     from timbertwin.store import open_store
-    from timbertwin.twin.sim_assembly import KinematicCheckService
+    from timbertwin.twin.sim.assembly import KinematicCheckService
 
     real = KinematicCheckService.__call__
     calls = []

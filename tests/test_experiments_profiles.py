@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from timbertwin.errors import ConfigurationError
-from timbertwin.experiments.profiles import NONE, PAPER, STRESS, get_profile
 from timbertwin.experiments.stats import wilson_interval
 from timbertwin.spatial import quat_angle
+from timbertwin.twin.sim.profiles import NONE, PAPER, STRESS, get_profile
 
 
 def test_paper_profile_is_the_documented_one():

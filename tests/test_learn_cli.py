@@ -264,7 +264,7 @@ def test_the_reproduction_error_is_measured_against_the_recording(tmp_path):
 
 def test_the_learn_service_takes_the_same_path_and_bound():
     from timbertwin.twin.services import ServiceContext
-    from timbertwin.twin.skill_service import LearnRequest, LearnService
+    from timbertwin.twin.skill_services import LearnRequest, LearnService
 
     demo = _demo(14)
     T = Pose.from_dict(demo.metadata.extra["T_world_joint"])

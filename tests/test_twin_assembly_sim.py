@@ -11,14 +11,14 @@ pytest.importorskip("sqlalchemy")
 
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.dmp import CartesianDMP
-from timbertwin.experiments.profiles import NONE
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.store import open_store
-from timbertwin.twin.joint_cell import joint_cell_spec, tcp_goal_for_joint
 from timbertwin.twin.sequencer import RetryPolicy, Sequencer, StepStatus
-from timbertwin.twin.sim_assembly import SimAssemblyCell, SimulatedHuman
-from timbertwin.twin.skill import Skill, joint_params
-from timbertwin.twin.teach import teach_demonstration
+from timbertwin.twin.sim.assembly import SimAssemblyCell, SimulatedHuman
+from timbertwin.twin.sim.joint_cell import joint_cell_spec
+from timbertwin.twin.sim.profiles import NONE
+from timbertwin.twin.sim.teach import teach_demonstration
+from timbertwin.twin.skill import Skill, joint_params, tcp_goal_for_joint
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
@@ -151,9 +151,10 @@ def test_forced_failure_goes_through_retry_then_collaboration_and_resumes(skill,
 
 
 def test_teach_and_learn_are_services():
-    from timbertwin.twin.joint_cell import open_joint_cell
     from timbertwin.twin.services import ServiceContext
-    from timbertwin.twin.skill_service import LearnRequest, LearnService, TeachRequest, TeachService
+    from timbertwin.twin.sim.joint_cell import open_joint_cell
+    from timbertwin.twin.sim.teach import TeachRequest, TeachService
+    from timbertwin.twin.skill_services import LearnRequest, LearnService
 
     joint = CrossLapJoint()
     with open_joint_cell(joint_cell_spec(joint, T_TEACH), rng=np.random.default_rng(5)) as robot:

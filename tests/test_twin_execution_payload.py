@@ -10,7 +10,7 @@ import pytest
 from timbertwin.errors import ConfigurationError
 from timbertwin.spatial import matrix_from_quat_wxyz, quat_wxyz_from_axis_angle, random_quat_wxyz
 from timbertwin.twin.execution import Payload
-from timbertwin.twin.execution_coupling import GRAVITY_M_S2
+from timbertwin.twin.phases import GRAVITY_M_S2
 
 
 def _zeroed_reading(load: Payload, R: np.ndarray, R0: np.ndarray) -> np.ndarray:

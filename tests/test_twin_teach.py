@@ -11,15 +11,15 @@ from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import ConfigurationError, DemonstrationError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import Pose, quat_angle, quat_wxyz_from_axis_angle
-from timbertwin.twin.joint_cell import tcp_goal_for_joint, tcp_path_for_joint
-from timbertwin.twin.teach import (
+from timbertwin.twin.replay import replay_wrench
+from timbertwin.twin.sim.teach import (
     OperatorVariability,
     SimulatedOperator,
     operator_for_joint,
     record_free_drive,
-    replay_wrench,
     teach_demonstration,
 )
+from timbertwin.twin.skill import tcp_goal_for_joint, tcp_path_for_joint
 
 DT = 0.002
 JOINT = CrossLapJoint()

@@ -16,15 +16,14 @@ from timbertwin.dmp import CartesianDMP  # noqa: E402
 from timbertwin.robot.sim import SensorSpec  # noqa: E402
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle  # noqa: E402
 from timbertwin.twin.execution import AdaptationConfig, execute_skill  # noqa: E402
-from timbertwin.twin.joint_cell import (  # noqa: E402
+from timbertwin.twin.sim.joint_cell import (  # noqa: E402
     INSERTED_STUD,
     joint_cell_spec,
     joint_state,
     open_joint_cell,
-    tcp_goal_for_joint,
 )
-from timbertwin.twin.skill import joint_params  # noqa: E402
-from timbertwin.twin.teach import OperatorVariability, teach_demonstration  # noqa: E402
+from timbertwin.twin.sim.teach import OperatorVariability, teach_demonstration  # noqa: E402
+from timbertwin.twin.skill import joint_params, tcp_goal_for_joint  # noqa: E402
 
 pytestmark = pytest.mark.sim
 

@@ -6,7 +6,7 @@ physics), place (layered joints, checked kinematically), release, screw. A faile
 insertion is retried (back out, re-grasp) and then handed to the (simulated) human
 in collaboration mode. Every step is recorded in the database; running the same
 ``--name`` again resumes after the last completed step. See
-``timbertwin.twin.sim_assembly`` for exactly what is simulated.
+``timbertwin.twin.sim.assembly`` for exactly what is simulated.
 """
 
 from __future__ import annotations
@@ -148,12 +148,12 @@ def run_assembly(
     """
     import numpy as np
 
-    from timbertwin.experiments.profiles import get_profile
     from timbertwin.store import open_store
     from timbertwin.twin.admittance import AdaptationConfig
     from timbertwin.twin.resume import check_resumable, sha256_of_json
     from timbertwin.twin.sequencer import RetryPolicy, Sequencer
-    from timbertwin.twin.sim_assembly import SimAssemblyCell, SimulatedHuman
+    from timbertwin.twin.sim.assembly import SimAssemblyCell, SimulatedHuman
+    from timbertwin.twin.sim.profiles import get_profile
     from timbertwin.twin.skill import load_skill
 
     plan = load_plan(plan_path)

@@ -93,7 +93,7 @@ def run_campaign_cli(
     from timbertwin.store import open_store
     from timbertwin.twin.resume import sha256_of_json
     from timbertwin.twin.skill import load_skill
-    from timbertwin.twin.skill_service import thresholds_for
+    from timbertwin.twin.skill_services import thresholds_for
 
     skill = load_skill(skill_path)
     name = name or f"{skill.name}-{profile}-n{n}-seed{seed}"

@@ -68,8 +68,8 @@ def joint_pose(args: argparse.Namespace) -> Pose:
 def run(args: argparse.Namespace) -> int:
     from timbertwin.demo import save_demonstration
     from timbertwin.design.joint import CrossLapJoint
-    from timbertwin.twin.joint_cell import joint_cell_spec
-    from timbertwin.twin.teach import OperatorVariability, teach_demonstration
+    from timbertwin.twin.sim.joint_cell import joint_cell_spec
+    from timbertwin.twin.sim.teach import OperatorVariability, teach_demonstration
 
     output_file(args.out)  # before the work: a bad --out fails at once
     joint = CrossLapJoint()
@@ -117,8 +117,8 @@ def _interactive(spec: Any, joint: Any, T_world_joint: Pose, rng: np.random.Gene
     import mujoco.viewer
 
     from timbertwin.demo import DemoMetadata, Demonstration
-    from timbertwin.twin.joint_cell import open_joint_cell
-    from timbertwin.twin.teach import replay_wrench
+    from timbertwin.twin.replay import replay_wrench
+    from timbertwin.twin.sim.joint_cell import open_joint_cell
 
     state = {"recording": False, "done": False, "gripper": True}
     rows: list[tuple[float, Any, Any, Any]] = []

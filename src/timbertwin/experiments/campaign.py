@@ -23,9 +23,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from timbertwin.errors import ConfigurationError
-from timbertwin.experiments.profiles import Disturbance, get_profile
 from timbertwin.spatial import Pose, quat_mul, quat_wxyz_from_axis_angle
 from timbertwin.twin.resume import check_resumable
+from timbertwin.twin.sim.profiles import Disturbance, get_profile
 
 ARMS = ("adaptive", "position")
 

@@ -87,7 +87,7 @@ def free_space_window_s(skill: Skill, joint: CrossLapJoint, *, margin_m: float =
     touch from there on), minus 0.3 s; 0 if that is never far enough.
     """
     from timbertwin.design.joint import JointPhase
-    from timbertwin.twin.joint_cell import tcp_path_for_joint
+    from timbertwin.twin.skill import tcp_path_for_joint
 
     pos, _, phase = tcp_path_for_joint(joint, skill.T_world_joint_taught)
     approach = np.flatnonzero(phase == int(JointPhase.APPROACH))
@@ -109,15 +109,15 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
     """Run one execution in a fresh simulated cell; never raises for a failed insertion."""
     from timbertwin.robot.sim import SensorSpec
     from timbertwin.twin.execution import execute_skill
-    from timbertwin.twin.joint_cell import (
+    from timbertwin.twin.sim.joint_cell import (
         INSERTED_STUD,
         RECEIVING_STUD,
         joint_cell_spec,
         joint_state,
         open_joint_cell,
         payloads_for_cell,
-        tcp_goal_for_joint,
     )
+    from timbertwin.twin.skill import tcp_goal_for_joint
 
     skill = Skill.from_dict(settings.skill)
     joint = joint_from_params(skill.joint)
@@ -276,7 +276,7 @@ def reachable_filter(skill: Skill, *, n_checks: int = 12) -> Any:
     """A pose filter: every sampled pose of the re-posed skill has an IK solution."""
     from timbertwin.robot.sim.cell import ToolSpec
     from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
-    from timbertwin.twin.joint_cell import tcp_goal_for_joint
+    from timbertwin.twin.skill import tcp_goal_for_joint
 
     joint = joint_from_params(skill.joint)
     T_tcp_flange = ToolSpec().tcp_in_flange.inverse()

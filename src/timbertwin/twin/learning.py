@@ -1,7 +1,7 @@
 """Learning a skill from a demonstration: preprocessing, fit, reproduction check.
 
 One path for ``timbertwin learn`` and the twin's ``learn`` service
-(:class:`~timbertwin.twin.skill_service.LearnService`):
+(:class:`~timbertwin.twin.skill_services.LearnService`):
 
 1. **preprocess** (:class:`Preprocessing`): optionally resample onto a uniform grid
    (:func:`~timbertwin.demo.resample`), then a zero-phase low-pass
@@ -34,7 +34,7 @@ from timbertwin.demo import Demonstration, lowpass, resample
 from timbertwin.dmp import CartesianDMP
 from timbertwin.errors import ConfigurationError, SkillError
 from timbertwin.spatial import FloatArray, Pose, quat_angle, quat_slerp
-from timbertwin.twin.skill import Skill, joint_params
+from timbertwin.twin.skill import Skill, joint_params, tcp_goal_for_joint
 
 if TYPE_CHECKING:
     from timbertwin.design.joint import CrossLapJoint
@@ -197,8 +197,7 @@ def _joint(joint: Mapping[str, Any]) -> CrossLapJoint:
 
 def joint_goal(joint: Mapping[str, Any], T_world_joint: Pose) -> Pose:
     """``T_world_tcp`` at the joint's final pose (the skill's goal when taught)."""
-    j = _joint(joint)
-    return T_world_joint @ j.T_joint_inserted_final @ j.T_inserted_tcp
+    return tcp_goal_for_joint(_joint(joint), T_world_joint)
 
 
 def goal_mismatch(

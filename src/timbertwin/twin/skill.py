@@ -21,11 +21,16 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from timbertwin.dmp import CartesianDMP
 from timbertwin.errors import ConfigurationError, SkillError
-from timbertwin.spatial import Pose
+from timbertwin.spatial import FloatArray, Pose
+
+if TYPE_CHECKING:
+    from timbertwin.design.joint import CrossLapJoint
 
 SKILL_FORMAT = "timbertwin-skill"
 SKILL_VERSION = 1
@@ -154,3 +159,35 @@ def joint_of(skill: Skill) -> Any:
         return CrossLapJoint(**skill.joint)
     except TypeError as e:
         raise SkillError(f"the skill's joint parameters are not a CrossLapJoint's: {e}") from None
+
+
+def tcp_path_for_joint(
+    joint: CrossLapJoint, T_world_joint: Pose, n: int = 400
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The ideal TCP path of the joint: ``T_world_joint @ path(u) @ T_inserted_tcp``.
+
+    Returns:
+        ``(position (n, 3) [m], quat_wxyz (n, 4), phase (n,) ints of JointPhase)``,
+        world frame.
+    """
+    path = joint.insertion_path(n)
+    T_tcp = joint.T_inserted_tcp
+    pos = np.empty((n, 3))
+    quat = np.empty((n, 4))
+    for i, T in enumerate(path.poses):
+        P = T_world_joint @ T @ T_tcp
+        pos[i], quat[i] = P.position, P.quat_wxyz
+    return pos, quat, np.asarray(path.phase)
+
+
+def tcp_goal_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
+    """``T_world_tcp`` at the final pose.
+
+    ``T_world_joint @ T_joint_inserted_final @ T_inserted_tcp``.
+    """
+    return T_world_joint @ joint.T_joint_inserted_final @ joint.T_inserted_tcp
+
+
+def tcp_start_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
+    """``T_world_tcp`` at the start of the insertion path (clear of the joint)."""
+    return T_world_joint @ joint.insertion_path(8).poses[0] @ joint.T_inserted_tcp

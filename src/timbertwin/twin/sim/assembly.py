@@ -30,7 +30,6 @@ import numpy as np
 
 from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError, SkillError, TimbertwinError, UnreachableError
-from timbertwin.experiments.profiles import DisturbanceProfile
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
@@ -42,14 +41,15 @@ from timbertwin.twin.services import (
     ServiceResponse,
     default_registry,
 )
+from timbertwin.twin.sim.profiles import DisturbanceProfile
+from timbertwin.twin.sim.teach import TeachService
 from timbertwin.twin.skill import Skill, joint_of
-from timbertwin.twin.skill_service import (
+from timbertwin.twin.skill_services import (
     BackOutRequest,
     BackOutService,
     InsertSkillRequest,
     InsertSkillService,
     LearnService,
-    TeachService,
     thresholds_for,
 )
 
@@ -163,7 +163,7 @@ class SimAssemblyCell:
 
     ``adaptation`` is the insertions' force coupling (eqs. 16-17), by default
     :data:`DEFAULT_ADAPTATION`; ``None`` runs them in pure position control (no
-    coupling), as :class:`~timbertwin.twin.skill_service.InsertSkillRequest` does.
+    coupling), as :class:`~timbertwin.twin.skill_services.InsertSkillRequest` does.
     """
 
     def __init__(
@@ -209,7 +209,11 @@ class SimAssemblyCell:
         if step.mode != "insert_skill":
             return ServiceContext(robot=None)
         from timbertwin.robot.sim import SensorSpec
-        from timbertwin.twin.joint_cell import joint_cell_spec, open_joint_cell, payloads_for_cell
+        from timbertwin.twin.sim.joint_cell import (
+            joint_cell_spec,
+            open_joint_cell,
+            payloads_for_cell,
+        )
 
         k = step.joints.index(step.primary_joint)
         T_world_joint = T_base_world @ step.T_world_joints[k]
@@ -266,7 +270,7 @@ class SimAssemblyCell:
         st = self._state
         if st.robot is None:
             return None
-        from timbertwin.twin.joint_cell import joint_state
+        from timbertwin.twin.sim.joint_cell import joint_state
 
         seated, locked = joint_state(st.robot, st.built)
         return GroundTruth(seated=seated, locked=locked)
@@ -279,7 +283,7 @@ class SimAssemblyCell:
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
         """Put the stud in the fixture and take it again: a new grasp offset is drawn."""
-        from timbertwin.twin.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
 
         robot: Any = ctx.robot
         if robot is None:
@@ -308,7 +312,7 @@ class SimAssemblyCell:
             robot.step_idle(0.3)
         except TimbertwinError as e:
             return ServiceResponse(ok=False, message=str(e))
-        from timbertwin.twin.joint_cell import joint_state
+        from timbertwin.twin.sim.joint_cell import joint_state
 
         # the twin cannot see this (a real cell would not know): the physics' word on
         # whether the released stud stayed in place, kept beside the verdict
@@ -323,7 +327,7 @@ class SimAssemblyCell:
         st = self._state
         if st.robot is None or st.T_world_joint is None:
             return True
-        from timbertwin.twin.joint_cell import RECEIVING_STUD
+        from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
 
         try:
             st.robot.set_stud_pose(RECEIVING_STUD, st.T_world_joint @ st.built.T_joint_receiving)

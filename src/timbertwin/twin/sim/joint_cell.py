@@ -32,6 +32,7 @@ from timbertwin.errors import ConfigurationError
 from timbertwin.robot.sim.cell import CellSpec, SceneStud
 from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
 from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.twin.skill import tcp_goal_for_joint, tcp_start_for_joint
 
 if TYPE_CHECKING:
     from timbertwin.robot.sim import SensorSpec, SimRobot, WrenchLimit
@@ -45,9 +46,6 @@ __all__ = [
     "make_joint_cell",
     "open_joint_cell",
     "payloads_for_cell",
-    "tcp_goal_for_joint",
-    "tcp_path_for_joint",
-    "tcp_start_for_joint",
 ]
 
 #: Stud names in a joint cell.
@@ -58,38 +56,6 @@ INSERTED_STUD = "inserted"
 #: within the clearance of its final pose, plus margin).
 SEATED_TOLERANCE_M = 1.0e-3
 SEATED_TOLERANCE_RAD = math.radians(1.0)
-
-
-def tcp_path_for_joint(
-    joint: CrossLapJoint, T_world_joint: Pose, n: int = 400
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The ideal TCP path of the joint: ``T_world_joint @ path(u) @ T_inserted_tcp``.
-
-    Returns:
-        ``(position (n, 3) [m], quat_wxyz (n, 4), phase (n,) ints of JointPhase)``,
-        world frame.
-    """
-    path = joint.insertion_path(n)
-    T_tcp = joint.T_inserted_tcp
-    pos = np.empty((n, 3))
-    quat = np.empty((n, 4))
-    for i, T in enumerate(path.poses):
-        P = T_world_joint @ T @ T_tcp
-        pos[i], quat[i] = P.position, P.quat_wxyz
-    return pos, quat, np.asarray(path.phase)
-
-
-def tcp_goal_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
-    """``T_world_tcp`` at the final pose.
-
-    ``T_world_joint @ T_joint_inserted_final @ T_inserted_tcp``.
-    """
-    return T_world_joint @ joint.T_joint_inserted_final @ joint.T_inserted_tcp
-
-
-def tcp_start_for_joint(joint: CrossLapJoint, T_world_joint: Pose) -> Pose:
-    """``T_world_tcp`` at the start of the insertion path (clear of the joint)."""
-    return T_world_joint @ joint.insertion_path(8).poses[0] @ joint.T_inserted_tcp
 
 
 @dataclass(frozen=True, eq=False)

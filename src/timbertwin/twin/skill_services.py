@@ -22,7 +22,7 @@ from timbertwin.twin.execution import ExecutionResult, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
 from timbertwin.twin.phases import Payload, Press
 from timbertwin.twin.services import ServiceContext, ServiceResponse
-from timbertwin.twin.skill import Skill
+from timbertwin.twin.skill import Skill, joint_of, tcp_goal_for_joint
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -83,9 +83,6 @@ class InsertSkillService:
         self.last_result: ExecutionResult | None = None
 
     def __call__(self, ctx: ServiceContext, request: InsertSkillRequest) -> InsertSkillResponse:
-        from timbertwin.twin.joint_cell import tcp_goal_for_joint
-        from timbertwin.twin.skill import joint_of
-
         robot = ctx.require_robot()
         t0 = robot.get_time()
         joint = joint_of(request.skill)
@@ -163,53 +160,6 @@ class BackOutService:
 
 
 # --- teach and learn ---------------------------------------------------------------
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class TeachRequest:
-    """Record a kinesthetic demonstration of ``joint`` at ``T_world_joint`` (eqs. 1–2).
-
-    Attributes:
-        joint: the joint's parameters (:func:`~timbertwin.twin.skill.joint_params`).
-        T_world_joint: where the joint stands in the teaching cell.
-        seed: seed of the (simulated) operator's habits.
-        replay: also replay the joints to record the wrench (eq. 2).
-    """
-
-    joint: dict[str, object]
-    T_world_joint: Pose
-    seed: int = 0
-    replay: bool = True
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class TeachResponse(ServiceResponse):
-    demonstration: object = None
-
-
-class TeachService:
-    """``teach``: a (simulated) operator guides the connected robot in free drive."""
-
-    name = "teach"
-
-    def __call__(self, ctx: ServiceContext, request: TeachRequest) -> TeachResponse:
-        from timbertwin.design.joint import CrossLapJoint
-        from timbertwin.twin.teach import teach_demonstration
-
-        robot = ctx.require_robot()
-        t0 = robot.get_time()
-        joint = CrossLapJoint(**request.joint)  # type: ignore[arg-type]
-        demo = teach_demonstration(
-            robot,
-            joint,
-            request.T_world_joint,
-            rng=np.random.default_rng(request.seed),
-            replay=request.replay,
-        )
-        ctx.emit(
-            "teach", f"demonstration of {demo.n_samples} samples", {"duration_s": demo.duration_s}
-        )
-        return TeachResponse(ok=True, duration_s=robot.get_time() - t0, demonstration=demo)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -20,7 +20,7 @@ modelled here, all drawn from the passed ``rng``:
 The hand is a spring-damper from the TCP to the intended pose,
 ``w_op = [K (p_int - p) - D v, K_r 2 log(q_int q*) - D_r omega]`` (N, N·m, world
 frame), applied to the gripper through ``apply_operator_wrench``. This module is pure
-numerics; :mod:`timbertwin.twin.teach` runs it against a robot.
+numerics; :mod:`timbertwin.twin.sim.teach` runs it against a robot.
 """
 
 from __future__ import annotations

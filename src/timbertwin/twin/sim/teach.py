@@ -1,14 +1,14 @@
 """Kinesthetic teaching in the simulated cell (paper section 5.1, eqs. 1–2).
 
 1. **Eq. 1, free drive.** The arm is gravity compensated and back-drivable; a
-   :class:`~timbertwin.twin.teach_operator.SimulatedOperator` guides the gripper by a
+   :class:`~timbertwin.twin.sim.operator.SimulatedOperator` guides the gripper by a
    wrench on it (``apply_operator_wrench``) along the joint's ideal insertion path, with
    human variability drawn from a seeded ``rng``. Time, TCP pose and joint angles are
    recorded every control period (500 Hz).
 2. **Eq. 2, replay.** The recorded *joint* trajectory is replayed in position control
    from the same start (a fresh cell, or the robot after retracing the recording
    backwards) and the measured, zeroed ``wrench_ext`` is recorded on the same time
-   vector.
+   vector (:mod:`timbertwin.twin.replay`, which works on any backend).
 
 Both go into one :class:`~timbertwin.demo.Demonstration` (``joints`` and ``wrench``
 filled), which :func:`~timbertwin.demo.save_demonstration` writes.
@@ -16,6 +16,7 @@ filled), which :func:`~timbertwin.demo.save_demonstration` writes.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,18 +27,14 @@ from timbertwin.errors import (
     ConfigurationError,
     DemonstrationError,
     NotSupportedError,
-    ProtectiveStopError,
 )
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_error
-from timbertwin.twin.joint_cell import (
-    JointCellSpec,
-    joint_state,
-    open_joint_cell,
-    tcp_path_for_joint,
-)
-from timbertwin.twin.skill import joint_params
-from timbertwin.twin.teach_operator import OperatorVariability, SimulatedOperator
+from timbertwin.twin.replay import replay_wrench, retrace
+from timbertwin.twin.services import ServiceContext, ServiceResponse
+from timbertwin.twin.sim.joint_cell import JointCellSpec, joint_state, open_joint_cell
+from timbertwin.twin.sim.operator import OperatorVariability, SimulatedOperator
+from timbertwin.twin.skill import joint_params, tcp_path_for_joint
 
 if TYPE_CHECKING:
     from timbertwin.robot.sim import CellSpec
@@ -45,11 +42,12 @@ if TYPE_CHECKING:
 __all__ = [
     "OperatorVariability",
     "SimulatedOperator",
+    "TeachRequest",
+    "TeachResponse",
+    "TeachService",
     "joint_state",
     "operator_for_joint",
     "record_free_drive",
-    "replay_wrench",
-    "retrace",
     "teach_demonstration",
 ]
 
@@ -227,75 +225,6 @@ def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Po
     return prev, applied
 
 
-def _servo_joints(robot: Robot, q: FloatArray, pose: Pose) -> None:
-    try:
-        robot.servo_joints(q)
-    except NotSupportedError:
-        robot.servo_cartesian(pose)
-
-
-def replay_wrench(robot: Robot, demo: Demonstration, *, zero_ft_sensor: bool = True) -> FloatArray:
-    """Eq. 2: replay the recorded joint trajectory in position control, record the wrench.
-
-    The robot is moved to the first recorded joints (``move_joints``), the F/T sensor
-    zeroed there, and the joints are sent one control period each (``servo_joints``
-    where the backend has it, else ``servo_cartesian`` of the recorded TCP pose).
-
-    Args:
-        robot: a connected robot holding the part at the demonstration's start, the
-            parts in the same places as during the recording.
-        demo: a demonstration sampled at the control rate (joints used if present).
-        zero_ft_sensor: zero the sensor at the start pose (removes the part's weight).
-
-    Returns:
-        ``wrench_ext`` (T, 6) [N, N·m], world frame, one row per sample of ``demo``.
-
-    Raises:
-        DemonstrationError: the demonstration is not sampled at the control period.
-        ProtectiveStopError: the replay was stopped (the message says when).
-    """
-    dt = float(robot.control_period_s)
-    steps = np.diff(demo.t)
-    if not np.allclose(steps, dt, rtol=1e-6, atol=1e-9):
-        raise DemonstrationError(
-            f"replay needs a demonstration sampled every {dt * 1e3:.1f} ms (the control "
-            f"period); got steps of {steps.min() * 1e3:.3f}–{steps.max() * 1e3:.3f} ms: "
-            "use demo.resampled(1 / dt) first"
-        )
-    if demo.joints is not None:
-        robot.move_joints(np.asarray(demo.joints[0]))
-    else:
-        robot.move_linear(demo.pose_at(0))
-    if zero_ft_sensor:
-        robot.zero_ft_sensor()
-    n = demo.n_samples
-    wrench = np.empty((n, 6))
-    wrench[0] = robot.get_wrench_ext()
-    for i in range(1, n):
-        q = demo.joints[i] if demo.joints is not None else np.zeros(6)
-        try:
-            _servo_joints(robot, np.asarray(q), demo.pose_at(i))
-        except ProtectiveStopError as e:
-            raise ProtectiveStopError(
-                f"the replay of the demonstration stopped at t = {demo.t[i]:.2f} s: {e}"
-            ) from e
-        wrench[i] = robot.get_wrench_ext()
-    return wrench
-
-
-def retrace(robot: Robot, demo: Demonstration, *, stride: int = 1) -> None:
-    """Drive the recorded trajectory backwards in position control (disassembly).
-
-    Brings a robot that has just been taught back to the demonstration's start with the
-    part, so that the same cell can be used for the replay.
-    """
-    if stride < 1:
-        raise ConfigurationError(f"stride must be >= 1, got {stride}")
-    for i in range(demo.n_samples - 1, -1, -stride):
-        q = demo.joints[i] if demo.joints is not None else np.zeros(6)
-        _servo_joints(robot, np.asarray(q), demo.pose_at(i))
-
-
 def teach_demonstration(
     robot_or_cell: Robot | CellSpec | JointCellSpec,
     joint: CrossLapJoint,
@@ -312,10 +241,10 @@ def teach_demonstration(
     Args:
         robot_or_cell: a connected robot holding the inserted stud at the path's start
             (it is retraced back there before the replay), or a joint cell from
-            :func:`~timbertwin.twin.joint_cell.joint_cell_spec` /
-            :func:`~timbertwin.twin.joint_cell.make_joint_cell`: a fresh
+            :func:`~timbertwin.twin.sim.joint_cell.joint_cell_spec` /
+            :func:`~timbertwin.twin.sim.joint_cell.make_joint_cell`: a fresh
             :class:`~timbertwin.robot.sim.SimRobot` is opened by
-            :func:`~timbertwin.twin.joint_cell.open_joint_cell` for the recording and
+            :func:`~timbertwin.twin.sim.joint_cell.open_joint_cell` for the recording and
             another one for the replay.
         joint: the joint being demonstrated.
         T_world_joint: its nominal pose in the world (what the operator aims for).
@@ -364,3 +293,47 @@ def teach_demonstration(
     with open_joint_cell(robot_or_cell, rng=rng, **kwargs) as sim:
         wrench = replay_wrench(sim, demo)
     return demo.with_wrench(wrench)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TeachRequest:
+    """Record a kinesthetic demonstration of ``joint`` at ``T_world_joint`` (eqs. 1–2).
+
+    Attributes:
+        joint: the joint's parameters (:func:`~timbertwin.twin.skill.joint_params`).
+        T_world_joint: where the joint stands in the teaching cell.
+        seed: seed of the (simulated) operator's habits.
+        replay: also replay the joints to record the wrench (eq. 2).
+    """
+
+    joint: dict[str, object]
+    T_world_joint: Pose
+    seed: int = 0
+    replay: bool = True
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TeachResponse(ServiceResponse):
+    demonstration: object = None
+
+
+class TeachService:
+    """``teach``: a (simulated) operator guides the connected robot in free drive."""
+
+    name = "teach"
+
+    def __call__(self, ctx: ServiceContext, request: TeachRequest) -> TeachResponse:
+        robot = ctx.require_robot()
+        t0 = robot.get_time()
+        joint = CrossLapJoint(**request.joint)  # type: ignore[arg-type]
+        demo = teach_demonstration(
+            robot,
+            joint,
+            request.T_world_joint,
+            rng=np.random.default_rng(request.seed),
+            replay=request.replay,
+        )
+        ctx.emit(
+            "teach", f"demonstration of {demo.n_samples} samples", {"duration_s": demo.duration_s}
+        )
+        return TeachResponse(ok=True, duration_s=robot.get_time() - t0, demonstration=demo)
