@@ -3,10 +3,11 @@
 For one :class:`~timbertwin.experiments.campaign.ExecutionSpec`: build the joint cell
 with the drawn disturbances (the receiving stud misplaced, the inserted stud offset in
 the gripper, this pair's clearance and friction, the F/T sensor's noise and bias drift),
-re-pose the skill rigidly to the *nominal* joint pose (the robot knows nothing else),
-execute it with the force coupling (arm ``adaptive``) or without (arm ``position``),
-judge it as the twin does (pose and force, section 6.2), then release the stud and ask
-the physics whether it is seated and locked (the ground truth).
+then call the twin's own ``insert_skill`` service on it, as an assembly does: the skill
+re-posed rigidly to the *nominal* joint pose (the robot knows nothing else), executed
+with the force coupling (arm ``adaptive``) or without (arm ``position``), judged by pose
+and force (section 6.2). Then the stud is released and the physics says whether it is
+seated and locked (the ground truth, :mod:`timbertwin.twin.sim.joint_cell`).
 """
 
 from __future__ import annotations
@@ -21,11 +22,10 @@ import numpy as np
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
-from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.spatial import FloatArray, Pose
 from timbertwin.twin.admittance import AdaptationConfig
-from timbertwin.twin.evaluation import EvaluationThresholds, evaluate_execution
-from timbertwin.twin.phases import Press
-from timbertwin.twin.skill import Skill
+from timbertwin.twin.evaluation import EvaluationThresholds
+from timbertwin.twin.skill import Skill, tcp_goal_for_joint
 
 
 @dataclass(frozen=True)
@@ -105,27 +105,74 @@ def _downsample(a: FloatArray, step: int) -> FloatArray:
     return np.ascontiguousarray(a[::step])
 
 
-def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> ExecutionOutcome:
-    """Run one execution in a fresh simulated cell; never raises for a failed insertion."""
-    from timbertwin.robot.sim import SensorSpec
-    from timbertwin.twin.execution import execute_skill
-    from timbertwin.twin.sim.joint_cell import (
-        INSERTED_STUD,
-        RECEIVING_STUD,
-        joint_cell_spec,
-        joint_state,
-        open_joint_cell,
-        payloads_for_cell,
+def _request(settings: SimExecutionSettings, spec: ExecutionSpec, skill: Skill, cell: Any) -> Any:
+    """The ``insert_skill`` request of one execution: what the twin would send."""
+    from timbertwin.twin.sim.joint_cell import payloads_for_cell
+    from timbertwin.twin.skill_services import InsertSkillRequest
+
+    load, stud = payloads_for_cell(cell)
+    adaptive = spec.arm == "adaptive"
+    press = None
+    if settings.press_force_n > 0:
+        press = {
+            "force_n": settings.press_force_n,
+            "duration_s": settings.press_s,
+            "release_force_n": settings.release_force_n,
+            "dither_force_n": settings.press_dither_n,
+            "dither_hz": settings.press_dither_hz,
+        }
+    joint = joint_from_params(skill.joint)
+    return InsertSkillRequest(
+        skill=skill,
+        T_world_joint=spec.T_world_joint,
+        adaptation=AdaptationConfig(**settings.adaptation) if adaptive else None,
+        thresholds=EvaluationThresholds(**settings.thresholds),
+        settle_s=settings.settle_s,
+        payload=load if settings.gravity_compensation else None,
+        handover=stud,
+        handover_s=settings.handover_s,
+        press=press,
+        bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
     )
-    from timbertwin.twin.skill import tcp_goal_for_joint
+
+
+def _setup_error(message: str, goal: Pose) -> ExecutionOutcome:
+    return ExecutionOutcome(
+        verdict={"outcome": "setup_error", "accepted": False, "reasons": [message], "metrics": {}},
+        ground_truth={"seated": False, "locked": False, "placed": False, "cause": "setup_error"},
+        metrics={"goal_tcp": goal.to_dict(), "error": message},
+    )
+
+
+def _cause(truth: dict[str, Any], stopped: bool, peak_force_n: float, limit_n: float) -> str:
+    """Why a stud is not placed ("" if it is)."""
+    if truth["placed"]:
+        return ""
+    if stopped:
+        return "protective_stop"
+    if not truth["seated"]:
+        return "jammed" if peak_force_n > limit_n else "not_seated"
+    return "not_locked"
+
+
+def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> ExecutionOutcome:
+    """One execution: the twin's ``insert_skill`` service in a freshly disturbed joint cell.
+
+    Never raises for a failed insertion. The cell gets the drawn disturbances (the robot
+    knows only the nominal joint pose); after the service the stud is released and the
+    physics says whether it is placed (:func:`release_and_read_ground_truth`).
+    """
+    from timbertwin.robot.sim import SensorSpec
+    from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.sim.joint_cell import (
+        joint_cell_spec,
+        open_joint_cell,
+        release_and_read_ground_truth,
+    )
+    from timbertwin.twin.skill_services import InsertSkillService
 
     skill = Skill.from_dict(settings.skill)
-    joint = joint_from_params(skill.joint)
     d = spec.disturbance
-    rng = np.random.default_rng(spec.seed)
-    goal = tcp_goal_for_joint(joint, spec.T_world_joint)
-    moved = skill.dmp.modulated(goal=goal, method="rigid")
-    thresholds = EvaluationThresholds(**settings.thresholds)
     sensor = SensorSpec(
         noise_force_n=d.noise_force_n,
         noise_torque_nm=d.noise_torque_nm,
@@ -133,99 +180,56 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         bias_drift_torque_nm_s=tuple(float(v) for v in d.bias_drift_per_s[3:]),  # type: ignore[arg-type]
     )
     cell = joint_cell_spec(
-        joint,
+        joint_from_params(skill.joint),
         spec.T_world_joint,
         placement_error=d.placement_error,
         grasp_offset=d.grasp_offset,
         clearance_m=d.clearance_m,
         friction=d.friction,
     )
-    built = cell.joint
-    request_metrics: dict[str, Any] = {"goal_tcp": goal.to_dict()}
+    request = _request(settings, spec, skill, cell)
     try:
-        robot = open_joint_cell(cell, rng=rng, sensor=sensor)
+        robot = open_joint_cell(cell, rng=np.random.default_rng(spec.seed), sensor=sensor)
     except TimbertwinError as e:
-        return ExecutionOutcome(
-            verdict={
-                "outcome": "setup_error",
-                "accepted": False,
-                "reasons": [str(e)],
-                "metrics": {},
-            },
-            ground_truth={
-                "seated": False,
-                "locked": False,
-                "placed": False,
-                "cause": "setup_error",
-            },
-            metrics={**request_metrics, "error": str(e)},
-        )
+        nominal = tcp_goal_for_joint(joint_from_params(skill.joint), spec.T_world_joint)
+        return _setup_error(str(e), nominal)
     with robot:
-        coupling = None
-        if spec.arm == "adaptive":
-            coupling = AdaptationConfig(**settings.adaptation).make_coupling(moved)
-        load, stud = payloads_for_cell(cell)
-        press = None
-        if settings.press_force_n > 0:
-            press = Press.for_joint_frame(
-                spec.T_world_joint.rotation_matrix,
-                force_n=settings.press_force_n,
-                duration_s=settings.press_s,
-                release_force_n=settings.release_force_n,
-                dither_force_n=settings.press_dither_n,
-                dither_hz=settings.press_dither_hz,
-            )
-        result = execute_skill(
-            robot,
-            moved,
-            coupling,
-            settle_s=settings.settle_s,
-            payload=load if settings.gravity_compensation else None,
-            handover=stud,
-            handover_s=settings.handover_s,
-            bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
-            press=press,
-        )
-        verdict = evaluate_execution(
-            final_tcp=result.final_pose,
-            goal_tcp=goal,
-            T_world_joint=spec.T_world_joint,
-            wrench_ext=result.skill_wrench_ext,
-            thresholds=thresholds,
-            protective_stop=result.stopped,
-        )
-        held_seated, held_locked = joint_state(robot, built)
-        T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
-        T_held = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
-        held_m, held_rad = T_held.distance(T_goal)
-        if robot.get_safety_status().protective_stop:
-            robot.step_idle(0.1)
-            robot.reset_protective_stop()
-        robot.set_gripper(False)
-        robot.step_idle(settings.release_s)
-        seated, locked = joint_state(robot, built)
-        T_r = robot.stud_pose(RECEIVING_STUD)
-        T_i = robot.stud_pose(INSERTED_STUD)
-        err_m, err_rad = (T_r.inverse() @ T_i).distance(T_goal)
-        # the stud's turn from held to released in R's frame; x: about the neck axis [rad]
-        roll_rad = float(quat_error((T_r.inverse() @ T_i).quat_wxyz, T_held.quat_wxyz)[0])
-        skill_w = result.skill_wrench_ext
-        true_peak = float(np.max(np.linalg.norm(skill_w[:, :3], axis=1))) if len(skill_w) else 0.0
-    placed = bool(seated and locked)
-    if placed:
-        cause = ""
-    elif result.stopped:
-        cause = "protective_stop"
-    elif not seated:
-        cause = (
-            "jammed"
-            if verdict.metrics.get("peak_force_n", 0.0) > thresholds.force_n
-            else "not_seated"
-        )
-    else:
-        cause = "not_locked"
-    step = max(1, round(1.0 / (settings.timeseries_hz * robot.control_period_s)))
-    ts = {
+        response = InsertSkillService()(ServiceContext(robot), request)
+        truth = release_and_read_ground_truth(robot, cell.joint, settle_s=settings.release_s)
+    result, verdict, goal = response.result, response.verdict, response.goal_tcp
+    if result is None or verdict is None or goal is None:  # the service always sets them
+        raise TimbertwinError(f"insert_skill gave no execution: {response.message}")
+    skill_w = result.skill_wrench_ext
+    peak_f = float(np.max(np.linalg.norm(skill_w[:, :3], axis=1))) if len(skill_w) else 0.0
+    peak_m = float(np.max(np.linalg.norm(skill_w[:, 3:], axis=1))) if len(skill_w) else 0.0
+    limit_n = EvaluationThresholds(**settings.thresholds).force_n
+    truth["cause"] = _cause(
+        truth, result.stopped, verdict.metrics.get("peak_force_n", 0.0), limit_n
+    )
+    metrics = {
+        "goal_tcp": goal.to_dict(),
+        **verdict.metrics,
+        "duration_s": float(result.t[-1]) if result.n_samples else 0.0,
+        "protective_stop": bool(result.stopped),
+        "stop_reason": result.stop_reason,
+        # the skill's peaks (the press after it is commanded, see ExecutionResult)
+        "peak_force_n": peak_f,
+        "peak_torque_nm": peak_m,
+        "press_peak_force_n": result.peak_force_n,
+        # when the commanded press began (adaptive arm) [s]; None: no press
+        "press_start_s": float(result.press_start_s)
+        if math.isfinite(result.press_start_s)
+        else None,
+        "measured_peak_force_n": peak_f,
+    }
+    dt = float(robot.control_period_s)
+    return ExecutionOutcome(verdict.to_dict(), truth, metrics, _stored_series(settings, result, dt))
+
+
+def _stored_series(settings: SimExecutionSettings, result: Any, dt: float) -> dict[str, FloatArray]:
+    """The executed series (control period ``dt``), at ``settings.timeseries_hz``."""
+    step = max(1, round(1.0 / (settings.timeseries_hz * dt)))
+    return {
         "t": _downsample(result.t, step),
         "commanded_position": _downsample(result.commanded_position, step),
         "measured_position": _downsample(result.measured_position, step),
@@ -233,38 +237,6 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         "wrench_ext": _downsample(result.wrench_ext, step),
         "coupling": _downsample(result.coupling, step),
     }
-    metrics = {
-        **request_metrics,
-        **verdict.metrics,
-        "duration_s": float(result.t[-1]) if result.n_samples else 0.0,
-        "protective_stop": bool(result.stopped),
-        "stop_reason": result.stop_reason,
-        # the skill's peaks (the press after it is commanded, see ExecutionResult)
-        "peak_force_n": true_peak,
-        "peak_torque_nm": float(np.max(np.linalg.norm(skill_w[:, 3:], axis=1)))
-        if len(skill_w)
-        else 0.0,
-        "press_peak_force_n": result.peak_force_n,
-        # when the commanded press began (adaptive arm) [s]; None: no press
-        "press_start_s": float(result.press_start_s)
-        if math.isfinite(result.press_start_s)
-        else None,
-        "measured_peak_force_n": true_peak,
-    }
-    truth = {
-        "seated": bool(seated),
-        "locked": bool(locked),
-        "placed": placed,
-        "seated_while_held": bool(held_seated),
-        "locked_while_held": bool(held_locked),
-        "position_error_mm": float(err_m * 1e3),
-        "angle_error_deg": float(math.degrees(err_rad)),
-        "position_error_while_held_mm": float(held_m * 1e3),
-        "angle_error_while_held_deg": float(math.degrees(held_rad)),
-        "roll_after_release_deg": math.degrees(roll_rad),
-        "cause": cause,
-    }
-    return ExecutionOutcome(verdict.to_dict(), truth, metrics, ts)
 
 
 def make_sim_executor(settings: SimExecutionSettings) -> Executor:

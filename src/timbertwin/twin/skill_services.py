@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,9 +42,13 @@ class InsertSkillRequest:
             the gripper opens (only with ``adaptation``).
         handover_s: duration of that hand-over [s].
         press: press the stud into its seat along the *nominal* joint normal before the
-            hand-over (:class:`~timbertwin.twin.phases.Press` with its
-            defaults; only with ``adaptation``). The verdict's force check uses the
-            skill's own wrench, not the commanded press.
+            hand-over: the keyword arguments of :meth:`Press.for_joint_frame` (empty:
+            the defaults of :class:`~timbertwin.twin.phases.Press`); None: no press.
+            Only with ``adaptation``. The verdict's force check uses the skill's own
+            wrench, not the commanded press.
+        bias_window_s: estimate and remove the sensor's bias drift over the first
+            seconds, where the stud is surely in free space (0: off;
+            :class:`~timbertwin.twin.phases.BiasDriftEstimate`).
     """
 
     skill: Skill
@@ -54,7 +59,8 @@ class InsertSkillRequest:
     payload: Payload | None = None
     handover: Payload | None = None
     handover_s: float = 0.3
-    press: bool = True
+    press: Mapping[str, float] | None = field(default_factory=dict)
+    bias_window_s: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -90,8 +96,8 @@ class InsertSkillService:
         moved = request.skill.dmp.modulated(goal=goal, method="rigid")
         coupling = None if request.adaptation is None else request.adaptation.make_coupling(moved)
         press = (
-            Press.for_joint_frame(request.T_world_joint.rotation_matrix)
-            if request.press and coupling is not None
+            Press.for_joint_frame(request.T_world_joint.rotation_matrix, **request.press)
+            if request.press is not None and coupling is not None
             else None
         )
         result = execute_skill(
@@ -102,6 +108,7 @@ class InsertSkillService:
             payload=request.payload,
             handover=request.handover,
             handover_s=request.handover_s,
+            bias_window_s=request.bias_window_s,
             press=press,
         )
         self.last_result = result

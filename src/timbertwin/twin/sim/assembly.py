@@ -186,7 +186,7 @@ class SimAssemblyCell:
         self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
         self._state = _StepState()
         #: step index -> the physics' ground truth after the gripper opened (``release``)
-        self.released: dict[int, dict[str, bool]] = {}
+        self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
         self.insert = InsertSkillService()
         self.registry.register(self.insert)
@@ -305,19 +305,14 @@ class SimAssemblyCell:
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True, message="kinematic step")
-        try:
-            if robot.get_safety_status().protective_stop:
-                robot.reset_protective_stop()
-            robot.set_gripper(False)
-            robot.step_idle(0.3)
-        except TimbertwinError as e:
-            return ServiceResponse(ok=False, message=str(e))
-        from timbertwin.twin.sim.joint_cell import joint_state
+        from timbertwin.twin.sim.joint_cell import release_and_read_ground_truth
 
         # the twin cannot see this (a real cell would not know): the physics' word on
         # whether the released stud stayed in place, kept beside the verdict
-        seated, locked = joint_state(robot, self._state.built)
-        truth = {"seated": bool(seated), "locked": bool(locked), "placed": bool(seated and locked)}
+        try:
+            truth = release_and_read_ground_truth(robot, self._state.built, settle_s=0.3)
+        except TimbertwinError as e:
+            return ServiceResponse(ok=False, message=str(e))
         self.released[self._state.step] = truth
         ctx.emit("ground_truth", "after release", truth)
         return ServiceResponse(ok=True)

@@ -46,6 +46,7 @@ __all__ = [
     "make_joint_cell",
     "open_joint_cell",
     "payloads_for_cell",
+    "release_and_read_ground_truth",
 ]
 
 #: Stud names in a joint cell.
@@ -292,3 +293,51 @@ def joint_state(
         off_axis <= joint.clearance_m + 0.5e-3 and abs(float(rot[0])) < 0.5 * joint.lock_angle_rad
     )
     return seated, locked
+
+
+def release_and_read_ground_truth(
+    robot: Any, built: CrossLapJoint, *, settle_s: float = 0.3
+) -> dict[str, Any]:
+    """Open the gripper, let the stud settle, and read the ground truth: the one way.
+
+    Read while held (before the gripper opens) and after ``settle_s`` of physics with
+    the stud released, both relative to the receiving stud. A protective stop is first
+    let come to rest (0.1 s) and reset, so the gripper can open.
+
+    Args:
+        robot: a connected SimRobot of a joint cell, the inserted stud in the gripper.
+        built: the joint as built in the cell (with this pair's clearance).
+        settle_s: physics time after the release before the stud is judged [s].
+
+    Returns:
+        ``seated``, ``locked``, ``placed`` (both) after the release, the same while held
+        (``seated_while_held``, ``locked_while_held``), the deviations from the design's
+        relative pose (``position_error_mm``, ``angle_error_deg``, and ``..._while_held``)
+        and the turn about the neck axis on release (``roll_after_release_deg``).
+    """
+    T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
+    held_seated, held_locked = joint_state(robot, built)
+    T_held = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
+    held_m, held_rad = T_held.distance(T_goal)
+    if robot.get_safety_status().protective_stop:
+        robot.step_idle(0.1)
+        robot.reset_protective_stop()
+    robot.set_gripper(False)
+    robot.step_idle(settle_s)
+    seated, locked = joint_state(robot, built)
+    T_r_i = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
+    err_m, err_rad = T_r_i.distance(T_goal)
+    # the stud's turn from held to released in R's frame; x: about the neck axis [rad]
+    roll_rad = float(quat_error(T_r_i.quat_wxyz, T_held.quat_wxyz)[0])
+    return {
+        "seated": bool(seated),
+        "locked": bool(locked),
+        "placed": bool(seated and locked),
+        "seated_while_held": bool(held_seated),
+        "locked_while_held": bool(held_locked),
+        "position_error_mm": float(err_m * 1e3),
+        "angle_error_deg": float(math.degrees(err_rad)),
+        "position_error_while_held_mm": float(held_m * 1e3),
+        "angle_error_while_held_deg": float(math.degrees(held_rad)),
+        "roll_after_release_deg": math.degrees(roll_rad),
+    }

@@ -1,0 +1,88 @@
+"""The code that produces every campaign number: one execution in the simulated cell."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco", reason="the simulated cell needs MuJoCo (extra 'sim')")
+
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.dmp import CartesianDMP
+from timbertwin.experiments.campaign import ExecutionSpec
+from timbertwin.experiments.sim_executor import (
+    SimExecutionSettings,
+    run_sim_execution,
+)
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+from timbertwin.twin.sim.joint_cell import joint_cell_spec
+from timbertwin.twin.sim.profiles import NONE
+from timbertwin.twin.sim.teach import teach_demonstration
+from timbertwin.twin.skill import Skill, joint_params
+from timbertwin.twin.skill_services import thresholds_for
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+T_TEACH = Pose([-0.75, 0.0, 0.15])
+#: a joint pose elsewhere on the table, turned (the skill is re-posed to it)
+T_JOINT = Pose([-0.2, -0.7, 0.15], quat_wxyz_from_axis_angle([0, 0, 1], 1.9))
+
+TRUTH_KEYS = {
+    "seated",
+    "locked",
+    "placed",
+    "seated_while_held",
+    "locked_while_held",
+    "position_error_mm",
+    "angle_error_deg",
+    "position_error_while_held_mm",
+    "angle_error_while_held_deg",
+    "roll_after_release_deg",
+    "cause",
+}
+
+
+@pytest.fixture(scope="module")
+def settings() -> SimExecutionSettings:
+    joint = CrossLapJoint()
+    demo = teach_demonstration(
+        joint_cell_spec(joint, T_TEACH), joint, T_TEACH, rng=np.random.default_rng(0)
+    )
+    assert demo.wrench is not None
+    dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=50)
+    f = float(np.mean(np.linalg.norm(demo.wrench[:, :3], axis=1)))
+    m = float(np.mean(np.linalg.norm(demo.wrench[:, 3:], axis=1)))
+    skill = Skill(dmp, joint_params(joint), T_TEACH, f, m)
+    return SimExecutionSettings(skill=skill.to_dict(), thresholds=thresholds_for(skill).to_dict())
+
+
+def _spec(arm: str, placement_y_m: float = 0.0) -> ExecutionSpec:
+    d = NONE.draw(np.random.default_rng(0))
+    d = replace(d, placement_error=Pose([0.0, placement_y_m, 0.0]))
+    return ExecutionSpec(0, arm, T_JOINT, False, d, seed=1)
+
+
+def test_an_undisturbed_adaptive_execution_is_placed_accepted_and_recorded(settings):
+    out = run_sim_execution(settings, _spec("adaptive"))
+    assert set(out.ground_truth) == TRUTH_KEYS
+    assert out.ground_truth["placed"] and out.ground_truth["cause"] == ""
+    assert out.verdict["accepted"], out.verdict
+    # the ground truth is read after release: the stud was held, then let go
+    assert out.ground_truth["seated_while_held"]
+    assert out.metrics["press_start_s"] is not None
+    # stored series at timeseries_hz (50 Hz of a 500 Hz loop)
+    t = out.timeseries["t"]
+    assert np.allclose(np.diff(t), 1.0 / settings.timeseries_hz)
+
+
+def test_the_misplacement_reaches_the_physics_and_jams_position_control(settings):
+    nominal = run_sim_execution(settings, _spec("position"))
+    moved = run_sim_execution(settings, _spec("position", placement_y_m=1.5e-3))
+    # the receiving stud 1.5 mm off: far more force without the coupling, and a verdict
+    # that is not a success
+    assert moved.metrics["peak_force_n"] > nominal.metrics["peak_force_n"] + 20.0
+    assert not moved.verdict["accepted"]
+    adaptive = run_sim_execution(settings, _spec("adaptive", placement_y_m=1.5e-3))
+    assert adaptive.metrics["peak_force_n"] < moved.metrics["peak_force_n"]
