@@ -11,7 +11,7 @@ import pytest
 
 from timbertwin.cli import build_parser, main
 from timbertwin.cli.design import build, ur10e_reach
-from timbertwin.design.cell import CellSpec, paper_cell
+from timbertwin.design.cell import ExecutionCellSpec, paper_cell
 from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose
@@ -142,12 +142,12 @@ def test_cell_support_height_is_validated_and_round_trips_in_the_plan(
     default_design: PlannedDesign,
 ) -> None:
     cell = default_design.plan.cell
-    back = CellSpec.from_dict(json.loads(json.dumps(cell.to_dict())))
+    back = ExecutionCellSpec.from_dict(json.loads(json.dumps(cell.to_dict())))
     assert back.support_height_m == cell.support_height_m == pytest.approx(0.1)
     assert back.slab_bottom_m == pytest.approx(cell.table_height_m + 0.1)
     old = cell.to_dict()
     del old["support_height_m"]  # a plan written before the field existed
-    assert CellSpec.from_dict(old).support_height_m == 0.0
+    assert ExecutionCellSpec.from_dict(old).support_height_m == 0.0
     with pytest.raises(DesignError, match="support_height_m must be in"):
         paper_cell(support_height_m=-0.01)
     assert default_design.plan.T_world_truss.position[2] == pytest.approx(cell.slab_bottom_m)

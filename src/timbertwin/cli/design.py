@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from timbertwin.cli._common import output_dir, print_json
-from timbertwin.design.cell import CellSpec, ReachCheck, cell_from_json, paper_cell
+from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, cell_from_json, paper_cell
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.michell import MichellNet, fan_angle_for_span, hencky_net, spiral_net
 from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
@@ -161,7 +161,7 @@ def ur10e_reach(tool_offset_m: float = 0.20) -> ReachCheck:
     return reach
 
 
-def _cell(args: argparse.Namespace) -> CellSpec:
+def _cell(args: argparse.Namespace) -> ExecutionCellSpec:
     """The paper cell on ``--support-height-mm`` blocks, or the ``--cell`` file (with its
     own support height and, if it names one, tool offset)."""
     if args.cell is None:

@@ -1,6 +1,6 @@
 """Design: the truss, its studs and cross-lap joints, and the assembly plan."""
 
-from timbertwin.design.cell import CellSpec, RobotSpec, paper_cell
+from timbertwin.design.cell import ExecutionCellSpec, RobotSpec, paper_cell
 from timbertwin.design.geometry import Box, ConvexHull, ConvexPiece, transform_piece
 from timbertwin.design.ground_structure import ground_structure_for_net, ground_structure_lp
 from timbertwin.design.michell import MichellNet, fan_angle_for_span, hencky_net, spiral_net
@@ -21,10 +21,10 @@ __all__ = [
     "AssemblyPlan",
     "AssemblyStep",
     "Box",
-    "CellSpec",
     "ConvexHull",
     "ConvexPiece",
     "Crossing",
+    "ExecutionCellSpec",
     "JointPlacement",
     "JointRecord",
     "MichellNet",

@@ -59,7 +59,7 @@ class RobotSpec:
 
 
 @dataclass(frozen=True, eq=False)
-class CellSpec:
+class ExecutionCellSpec:
     """Robots and tables of the execution cell, in the world frame (z up, metres).
 
     Attributes:
@@ -112,7 +112,7 @@ class CellSpec:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> CellSpec:
+    def from_dict(cls, d: Mapping[str, Any]) -> ExecutionCellSpec:
         return cls(
             robots=tuple(RobotSpec.from_dict(r) for r in d["robots"]),
             tables_m=tuple(
@@ -131,7 +131,7 @@ PAPER_SUPPORT_HEIGHT_M = 0.10
 
 def paper_cell(
     table_height_m: float = 0.0, support_height_m: float = PAPER_SUPPORT_HEIGHT_M
-) -> CellSpec:
+) -> ExecutionCellSpec:
     """The paper's execution cell: three 1.533 m × 2.0 m tables in a row (4.6 m) and two
     UR10e facing each other across the middle table, each with a stock feed beside it.
 
@@ -146,7 +146,7 @@ def paper_cell(
     """
     z = table_height_m
     q_b = quat_wxyz_from_axis_angle(np.array([0.0, 0.0, 1.0]), math.pi)
-    return CellSpec(
+    return ExecutionCellSpec(
         robots=(
             RobotSpec("ur10e_a", Pose((2.3, -0.05, z)), Pose((1.6, -0.5, z + 0.03))),
             RobotSpec("ur10e_b", Pose((2.3, 2.05, z), q_b), Pose((3.0, 2.5, z + 0.03), q_b)),
@@ -171,13 +171,13 @@ def within_sphere(radius_m: float = 1.3) -> ReachCheck:
     return reach
 
 
-def cell_from_json(text: str, source: str = "the cell file") -> CellSpec:
+def cell_from_json(text: str, source: str = "the cell file") -> ExecutionCellSpec:
     """A cell from JSON: the plan's ``cell`` object (docs/design.md, "Cell file").
 
     Keys: ``robots`` (list of ``name``, ``model``, ``T_world_base``, ``T_world_feed``
     frames), ``tables_m`` (``[x0, y0, x1, y1]`` rectangles, ``x0 < x1``, ``y0 < y1``),
     ``table_height_m``, ``support_height_m`` and optionally ``tool_offset_m`` (the TCP
-    along the flange z axis [m], kept in :attr:`CellSpec.extras`).
+    along the flange z axis [m], kept in :attr:`ExecutionCellSpec.extras`).
 
     Raises:
         DesignError: not JSON, a key missing or of the wrong type, a bad value
@@ -218,7 +218,7 @@ def cell_from_json(text: str, source: str = "the cell file") -> CellSpec:
     if "tool_offset_m" in d and not 0.0 <= d["tool_offset_m"] <= 1.0:
         raise DesignError(f"{source}: tool_offset_m must be in [0, 1] m, got {d['tool_offset_m']}")
     try:
-        cell = CellSpec.from_dict(d)
+        cell = ExecutionCellSpec.from_dict(d)
     except (KeyError, TypeError, ValueError) as e:
         raise DesignError(f"{source}: {e}") from e
     if "tool_offset_m" in d:

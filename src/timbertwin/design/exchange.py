@@ -15,7 +15,7 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
-from timbertwin.design.cell import CellSpec
+from timbertwin.design.cell import ExecutionCellSpec
 from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose
@@ -179,7 +179,7 @@ def plan_from_dict(d: Mapping[str, Any]) -> AssemblyPlan:
             steps=steps,
             precedence=tuple((str(a), str(b)) for a, b in d["precedence"]),
             order=tuple(d["order"]),
-            cell=CellSpec.from_dict(d["cell"]),
+            cell=ExecutionCellSpec.from_dict(d["cell"]),
             T_world_truss=frame_from_dict(d["T_world_truss"]),
             design=dict(d.get("design", {})),
             checks={str(k): int(v) for k, v in d.get("checks", {}).items()},

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from timbertwin.design.cell import CellSpec
+from timbertwin.design.cell import ExecutionCellSpec
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose
 
@@ -149,7 +149,7 @@ class AssemblyPlan:
     steps: tuple[AssemblyStep, ...]
     precedence: tuple[tuple[str, str], ...]
     order: tuple[str, ...]
-    cell: CellSpec
+    cell: ExecutionCellSpec
     T_world_truss: Pose
     design: dict[str, Any] = field(default_factory=dict)
     checks: dict[str, int] = field(default_factory=dict)

@@ -14,7 +14,7 @@
    place and its path is clear of everything built before it.
 4. Check every insertion path against the table: the plane ``z = table top`` of the
    cell; the tilted approach of an interlocking stud dips its short end below the
-   slab, so the slab rests on support blocks (``CellSpec.support_height_m``); a path
+   slab, so the slab rests on support blocks (``ExecutionCellSpec.support_height_m``); a path
    that still comes within ``table_clearance_m`` of the table top is refused.
 5. Assign each step to the first robot of the cell that reaches all its poses.
 """
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from timbertwin.design.cell import CellSpec, ReachCheck, paper_cell
+from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, paper_cell
 from timbertwin.design.collision import (
     PreparedSolid,
     piece_vertices,
@@ -180,7 +180,7 @@ def plan_design(
     structure: ReciprocalStructure,
     joint: CrossLapJoint | None = None,
     *,
-    cell: CellSpec | None = None,
+    cell: ExecutionCellSpec | None = None,
     T_world_truss: Pose | None = None,
     reach: ReachCheck | Mapping[str, ReachCheck] | None = None,
     options: PlanOptions | None = None,
@@ -363,7 +363,7 @@ def check_table(
     paths: Mapping[int, FloatArray],
     primary: Mapping[int, JointPlacement | None],
     T_world_truss: Pose,
-    cell: CellSpec,
+    cell: ExecutionCellSpec,
     clearance_m: float,
     tolerance_m: float = 1e-4,
 ) -> float:

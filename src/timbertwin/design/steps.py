@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from timbertwin.design.cell import CellSpec, ReachCheck, always_reachable
+from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, always_reachable
 from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.structure import stress_check
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from timbertwin.design.stud_geometry import StudGeometry
 
 
-def default_T_world_truss(structure: ReciprocalStructure, cell: CellSpec) -> Pose:
+def default_T_world_truss(structure: ReciprocalStructure, cell: ExecutionCellSpec) -> Pose:
     """Centre the studs' plan on the cell's tables (truss x along world x), the slab's
     underside on the support blocks (``z = table_height_m + support_height_m``)."""
     pts = np.concatenate([s.corners_m() for s in structure.studs])
@@ -49,7 +49,7 @@ def _reach_for(reach: ReachCheck | Mapping[str, ReachCheck] | None, name: str) -
 
 
 def _assign(
-    cell: CellSpec,
+    cell: ExecutionCellSpec,
     reach: ReachCheck | Mapping[str, ReachCheck] | None,
     named: list[tuple[str, Pose]],
     T_world_stud: Pose,
@@ -109,7 +109,7 @@ def make_plan(
     paths: dict[int, FloatArray],
     edges: list[tuple[int, int]],
     order: list[int],
-    cell: CellSpec,
+    cell: ExecutionCellSpec,
     T_world_truss: Pose | None,
     reach: ReachCheck | Mapping[str, ReachCheck] | None,
     opt: PlanOptions,
