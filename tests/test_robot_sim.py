@@ -16,8 +16,8 @@ from timbertwin.errors import (  # noqa: E402
     UnreachableError,
 )
 from timbertwin.robot import SimRobot  # noqa: E402
-from timbertwin.robot.sim import CellSpec, SensorSpec  # noqa: E402
-from timbertwin.robot.sim.model import cell_xml  # noqa: E402
+from timbertwin.robot.sim import SensorSpec, SimSceneSpec  # noqa: E402
+from timbertwin.robot.sim.mjcf import cell_xml  # noqa: E402
 from timbertwin.robot.ur10e import forward_kinematics  # noqa: E402
 from timbertwin.spatial import Pose  # noqa: E402
 
@@ -34,7 +34,7 @@ def robot() -> SimRobot:
 
 def test_mujoco_flange_matches_dh_forward_kinematics() -> None:
     base = Pose([0.1, -0.2, 0.0], [math.cos(0.3), 0, 0, math.sin(0.3)])
-    m = mujoco.MjModel.from_xml_string(cell_xml(CellSpec(base_pose=base)))
+    m = mujoco.MjModel.from_xml_string(cell_xml(SimSceneSpec(base_pose=base)))
     d = mujoco.MjData(m)
     rng = np.random.default_rng(3)
     site = m.site("flange").id

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from timbertwin.errors import ConfigurationError, UnreachableError
-from timbertwin.robot.sim import CellSpec, SensorSpec, box_stud, top_grasp_in_stud
+from timbertwin.robot.sim import SensorSpec, SimSceneSpec, box_stud, top_grasp_in_stud
 from timbertwin.robot.sim.sensor import LowPass, butterworth2, wrench_ext_from_sensor
 from timbertwin.robot.sim.servo import trapezoid_profile
 from timbertwin.spatial import Pose
 
 
 def test_default_cell_is_valid() -> None:
-    cell = CellSpec()
+    cell = SimSceneSpec()
     assert {s.name for s in cell.studs} == {"receiving", "inserted"}
     assert cell.stud("receiving").fixed and not cell.stud("inserted").fixed
     g = top_grasp_in_stud(cell.stud("inserted"))
@@ -26,19 +26,19 @@ def test_default_cell_is_valid() -> None:
 def test_stud_inside_table_is_refused_by_name() -> None:
     bad = box_stud("sunk", Pose([-0.6, 0.0, 0.02]))  # 60 mm high, centre 20 mm up
     with pytest.raises(ConfigurationError, match=r"stud 'sunk' reaches 10\.00 mm into the table"):
-        CellSpec().with_studs([bad])
+        SimSceneSpec().with_studs([bad])
     # beside the table it is fine (it would fall, but it is not inside the table)
-    CellSpec().with_studs([box_stud("off", Pose([3.0, 0.0, -0.5]))])
+    SimSceneSpec().with_studs([box_stud("off", Pose([3.0, 0.0, -0.5]))])
 
 
 def test_cell_errors() -> None:
     s = box_stud("a", Pose([-0.6, 0.0, 0.03]))
     with pytest.raises(ConfigurationError, match=r"unique; repeated: \['a'\]"):
-        CellSpec().with_studs([s, s])
+        SimSceneSpec().with_studs([s, s])
     with pytest.raises(ConfigurationError, match="stud name must start with a letter"):
         box_stud("1x", Pose())
     with pytest.raises(UnreachableError, match="joint 3 limits"):
-        CellSpec(initial_joints=np.array([0, 0, 4.0, 0, 0, 0]))
+        SimSceneSpec(initial_joints=np.array([0, 0, 4.0, 0, 0, 0]))
     with pytest.raises(ConfigurationError, match="cutoff_hz"):
         SensorSpec(cutoff_hz=300.0)
 

@@ -36,7 +36,7 @@ from timbertwin.spatial import (
 )
 
 #: the frame of a campaign's poses: its cell's one robot stands at the world origin
-#: (``robot.sim.cell.CellSpec.base_pose`` is the identity), so world = robot base
+#: (``robot.sim.cell.SimSceneSpec.base_pose`` is the identity), so world = robot base
 BASE_FRAME = "robot base"
 
 ARM_STYLE = {"adaptive": ("-", "tab:green"), "position": ("--", "tab:red")}

@@ -1,7 +1,7 @@
 """The simulated cell: a UR10e on a table, studs from data, on MuJoCo (pinned 4.0.1).
 
 ``SimRobot`` implements :class:`timbertwin.robot.Robot`; the cell is described by frozen
-values (:class:`CellSpec`, :class:`SceneStud`, :class:`ToolSpec`, :class:`TableSpec`)
+values (:class:`SimSceneSpec`, :class:`SceneStud`, :class:`ToolSpec`, :class:`TableSpec`)
 that do not need MuJoCo, so they are imported eagerly; ``SimRobot`` itself imports
 mujoco on first use.
 """
@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 from timbertwin.robot.sim.cell import (
     DEFAULT_STOCK_POSE,
-    CellSpec,
     SceneStud,
+    SimSceneSpec,
     TableSpec,
     ToolSpec,
     box_stud,
@@ -27,10 +27,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_STOCK_POSE",
-    "CellSpec",
     "SceneStud",
     "SensorSpec",
     "SimRobot",
+    "SimSceneSpec",
     "TableSpec",
     "ToolSpec",
     "WrenchLimit",

@@ -3,7 +3,7 @@
 Frames and heights (one convention for the whole cell):
 
 * ``world``: z up, **z = 0 is the table top**. The robot base stands on the table at
-  ``CellSpec.base_pose`` (default: the world origin, so ``T_world_base = identity``).
+  ``SimSceneSpec.base_pose`` (default: the world origin, so ``T_world_base = identity``).
 * A stud's pieces are given in the stud frame; ``SceneStud.pose`` is ``T_world_stud``.
 * The tool: ``T_flange_tcp`` = a translation ``ToolSpec.tcp_offset_m`` along the flange
   z axis (z points out of the flange). The TCP is the midpoint between the two parallel
@@ -213,7 +213,7 @@ DEFAULT_STOCK_POSE = Pose([-0.75, -0.40, 0.03])
 
 
 @dataclass(frozen=True, eq=False)
-class CellSpec:
+class SimSceneSpec:
     """A whole cell: robot base pose, table, studs, stock position, tool, start joints.
 
     Validated on construction: unique stud names, no stud reaching into the table top
@@ -249,15 +249,15 @@ class CellSpec:
             if not isinstance(s, SceneStud):
                 raise ConfigurationError(f"studs must be SceneStud values, got {type(s)}")
             check_stud_above_table(s, self.table)
-        q = check_joints(self.initial_joints, "CellSpec.initial_joints")
+        q = check_joints(self.initial_joints, "SimSceneSpec.initial_joints")
         q.setflags(write=False)
         object.__setattr__(self, "initial_joints", q)
         if not 0.0002 <= float(self.timestep_s) <= 0.002:
             raise ConfigurationError(
-                f"CellSpec.timestep_s must be in [0.2, 2] ms, got {self.timestep_s} s"
+                f"SimSceneSpec.timestep_s must be in [0.2, 2] ms, got {self.timestep_s} s"
             )
         if abs(round(0.002 / self.timestep_s) * self.timestep_s - 0.002) > 1e-12:
-            raise ConfigurationError("CellSpec.timestep_s must divide the 2 ms control period")
+            raise ConfigurationError("SimSceneSpec.timestep_s must divide the 2 ms control period")
 
     def stud(self, name: str) -> SceneStud:
         """The stud called ``name``."""
@@ -268,7 +268,7 @@ class CellSpec:
             f"no stud {name!r} in the cell; studs: {[s.name for s in self.studs]}"
         )
 
-    def with_studs(self, studs: tuple[SceneStud, ...] | list[SceneStud]) -> CellSpec:
+    def with_studs(self, studs: tuple[SceneStud, ...] | list[SceneStud]) -> SimSceneSpec:
         """A copy with other studs (validated again)."""
         return replace(self, studs=tuple(studs))
 

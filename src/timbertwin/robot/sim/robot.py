@@ -1,6 +1,6 @@
 """``SimRobot``: the :class:`~timbertwin.robot.base.Robot` interface on a MuJoCo cell.
 
-Timing: physics at ``CellSpec.timestep_s`` (1 ms), control at 500 Hz: every command
+Timing: physics at ``SimSceneSpec.timestep_s`` (1 ms), control at 500 Hz: every command
 tick sets position-actuator targets and advances 2 ms. Joint control is a stiff PD
 (position actuators with ``kp``, ``kv``, torque limits as ``forcerange``, gravity
 compensation through the actuators) plus a slow integral term on the target (as a
@@ -27,7 +27,7 @@ import numpy as np
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError
 from timbertwin.robot.base import Robot, SafetyStatus
 from timbertwin.robot.ik import flange_fast, homogeneous_from_pq, matrix_from_frame12
-from timbertwin.robot.sim.cell import CellSpec
+from timbertwin.robot.sim.cell import SimSceneSpec
 from timbertwin.robot.sim.scene import SceneMixin
 from timbertwin.robot.sim.sensor import LowPass, SensorSpec
 from timbertwin.robot.sim.servo import ServoIK, trapezoid_profile
@@ -70,7 +70,7 @@ class SimRobot(SceneMixin, Robot):
     """The simulated UR10e cell (see the module docstring).
 
     Args:
-        cell: the cell; None builds the default :class:`CellSpec` (UR10e on a table, a
+        cell: the cell; None builds the default :class:`SimSceneSpec` (UR10e on a table, a
             fixed receiving stud, a stud to insert in the stock position).
         rng: source of sensor noise; None uses ``np.random.default_rng(0)``.
         sensor: noise / bias / filter of the wrist F/T sensor.
@@ -79,14 +79,14 @@ class SimRobot(SceneMixin, Robot):
 
     def __init__(
         self,
-        cell: CellSpec | None = None,
+        cell: SimSceneSpec | None = None,
         rng: np.random.Generator | None = None,
         sensor: SensorSpec | None = None,
         wrench_limit: WrenchLimit | None = WrenchLimit(),
     ) -> None:
-        self.cell = CellSpec() if cell is None else cell
-        if not isinstance(self.cell, CellSpec):
-            raise ConfigurationError(f"cell must be a CellSpec, got {type(cell).__name__}")
+        self.cell = SimSceneSpec() if cell is None else cell
+        if not isinstance(self.cell, SimSceneSpec):
+            raise ConfigurationError(f"cell must be a SimSceneSpec, got {type(cell).__name__}")
         self.rng = np.random.default_rng(0) if rng is None else rng
         self.sensor_spec = SensorSpec() if sensor is None else sensor
         self.wrench_limit = wrench_limit
@@ -98,7 +98,7 @@ class SimRobot(SceneMixin, Robot):
         """Compile the cell and place the arm at ``cell.initial_joints`` (at rest)."""
         import mujoco
 
-        from timbertwin.robot.sim.model import JOINT_KP, JOINT_KV, cell_xml
+        from timbertwin.robot.sim.mjcf import JOINT_KP, JOINT_KV, cell_xml
         from timbertwin.robot.sim.physics import CellIds, Snapshot, external_wrench_list
         from timbertwin.robot.sim.sensor import FTSensor
 

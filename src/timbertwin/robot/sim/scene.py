@@ -22,7 +22,7 @@ from timbertwin.robot.sim.cell import check_stud_above_table
 from timbertwin.spatial import FloatArray, Pose
 
 if TYPE_CHECKING:
-    from timbertwin.robot.sim.cell import CellSpec
+    from timbertwin.robot.sim.cell import SimSceneSpec
     from timbertwin.robot.sim.physics import CellIds
 
 
@@ -36,7 +36,7 @@ def _wrench(w: ArrayLike, name: str) -> FloatArray:
 class SceneMixin:
     """Stud and gripper methods of :class:`~timbertwin.robot.sim.robot.SimRobot`."""
 
-    cell: CellSpec
+    cell: SimSceneSpec
     _model: Any
     _data: Any
     _ids: CellIds

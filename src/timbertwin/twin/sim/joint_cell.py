@@ -29,7 +29,7 @@ import numpy as np
 
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import ConfigurationError
-from timbertwin.robot.sim.cell import CellSpec, SceneStud
+from timbertwin.robot.sim.cell import SceneStud, SimSceneSpec
 from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
 from timbertwin.spatial import FloatArray, Pose, quat_error
 from timbertwin.twin.skill import tcp_goal_for_joint, tcp_start_for_joint
@@ -61,7 +61,7 @@ SEATED_TOLERANCE_RAD = math.radians(1.0)
 
 @dataclass(frozen=True, eq=False)
 class JointCellSpec:
-    """A joint cell: the :class:`CellSpec` plus what was put into it.
+    """A joint cell: the :class:`SimSceneSpec` plus what was put into it.
 
     Attributes:
         cell: the MuJoCo cell (R fixed at the disturbed pose, I at the grasp pose).
@@ -72,7 +72,7 @@ class JointCellSpec:
         start_joints: arm joints (6,) [rad] with the TCP at the path's start.
     """
 
-    cell: CellSpec
+    cell: SimSceneSpec
     joint: CrossLapJoint
     T_world_joint: Pose
     placement_error: Pose
@@ -112,7 +112,7 @@ def joint_cell_spec(
     grasp_offset: Pose | None = None,
     clearance_m: float | None = None,
     friction: float | None = None,
-    base: CellSpec | None = None,
+    base: SimSceneSpec | None = None,
     stud_mass_kg: float | None = None,
 ) -> JointCellSpec:
     """Build the cell for one joint (see the module docstring for the disturbances).
@@ -136,7 +136,7 @@ def joint_cell_spec(
         if not (math.isfinite(clearance_m) and clearance_m > 0):
             raise ConfigurationError(f"clearance_m must be > 0, got {clearance_m}")
         joint = replace(joint, clearance_m=float(clearance_m))
-    base = CellSpec() if base is None else base
+    base = SimSceneSpec() if base is None else base
     kw: dict[str, Any] = {}
     if friction is not None:
         if not (math.isfinite(friction) and friction >= 0):
@@ -194,9 +194,9 @@ def make_joint_cell(
     grasp_offset: Pose | None = None,
     clearance_m: float | None = None,
     friction: float | None = None,
-    base: CellSpec | None = None,
-) -> CellSpec:
-    """The :class:`CellSpec` of :func:`joint_cell_spec` (open it with :func:`open_joint_cell`)."""
+    base: SimSceneSpec | None = None,
+) -> SimSceneSpec:
+    """The scene of :func:`joint_cell_spec` (open it with :func:`open_joint_cell`)."""
     return joint_cell_spec(
         joint,
         T_world_joint,
@@ -209,7 +209,7 @@ def make_joint_cell(
 
 
 def open_joint_cell(
-    cell: CellSpec | JointCellSpec,
+    cell: SimSceneSpec | JointCellSpec,
     *,
     rng: np.random.Generator | None = None,
     sensor: SensorSpec | None = None,

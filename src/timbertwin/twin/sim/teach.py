@@ -37,7 +37,7 @@ from timbertwin.twin.sim.operator import OperatorVariability, SimulatedOperator
 from timbertwin.twin.skill import joint_params, tcp_path_for_joint
 
 if TYPE_CHECKING:
-    from timbertwin.robot.sim import CellSpec
+    from timbertwin.robot.sim import SimSceneSpec
 
 __all__ = [
     "OperatorVariability",
@@ -226,7 +226,7 @@ def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Po
 
 
 def teach_demonstration(
-    robot_or_cell: Robot | CellSpec | JointCellSpec,
+    robot_or_cell: Robot | SimSceneSpec | JointCellSpec,
     joint: CrossLapJoint,
     T_world_joint: Pose,
     *,

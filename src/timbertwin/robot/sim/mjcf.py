@@ -1,4 +1,4 @@
-"""The MJCF of the cell, generated from a :class:`~.cell.CellSpec` (nothing is downloaded).
+"""The MJCF of the cell, generated from a :class:`~.cell.SimSceneSpec` (nothing is downloaded).
 
 The arm is built from the UR10e DH table (:mod:`timbertwin.robot.ur10e`): one body per
 link whose frame is DH frame ``i-1`` turned by ``q_i`` about its z axis; the fixed part
@@ -28,7 +28,7 @@ from scipy.spatial import ConvexHull as _QHull
 
 from timbertwin.design.geometry import Box, ConvexPiece
 from timbertwin.robot import ur10e
-from timbertwin.robot.sim.cell import CellSpec, SceneStud
+from timbertwin.robot.sim.cell import SceneStud, SimSceneSpec
 from timbertwin.robot.sim.geoms import piece_xml
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
 
@@ -104,7 +104,7 @@ def _inertial(i: int) -> str:
     )
 
 
-def arm_xml(spec: CellSpec) -> str:
+def arm_xml(spec: SimSceneSpec) -> str:
     """The UR10e body tree with the tool, as MJCF (inside ``<worldbody>``)."""
     lim = ur10e.JOINT_LIMITS_RAD
     inner = tool_xml(spec)
@@ -138,7 +138,7 @@ def arm_xml(spec: CellSpec) -> str:
     )
 
 
-def tool_xml(spec: CellSpec) -> str:
+def tool_xml(spec: SimSceneSpec) -> str:
     """The tool body at the flange (DH frame 6): adapter, beam, two grippers, F/T site."""
     t = spec.tool
     z = t.tcp_offset_m
@@ -218,7 +218,7 @@ def _lookat_xyaxes(pos: FloatArray, target: FloatArray) -> str:
     return f(np.concatenate([right, up]))
 
 
-def cell_xml(spec: CellSpec) -> str:
+def cell_xml(spec: SimSceneSpec) -> str:
     """The complete MJCF of the cell."""
     tb = spec.table
     cx, cy = tb.center_xy_m
