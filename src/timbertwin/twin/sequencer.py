@@ -170,7 +170,10 @@ class Sequencer:
         store: StepStore | None = None,
         assembly_id: int | None = None,
         on_step: Callable[[StepResult], None] | None = None,
+        before_step: Callable[[Any], None] | None = None,
     ) -> None:
+        """``before_step(step)`` is called before each step runs: it may block (a pause)
+        or raise (an abort); ``on_step(result)`` after each step is recorded."""
         if (store is None) != (assembly_id is None):
             raise ConfigurationError("give both store and assembly_id, or neither")
         self.cell = cell
@@ -183,6 +186,7 @@ class Sequencer:
         self.store = store
         self.assembly_id = assembly_id
         self.on_step = on_step
+        self.before_step = before_step
 
     def _emit(self, kind: str, message: str, data: dict[str, Any]) -> None:
         if self.store is not None:
@@ -197,6 +201,8 @@ class Sequencer:
         for step in steps:
             if step.index in done:
                 continue
+            if self.before_step is not None:
+                self.before_step(step)
             result = self.run_step(step)
             results.append(result)
             if self.store is not None and self.assembly_id is not None:

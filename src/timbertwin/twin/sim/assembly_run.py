@@ -1,0 +1,251 @@
+"""One assembly run in the simulated cell, stored and resumable: the one path.
+
+``timbertwin assemble`` and ``timbertwin serve`` both run an assembly with
+:func:`run_plan_assembly`: open (or resume) its record in the store, run the plan's
+steps through the :class:`~timbertwin.twin.sequencer.Sequencer` on a
+:class:`~timbertwin.twin.sim.assembly.SimAssemblyCell`, record a crash, an interrupt or
+an abort as ``failed`` with its reason, and return the summary. The callers differ only
+in where the plan comes from, who the human of collaboration mode is, and what watches
+the run (``progress``, ``before_step``, ``make_cell``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from typing import Any
+
+from timbertwin.design.plan import step_label
+from timbertwin.errors import ConfigurationError, TimbertwinError
+
+#: what identifies an assembly run besides its name: resuming needs all of them equal
+RESUME_KEYS: tuple[str, ...] = (
+    "plan_sha256",
+    "skill_sha256",
+    "profile",
+    "seed",
+    "max_retries",
+    "collaboration",
+    "adaptation",
+)
+RESUME_LABELS = {
+    "plan_sha256": "plan (the content of the plan file)",
+    "skill_sha256": "skill (the content of the skill file)",
+    "profile": "--profile",
+    "seed": "--seed",
+    "max_retries": "--max-retries",
+    "collaboration": "collaboration (--no-collaboration)",
+    "adaptation": "adaptation (--no-adaptation)",
+}
+
+
+class AssemblyAborted(TimbertwinError):
+    """The operator aborted the assembly (raised by a ``before_step`` hook or a watcher)."""
+
+
+def unreachable_error(plan: Any, todo: list[Any]) -> ConfigurationError:
+    """Name the first unreachable step, why, and what would make it reachable."""
+    unreachable = [s for s in todo if s.robot is None]
+    s = unreachable[0]
+    x, y, z = (float(v) for v in s.T_world_stud_target.position)
+    robots = ", ".join(
+        f"{r.name} at ({r.T_world_base.position[0]:.2f}, {r.T_world_base.position[1]:.2f}) m"
+        for r in plan.cell.robots
+    )
+    hint = (
+        f"its target is at ({x:.2f}, {y:.2f}, {z:.2f}) m in the world frame, the robots "
+        f"are {robots}: move the truss within their reach (design a smaller truss, e.g. "
+        "a shorter --span or --depth, or place it closer to the robots) and write the plan "
+        "again with `timbertwin design`"
+    )
+    first = todo.index(s)
+    if first > 0:
+        hint += f", or run only the {first} steps before it with --steps {first}"
+    return ConfigurationError(
+        f"{step_label(s.index, s.stud)} is unreachable: {s.unreachable or 'no robot reaches it'}"
+        f" ({len(unreachable)} of the {len(todo)} requested steps are unreachable); {hint}"
+    )
+
+
+def run_plan_assembly(
+    plan: Any,
+    skill: Any,
+    *,
+    db: str | None,
+    name: str,
+    plan_source: str,
+    skill_source: str,
+    steps: int | None = None,
+    profile: str = "paper",
+    seed: int = 0,
+    max_retries: int = 1,
+    collaboration: bool = True,
+    adaptation: bool = True,
+    stop_on_failure: bool = True,
+    progress: Callable[[Any], None] | None = None,
+    human: Callable[[Any], Any] | None = None,
+    make_cell: Callable[..., Any] | None = None,
+    before_step: Callable[[Any], None] | None = None,
+    on_start: Callable[[int, list[Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the assembly ``name`` of ``plan`` with ``skill``; returns its summary.
+
+    Running the same name again resumes after its completed steps, if the plan's and
+    the skill's content and the options of :data:`RESUME_KEYS` are the same (``steps``
+    and ``stop_on_failure`` may change); otherwise it is refused
+    (:class:`~timbertwin.twin.resume.ResumeMismatchError`). An exception, Ctrl-C or an
+    :class:`AssemblyAborted` during the run marks the assembly ``"failed"`` with the
+    reason (``summary["failure"]``, ``kind`` ``"error"``, ``"interrupted"`` or
+    ``"aborted"``); the next run of the name resumes it.
+
+    Args:
+        plan, skill: the :class:`~timbertwin.design.plan.AssemblyPlan` and the
+            :class:`~timbertwin.twin.skill.Skill`.
+        plan_source, skill_source: where they came from (a path, a store id), recorded.
+        steps: run only the plan's first ``steps`` steps (a count; None: all).
+        progress: called with each finished step's
+            :class:`~timbertwin.twin.sequencer.StepResult`.
+        human: ``human(cell)`` -> the human of collaboration mode (default: the
+            :class:`~timbertwin.twin.sim.assembly.SimulatedHuman`).
+        make_cell: called like :class:`~timbertwin.twin.sim.assembly.SimAssemblyCell`
+            (default: that class).
+        before_step: called with each step before it runs (may block, or raise
+            :class:`AssemblyAborted`).
+        on_start: called with the assembly's id and the steps to run, once it is open.
+    """
+    import numpy as np
+
+    from timbertwin.store import open_store
+    from timbertwin.twin.admittance import AdaptationConfig
+    from timbertwin.twin.resume import check_resumable, sha256_of_json
+    from timbertwin.twin.sequencer import RetryPolicy, Sequencer
+    from timbertwin.twin.sim.assembly import SimAssemblyCell, SimulatedHuman
+    from timbertwin.twin.sim.profiles import get_profile
+
+    prof = get_profile(profile)
+    n_plan = len(plan.steps)
+    if steps is not None and not 1 <= steps <= n_plan:
+        raise ConfigurationError(
+            f"--steps {steps}: the plan {plan_source} has {n_plan} steps; give a count from 1 "
+            f"to {n_plan}, or leave --steps out to run them all"
+        )
+    todo = list(plan.steps[:steps] if steps else plan.steps)
+    cell = (make_cell or SimAssemblyCell)(
+        plan,
+        skill,
+        profile=prof,
+        rng=np.random.default_rng(seed),
+        adaptation=AdaptationConfig() if adaptation else None,
+    )
+    if any(s.robot is None for s in todo):
+        raise unreachable_error(plan, todo)
+    plan_dict = json.loads(plan.to_json())
+    config = {
+        "plan": plan_source,
+        "skill": skill_source,
+        "plan_sha256": sha256_of_json(plan_dict),
+        "skill_sha256": sha256_of_json(skill.to_dict()),
+        "steps": len(todo),
+        "profile": profile,
+        "seed": seed,
+        "max_retries": max_retries,
+        "collaboration": collaboration,
+        "adaptation": adaptation,
+        "stop_on_failure": stop_on_failure,
+    }
+    t0 = time.perf_counter()
+    with open_store(db) as store:
+        existing = store.find_assembly(name)
+        if existing is None:
+            design_id = store.add_design(name, plan_dict, dict(plan.design))
+            assembly_id = store.create_assembly(design_id, name, config)
+        else:
+            check_resumable(
+                "assembly",
+                name,
+                existing.config,
+                config,
+                keys=RESUME_KEYS,
+                labels=RESUME_LABELS,
+                proceed=f"give another --name to start a new assembly (this one is in {store.url})",
+            )
+            assembly_id = existing.id
+            if existing.status != "running":
+                store.reopen_assembly(assembly_id)
+        helper: Any = None
+        if collaboration:
+            helper = human(cell) if human is not None else SimulatedHuman(cell)
+        policy = RetryPolicy(
+            max_retries=max_retries, collaboration=collaboration, stop_on_failure=stop_on_failure
+        )
+        before = store.completed_steps(assembly_id)
+        results: list[Any] = []
+
+        def on_step(r: Any) -> None:
+            results.append(r)
+            if progress is not None:
+                progress(r)
+
+        seq = Sequencer(
+            cell,
+            policy=policy,
+            human=helper,
+            store=store,
+            assembly_id=assembly_id,
+            on_step=on_step,
+            before_step=before_step,
+        )
+        if on_start is not None:
+            on_start(assembly_id, todo)
+        failure: dict[str, Any] | None = None
+        try:
+            seq.run(todo)
+        except (Exception, KeyboardInterrupt) as e:  # recorded, then reported as failed
+            ran = before | {r.index for r in results}
+            crashed = next((s for s in todo if s.index not in ran), None)
+            kind = (
+                "interrupted"
+                if isinstance(e, KeyboardInterrupt)
+                else "aborted"
+                if isinstance(e, AssemblyAborted)
+                else "error"
+            )
+            reason = {
+                "interrupted": "interrupted (Ctrl-C)",
+                "aborted": f"aborted by the operator: {e}",
+            }.get(kind, f"{type(e).__name__}: {e}")
+            failure = {
+                "step": None if crashed is None else int(crashed.index),
+                "stud": None if crashed is None else str(crashed.stud),
+                "kind": kind,
+                "reason": reason,
+            }
+            store.add_event("assembly", "failed", failure, assembly_id=assembly_id)
+        done = store.completed_steps(assembly_id)
+        if failure is not None:
+            status = "failed"
+        else:
+            status = "finished" if all(s.index in done for s in todo) else "stopped"
+        summary: dict[str, Any] = {
+            "assembly": name,
+            "assembly_id": assembly_id,
+            "database": store.url,
+            "steps_requested": len(todo),
+            "steps_completed": len([s for s in todo if s.index in done]),
+            "ran_now": [r.to_dict() for r in results],
+            "status": status,
+            "wall_time_s": time.perf_counter() - t0,
+        }
+        if failure is not None:
+            summary["failure"] = failure
+        fa = sum(a.classification == "false_accept" for r in results for a in r.attempts)
+        summary["false_accepts"] = fa
+        # accepted and released, but the physics says the stud left its seat afterwards
+        summary["lost_after_release"] = sorted(
+            i for i, truth in cell.released.items() if i in done and not truth["placed"]
+        )
+        store.finish_assembly(
+            assembly_id, {k: v for k, v in summary.items() if k != "ran_now"}, status=status
+        )
+    return summary
