@@ -18,7 +18,7 @@ from __future__ import annotations
 import base64
 import html
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -89,21 +89,19 @@ def reposed_demo(
     return p, q
 
 
-def write_figures(
-    executions: Sequence[ExecutionLike],
-    out_dir: Path,
-    *,
-    demonstration: dict[str, np.ndarray] | None = None,
-) -> dict[str, Path]:
-    """Write the PNG figures; returns name -> path.
+#: a campaign's showcase executions by (pose index, arm)
+_ByKey = dict[tuple[int, str], Any]
 
-    ``demonstration``: arrays ``t``, ``position``, ``quat_wxyz`` and ``wrench``.
-    """
-    plt = _plt()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths: dict[str, Path] = {}
 
-    # --- success map -------------------------------------------------------------
+def _save(plt: Any, fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _success_map_figure(plt: Any, executions: Sequence[ExecutionLike]) -> Any:
+    """Joint poses over the table per arm: green placed, red not, black rim a false accept."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), sharex=True, sharey=True)
     for ax, arm in zip(axes, ("adaptive", "position"), strict=True):
         ex = [e for e in executions if e.arm == arm]
@@ -129,15 +127,13 @@ def write_figures(
         "Joint poses over the table in the robot base frame (the campaign cell's world "
         "frame): green placed, red not; ▲ tilted in six axes"
     )
-    fig.tight_layout()
-    paths["success_map"] = out_dir / "success_map.png"
-    fig.savefig(paths["success_map"], dpi=110)
-    plt.close(fig)
+    return fig
 
-    show = pick_showcase(executions)
-    by_key: dict[tuple[int, str], Any] = {(e.index, e.arm): e for e in executions}
 
-    # --- trajectories (Fig. 9) --------------------------------------------------------
+def _trajectories_figure(
+    plt: Any, show: list[int], by_key: _ByKey, demonstration: dict[str, np.ndarray] | None
+) -> Any:
+    """Executed TCP position and quaternion against the re-posed demonstration (Fig. 9)."""
     fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     colors = plt.cm.tab10(np.linspace(0, 1, 10))
     for c, i in enumerate(show):
@@ -172,33 +168,39 @@ def write_figures(
     axes[0].set_title(
         "Executed (solid) vs re-posed demonstration (dashed) at five poses (cf. Fig. 9)"
     )
-    fig.tight_layout()
-    paths["trajectories"] = out_dir / "trajectories.png"
-    fig.savefig(paths["trajectories"], dpi=110)
-    plt.close(fig)
+    return fig
 
-    # --- wrench (Fig. 10) -------------------------------------------------------------
-    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    # the press before the release is commanded, not met: shade it
+
+def _shade_press(axes: Any, show: list[int], by_key: _ByKey) -> None:
+    """Shade the press and hand-over: there the wrench is commanded, not met."""
     starts = [
         float(v)
         for i in show
         if (rec := by_key.get((i, "adaptive"))) is not None
         and (v := rec.metrics.get("press_start_s")) is not None
     ]
-    if starts:
-        for ax in axes:
-            ax.axvspan(
-                min(starts),
-                max(
-                    float(_ts(by_key[(i, "adaptive")])["t"][-1])
-                    for i in show
-                    if (i, "adaptive") in by_key
-                ),
-                color="0.9",
-                zorder=0,
-                label="press and hand-over (commanded)" if ax is axes[0] else None,
-            )
+    if not starts:
+        return
+    end = max(
+        float(_ts(by_key[(i, "adaptive")])["t"][-1]) for i in show if (i, "adaptive") in by_key
+    )
+    for ax in axes:
+        ax.axvspan(
+            min(starts),
+            end,
+            color="0.9",
+            zorder=0,
+            label="press and hand-over (commanded)" if ax is axes[0] else None,
+        )
+
+
+def _wrench_figure(
+    plt: Any, show: list[int], by_key: _ByKey, demonstration: dict[str, np.ndarray] | None
+) -> Any:
+    """Force and torque magnitude per arm and the demonstration replay (Fig. 10)."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    colors = plt.cm.tab10(np.linspace(0, 1, 10))
+    _shade_press(axes, show, by_key)
     for c, i in enumerate(show):
         col = colors[c % 10]
         for arm, (ls, _) in ARM_STYLE.items():
@@ -237,12 +239,11 @@ def write_figures(
     axes[0].set_title(
         "Measured wrench: adaptive (solid) vs position control (dashed) (cf. Fig. 10)"
     )
-    fig.tight_layout()
-    paths["wrench"] = out_dir / "wrench.png"
-    fig.savefig(paths["wrench"], dpi=110)
-    plt.close(fig)
+    return fig
 
-    # --- peaks ----------------------------------------------------------------------
+
+def _peaks_figure(plt: Any, executions: Sequence[ExecutionLike]) -> Any:
+    """Box plots of the peak force and torque per execution, per arm."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     arms = [a for a in ("adaptive", "position") if any(e.arm == a for e in executions)]
     for ax, key, label in (
@@ -256,11 +257,30 @@ def write_figures(
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     fig.suptitle("Peak wrench per execution")
-    fig.tight_layout()
-    paths["peaks"] = out_dir / "peaks.png"
-    fig.savefig(paths["peaks"], dpi=110)
-    plt.close(fig)
-    return paths
+    return fig
+
+
+def write_figures(
+    executions: Sequence[ExecutionLike],
+    out_dir: Path,
+    *,
+    demonstration: dict[str, np.ndarray] | None = None,
+) -> dict[str, Path]:
+    """Write the PNG figures (one function per figure); returns name -> path.
+
+    ``demonstration``: arrays ``t``, ``position``, ``quat_wxyz`` and ``wrench``.
+    """
+    plt = _plt()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    show = pick_showcase(executions)
+    by_key: _ByKey = {(e.index, e.arm): e for e in executions}
+    figures: dict[str, Callable[[], Any]] = {
+        "success_map": lambda: _success_map_figure(plt, executions),
+        "trajectories": lambda: _trajectories_figure(plt, show, by_key, demonstration),
+        "wrench": lambda: _wrench_figure(plt, show, by_key, demonstration),
+        "peaks": lambda: _peaks_figure(plt, executions),
+    }
+    return {name: _save(plt, make(), out_dir / f"{name}.png") for name, make in figures.items()}
 
 
 def _img(path: Path) -> str:
