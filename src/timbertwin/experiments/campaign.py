@@ -242,24 +242,7 @@ def run_campaign(
     Already stored executions are skipped. ``executor`` must be a picklable,
     module-level function when ``config.workers > 1`` (it runs in worker processes).
     """
-    existing = store.find_campaign(config.name)
-    if existing is None:
-        campaign_id = int(
-            store.create_campaign(
-                config.name, config.to_dict(), seed=config.seed, n_planned=config.n
-            )
-        )
-    else:
-        campaign_id = int(existing.id)
-        check_resumable(
-            "campaign",
-            config.name,
-            existing.config,
-            config.to_dict(),
-            keys=RESUME_KEYS,
-            labels={"executor_sha256": "what each execution runs (the skill, the settings)"},
-            proceed="choose another --name to start a new campaign",
-        )
+    campaign_id = _open_campaign(config, store)
     done = store.completed_executions(campaign_id)
     todo = [
         s
@@ -276,46 +259,85 @@ def run_campaign(
     bar = _progress(total=total, initial=len(done), enabled=progress, desc=config.name)
 
     def record(spec: ExecutionSpec, out: ExecutionOutcome) -> None:
-        store.add_execution(
-            campaign_id,
-            spec.index,
-            spec.arm,
-            request=spec.request_dict(),
-            verdict=out.verdict,
-            ground_truth=out.ground_truth,
-            metrics=out.metrics,
-            timeseries=out.timeseries,
-        )
-        if out.verdict.get("accepted") and not out.ground_truth.get("placed", True):
-            store.add_event(
-                "false_accept",
-                f"FALSE ACCEPT: execution {spec.index} ({spec.arm}) judged placed but is not",
-                {"index": spec.index, "arm": spec.arm},
-                campaign_id=campaign_id,
-            )
+        _record_execution(store, campaign_id, spec, out)
         if on_result is not None:
             on_result(spec, out)
         bar.update(1)
 
     try:
-        if config.workers == 1 or len(todo) <= 1:
-            for spec in todo:
-                record(spec, executor(spec))
-        else:
-            ctx = mp.get_context("spawn")
-            with cf.ProcessPoolExecutor(max_workers=config.workers, mp_context=ctx) as pool:
-                futures = [pool.submit(_call, executor, s) for s in todo]
-                try:
-                    for fut in cf.as_completed(futures):
-                        spec, out = fut.result()
-                        record(spec, out)
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
-                    raise
+        _run_specs(executor, todo, config.workers, record)
     finally:
         bar.close()
     return campaign_id
+
+
+def _open_campaign(config: CampaignConfig, store: Any) -> int:
+    """The id of campaign ``config.name``: created, or found and checked to be resumable."""
+    existing = store.find_campaign(config.name)
+    if existing is None:
+        return int(
+            store.create_campaign(
+                config.name, config.to_dict(), seed=config.seed, n_planned=config.n
+            )
+        )
+    check_resumable(
+        "campaign",
+        config.name,
+        existing.config,
+        config.to_dict(),
+        keys=RESUME_KEYS,
+        labels={"executor_sha256": "what each execution runs (the skill, the settings)"},
+        proceed="choose another --name to start a new campaign",
+    )
+    return int(existing.id)
+
+
+def _record_execution(
+    store: Any, campaign_id: int, spec: ExecutionSpec, out: ExecutionOutcome
+) -> None:
+    """Store one execution; a false accept is also stored as an event."""
+    store.add_execution(
+        campaign_id,
+        spec.index,
+        spec.arm,
+        request=spec.request_dict(),
+        verdict=out.verdict,
+        ground_truth=out.ground_truth,
+        metrics=out.metrics,
+        timeseries=out.timeseries,
+    )
+    if out.verdict.get("accepted") and not out.ground_truth.get("placed", True):
+        store.add_event(
+            "false_accept",
+            f"FALSE ACCEPT: execution {spec.index} ({spec.arm}) judged placed but is not",
+            {"index": spec.index, "arm": spec.arm},
+            campaign_id=campaign_id,
+        )
+
+
+def _run_specs(
+    executor: Executor,
+    todo: list[ExecutionSpec],
+    workers: int,
+    record: Callable[[ExecutionSpec, ExecutionOutcome], None],
+) -> None:
+    """Execute ``todo`` in this process (one worker) or in ``workers`` spawned processes,
+    recording each outcome as it arrives; the pending ones are cancelled on an error."""
+    if workers == 1 or len(todo) <= 1:
+        for spec in todo:
+            record(spec, executor(spec))
+        return
+    ctx = mp.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(_call, executor, s) for s in todo]
+        try:
+            for fut in cf.as_completed(futures):
+                spec, out = fut.result()
+                record(spec, out)
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
 
 
 class _NoBar:

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from timbertwin.dmp import CartesianDMP, ForceCoupling
+from timbertwin.dmp import CartesianDMP, CartesianDMPState, ForceCoupling
 from timbertwin.errors import ConfigurationError, ProtectiveStopError, RobotError, SkillError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import FloatArray, Pose, quat_make_continuous, quat_wxyz_from_matrix
@@ -291,59 +291,22 @@ def execute_skill(
     bias_window_s = _check_duration("bias_window_s", bias_window_s)
     if max_duration_s is not None:
         max_duration_s = _check_duration("max_duration_s", max_duration_s, positive=True)
-    if coupling is None:
-        press = None
-    if (handover is None and press is None) or coupling is None:
-        handover_s = 0.0
-    t_release = float(cdmp.tau) + settle_s
-    release: ReleasePhase | None = None
-    if press is not None:
-        release = PressPhase(press, t_release, handover_s)
-    elif handover is not None and handover_s > 0.0:
-        release = HandoverPhase(handover, t_release, handover_s)
-    duration = t_release + (press.duration_s if press is not None else 0.0) + handover_s
-    if max_duration_s is not None:
-        duration = min(duration, max_duration_s)
+    plan = _Timeline.of(cdmp, coupling, settle_s, max_duration_s, handover, handover_s, press)
     _check_start(robot, cdmp.start, start_tolerance_m, start_tolerance_rad)
 
-    # --- the phases ---------------------------------------------------------------
+    # --- the phases, then the loop: one control period per pass --------------------
     if zero_ft_sensor:
         robot.zero_ft_sensor()
     R = robot.get_tcp_pose().rotation_matrix
-    gravity = GravityCompensation(payload, R) if payload is not None else None
-    drift = BiasDriftEstimate(bias_window_s) if bias_window_s > 0.0 else None
-    if coupling is not None:
-        coupling.reset()
-    shaping = None
-    if isinstance(coupling, AdmittanceCoupling):
-        shaping = DeviationShaping(cdmp, coupling)
-    band_f = coupling.dead_band_force_n if coupling is not None else 0.0
-
-    # --- the loop: one control period per pass ------------------------------------
+    forces = _ForceTerm(cdmp, coupling, payload, R, bias_window_s, plan.release)
     state = cdmp.initial_state()
-    rec = _Recorder(max(1, round(duration / dt)))
+    rec = _Recorder(max(1, round(plan.duration_s / dt)))
     failed: Pose | None = None  # the command the robot refused
     stopped, reason = False, ""
     for k in range(rec.t.shape[0]):
         t_k = (k + 1) * dt
-        w = np.asarray(robot.get_wrench_ext(), dtype=np.float64)
-        if gravity is not None:
-            w = gravity.remove(w, R)
-        if drift is not None:
-            w = drift.correct(w, t_k)
-        w_used = w
-        phase = release.apply(w, t_k, R) if release is not None else None
-        if phase is not None and coupling is not None:
-            w_used, scale, band_factor = phase
-            if shaping is not None:
-                shaping.coupling.translation_scale = scale
-            coupling.dead_band_force_n = band_f * band_factor
-        term = coupling.update(w_used, dt) if coupling is not None else None
-        if shaping is not None and term is not None:
-            term = shaping.add(term, state, dt)
-        hold = settle_term(state)
-        if hold is not None:
-            term = hold if term is None else term + hold
+        w = forces.measured(robot.get_wrench_ext(), t_k, R)
+        term = forces.term(w, t_k, R, state, dt)
         state = cdmp.step(state, dt, coupling=term)
         p, q = state.position, state.quat_wxyz
         try:
@@ -360,16 +323,130 @@ def execute_skill(
         rec.record(t_k, p, q, T, w, term)
         if on_tick is not None and on_tick(k, t_k, robot):
             break
-    if coupling is not None:
-        coupling.dead_band_force_n = band_f
+    forces.restore()
     return rec.result(
         robot.get_tcp_pose(),
         cdmp.start,
         failed,
         stop_reason=reason,
         stopped=stopped,
-        press_start_s=t_release if press is not None else math.inf,
+        press_start_s=plan.t_release_s if plan.press is not None else math.inf,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class _Timeline:
+    """When the phases of one execution happen.
+
+    Attributes:
+        t_release_s: end of the skill and its settling, ``tau + settle_s`` [s].
+        duration_s: the whole run: settling, press and hand-over, capped by
+            ``max_duration_s`` [s].
+        press: the press, None without one or without a coupling.
+        release: the press or the hand-over as a phase, None without either.
+    """
+
+    t_release_s: float
+    duration_s: float
+    press: Press | None
+    release: ReleasePhase | None
+
+    @classmethod
+    def of(
+        cls,
+        cdmp: CartesianDMP,
+        coupling: ForceCoupling | None,
+        settle_s: float,
+        max_duration_s: float | None,
+        handover: Payload | None,
+        handover_s: float,
+        press: Press | None,
+    ) -> _Timeline:
+        """The timeline of :func:`execute_skill`'s (validated) arguments."""
+        if coupling is None:
+            press = None
+        if (handover is None and press is None) or coupling is None:
+            handover_s = 0.0
+        t_release = float(cdmp.tau) + settle_s
+        release: ReleasePhase | None = None
+        if press is not None:
+            release = PressPhase(press, t_release, handover_s)
+        elif handover is not None and handover_s > 0.0:
+            release = HandoverPhase(handover, t_release, handover_s)
+        duration = t_release + (press.duration_s if press is not None else 0.0) + handover_s
+        if max_duration_s is not None:
+            duration = min(duration, max_duration_s)
+        return cls(t_release, duration, press, release)
+
+
+class _ForceTerm:
+    """The coupling term of one control period, from the measured ``wrench_ext``.
+
+    Combines the phases of :mod:`timbertwin.twin.phases` in a fixed order: payload
+    compensation and bias drift on the measured wrench (:meth:`measured`), then the
+    release phase, the coupling (eqs. 16–17), the admittance's deviation shaping and
+    the settling term (:meth:`term`). Built after the sensor is zeroed (``R_world_tcp``
+    is the TCP orientation there); resets the coupling.
+    """
+
+    def __init__(
+        self,
+        cdmp: CartesianDMP,
+        coupling: ForceCoupling | None,
+        payload: Payload | None,
+        R_world_tcp: FloatArray,
+        bias_window_s: float,
+        release: ReleasePhase | None,
+    ) -> None:
+        self.gravity = GravityCompensation(payload, R_world_tcp) if payload is not None else None
+        self.drift = BiasDriftEstimate(bias_window_s) if bias_window_s > 0.0 else None
+        if coupling is not None:
+            coupling.reset()
+        self.coupling = coupling
+        self.shaping: DeviationShaping | None = None
+        if isinstance(coupling, AdmittanceCoupling):
+            self.shaping = DeviationShaping(cdmp, coupling)
+        self.band_f = coupling.dead_band_force_n if coupling is not None else 0.0
+        self.release = release
+
+    def measured(self, wrench_ext: FloatArray, t_s: float, R_world_tcp: FloatArray) -> FloatArray:
+        """The measured ``wrench_ext`` (6,) less the payload's weight change and the drift."""
+        w = np.asarray(wrench_ext, dtype=np.float64)
+        if self.gravity is not None:
+            w = self.gravity.remove(w, R_world_tcp)
+        if self.drift is not None:
+            w = self.drift.correct(w, t_s)
+        return w
+
+    def term(
+        self,
+        w: FloatArray,
+        t_s: float,
+        R_world_tcp: FloatArray,
+        state: CartesianDMPState,
+        dt: float,
+    ) -> FloatArray | None:
+        """``[F_c, M_c]`` (6,) added to eq. 9 this period, None when there is none."""
+        coupling, shaping = self.coupling, self.shaping
+        w_used = w
+        phase = self.release.apply(w, t_s, R_world_tcp) if self.release is not None else None
+        if phase is not None and coupling is not None:
+            w_used, scale, band_factor = phase
+            if shaping is not None:
+                shaping.coupling.translation_scale = scale
+            coupling.dead_band_force_n = self.band_f * band_factor
+        term = coupling.update(w_used, dt) if coupling is not None else None
+        if shaping is not None and term is not None:
+            term = shaping.add(term, state, dt)
+        hold = settle_term(state)
+        if hold is not None:
+            term = hold if term is None else term + hold
+        return term
+
+    def restore(self) -> None:
+        """Give the coupling back its dead band."""
+        if self.coupling is not None:
+            self.coupling.dead_band_force_n = self.band_f
 
 
 def _check_start(robot: Robot, start: Pose, tol_m: float, tol_rad: float) -> None:
