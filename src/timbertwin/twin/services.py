@@ -236,6 +236,14 @@ class ServiceRegistry:
     def names(self) -> list[str]:
         return sorted(self._services)
 
+    def get(self, name: str) -> Any:
+        """The service registered as ``name`` (:class:`ConfigurationError` if none)."""
+        if name not in self._services:
+            raise ConfigurationError(
+                f"no service named {name!r}; registered: {', '.join(self.names()) or 'none'}"
+            )
+        return self._services[name]
+
     def __contains__(self, name: object) -> bool:
         return name in self._services
 

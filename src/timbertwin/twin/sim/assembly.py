@@ -23,6 +23,8 @@ the receiving stud to its design pose, as the paper's operator did.
 
 from __future__ import annotations
 
+import queue
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -124,6 +126,60 @@ class ConsoleHuman:
             "Realign the stud by hand, then type 'ok' (anything else aborts): "
         )
         return answer.strip().lower() == "ok"
+
+
+class WebHuman:
+    """Collaboration mode from a web page: post what failed and what to do, wait for a click.
+
+    :meth:`assist` calls ``on_prompt(prompt)`` with the step (``index``, ``stud``,
+    ``label``), ``reason`` (what failed) and ``instructions`` (what to do), then blocks
+    until :meth:`answer` is called (from the server's thread) or :meth:`cancel` (an
+    abort). On confirmation ``on_confirm(ctx)`` runs, if given: in the simulated cell
+    the stud is realigned as the operator's hands would have (nobody can reach into the
+    simulation), :meth:`SimAssemblyCell.realign_receiving`; on a real cell, nothing.
+    """
+
+    def __init__(
+        self,
+        on_prompt: Callable[[dict[str, Any]], None],
+        *,
+        on_confirm: Callable[[ServiceContext], bool] | None = None,
+    ) -> None:
+        self.on_prompt = on_prompt
+        self.on_confirm = on_confirm
+        self._answers: queue.Queue[bool] = queue.Queue()
+        self.assisted: list[int] = []
+
+    def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
+        label = step_label(step.index, step.stud)
+        self.on_prompt(
+            {
+                "index": int(step.index),
+                "stud": str(step.stud),
+                "label": label,
+                "reason": reason,
+                "instructions": (
+                    f"{label} failed after the automatic retries. Realign the receiving stud "
+                    "to its design position by hand and check the stud in the gripper, then "
+                    "confirm: the robot backs out, re-grasps and inserts once more. Abort "
+                    "fails the step."
+                ),
+            }
+        )
+        ok = self._answers.get()
+        if ok:
+            self.assisted.append(int(step.index))
+            if self.on_confirm is not None:
+                ok = self.on_confirm(ctx)
+        return ok
+
+    def answer(self, confirm: bool) -> None:
+        """The operator's answer: True to confirm, False to abort the step."""
+        self._answers.put(bool(confirm))
+
+    def cancel(self) -> None:
+        """Stop waiting (the assembly is being aborted): the step is not confirmed."""
+        self._answers.put(False)
 
 
 @dataclass
