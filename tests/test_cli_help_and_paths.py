@@ -75,8 +75,8 @@ def test_an_output_path_that_cannot_be_written_is_refused_in_one_line(
 ):
     bad = a_file / "x"
     args = [a.format(bad=bad, tmp=tmp_path) for a in argv]
-    if args[0] in ("campaign", "report"):
-        pytest.importorskip("sqlalchemy")
+    if args[0] in ("campaign", "report", "demo"):
+        pytest.importorskip("sqlalchemy", reason=f"{args[0]} needs the store extra (sqlalchemy)")
     assert main(args) == 1
     captured = capsys.readouterr()
     err = captured.err.strip()
