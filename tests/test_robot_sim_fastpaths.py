@@ -204,7 +204,8 @@ def test_the_forcing_memo_gives_the_numbers_of_separate_dmps() -> None:
 
     demo = minimum_jerk_demo(duration_s=1.0, n_samples=300)
     dmp = CartesianDMP.fit(demo.t, demo.position, demo.quat_wxyz, n_basis=20)
-    other = replace(dmp)  # its own memo, cleared before every step: no reuse
+    other = replace(dmp)  # its own cache, cleared before every step: no reuse
+    assert other.step_kernel.forcing_cache is not dmp.step_kernel.forcing_cache
     s1, n1 = dmp.initial_state(), dmp.initial_state()
     s2, n2 = other.initial_state(), other.initial_state()
     c = np.array([0.3, -0.2, 0.1, 0.01, 0.0, -0.02])
@@ -212,6 +213,52 @@ def test_the_forcing_memo_gives_the_numbers_of_separate_dmps() -> None:
         dmp.step(s1, 0.002, coupling=c)
         dmp.step(n1, 0.002, coupling=None)
         for state, coupling in ((s2, c), (n2, None)):
-            other._forcing_memo[0] = None
+            other.step_kernel.forcing_cache.cache_clear()
             other.step(state, 0.002, coupling=coupling)
     assert np.array_equal(s1.vector, s2.vector) and np.array_equal(n1.vector, n2.vector)
+    assert dmp.step_kernel.forcing_cache.cache_info() == (700, 700)  # the nominal reused it
+    assert other.step_kernel.forcing_cache.cache_info() == (0, 1)  # cleared: never reused
+
+
+def _rotations_with_every_branch(rng: np.random.Generator) -> list[np.ndarray]:
+    """Random rotations plus ones near 180° about each axis (each branch of Shepperd's
+    method: trace > 0, or the largest of m00, m11, m22) and the identity."""
+    from timbertwin.spatial import (
+        matrix_from_quat_wxyz,
+        quat_wxyz_from_axis_angle,
+        random_quat_wxyz,
+    )
+
+    qs = list(random_quat_wxyz(rng, (500,)))
+    for axis in np.eye(3):
+        for angle in (math.pi, math.pi - 1e-3, -math.pi + 1e-7, 2.5):
+            tilt = rng.normal(0.0, 0.05, 3)
+            qs.append(quat_wxyz_from_axis_angle(axis + tilt, angle))
+    qs.append(np.array([1.0, 0.0, 0.0, 0.0]))
+    return [matrix_from_quat_wxyz(q) for q in qs]
+
+
+def test_ik_quat_wxyz_from_rotation_equals_the_spatial_conversion() -> None:
+    from timbertwin.spatial import quat_wxyz_from_matrix
+
+    rng = np.random.default_rng(11)
+    for R in _rotations_with_every_branch(rng):
+        fast = ik.quat_wxyz_from_rotation(R)
+        ref = quat_wxyz_from_matrix(R)
+        assert fast[0] >= 0.0 and abs(float(fast @ fast) - 1.0) < 1e-15
+        if abs(ref[0]) < 1e-12:  # w = 0: q and -q both have w >= 0
+            ref = ref * np.sign(float(ref @ fast))
+        np.testing.assert_allclose(fast, ref, rtol=0.0, atol=1e-15)
+
+
+def test_ik_homogeneous_from_pq_equals_pose_as_matrix() -> None:
+    from timbertwin.spatial import Pose, random_quat_wxyz
+
+    rng = np.random.default_rng(12)
+    for p, q in zip(rng.uniform(-2.0, 2.0, (500, 3)), random_quat_wxyz(rng, (500,)), strict=True):
+        ref = Pose(p, q).as_matrix()
+        np.testing.assert_allclose(ik.homogeneous_from_pq(p, q), ref, rtol=0.0, atol=1e-15)
+        # lists (the servo's Python floats) give the same matrix as arrays
+        assert np.array_equal(
+            ik.homogeneous_from_pq(p.tolist(), q.tolist()), ik.homogeneous_from_pq(p, q)
+        )

@@ -53,14 +53,9 @@ class CartesianDMP:
     goal_quat_wxyz: FloatArray
     rotation_position: FloatArray
     rotation_orientation: FloatArray
-    # Derived in __post_init__ for the step-wise API (not part of the value).
-    _w_step: FloatArray = field(init=False, repr=False)
-    _exponent: FloatArray = field(init=False, repr=False)
-    _step_constants: tuple[float, float, float, float, float] = field(init=False, repr=False)
-    # (t1, tau, forcing) of the last step-wise call (see stepping.step); not a value
-    _forcing_memo: list[tuple[float, float, list[float]] | None] = field(
-        init=False, repr=False, compare=False
-    )
+    # Derived in __post_init__: the step-wise API's constants and its explicit forcing
+    # cache (stepping.StepKernel, stepping.ForcingCache); not part of the value.
+    _kernel: stepping.StepKernel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         pos, ori = self.position, self.orientation
@@ -91,32 +86,8 @@ class CartesianDMP:
             object.__setattr__(self, name, r)
         for name in serialization.ARRAY_FIELDS:
             getattr(self, name).setflags(write=False)
-        # Step-wise API: the forcing of both systems, rotated, in one (K, 7) product;
-        # the last column sums the basis (the normalisation of eq. 6).
-        w = np.concatenate(
-            [
-                pos.weights @ self.rotation_position.T,
-                ori.weights @ self.rotation_orientation.T,
-                np.ones((pos.weights.shape[0], 1)),
-            ],
-            axis=1,
-        )
-        object.__setattr__(self, "_w_step", w)
-        object.__setattr__(self, "_forcing_memo", [None])
-        # The exponent of eq. 8 as one product: -h (s - c)^2 = [s^2, s, 1] @ E.
-        c, h = pos.rbf.centers, pos.rbf.widths
-        object.__setattr__(self, "_exponent", np.stack([-h, 2.0 * h * c, -h * c * c]))
-        object.__setattr__(
-            self,
-            "_step_constants",
-            (
-                pos.alpha,
-                pos.alpha * pos.beta,
-                ori.alpha,
-                ori.alpha * ori.beta,
-                pos.canonical.alpha_s,
-            ),
-        )
+        kernel = stepping.StepKernel.of(pos, ori, self.rotation_position, self.rotation_orientation)
+        object.__setattr__(self, "_kernel", kernel)
 
     # --- construction -------------------------------------------------------------
     @classmethod
@@ -331,6 +302,16 @@ class CartesianDMP:
         return CartesianDMP(pos, ori, p0, q0, goal.position, gq, r_p, r_q)
 
     # --- step-wise API --------------------------------------------------------------
+    @property
+    def step_kernel(self) -> stepping.StepKernel:
+        """The constants of :meth:`step` (package-internal; see :mod:`.stepping`).
+
+        It holds the DMP's one piece of mutable state, an explicit one-entry cache of
+        the forcing (:class:`~timbertwin.dmp.stepping.ForcingCache`), which changes no
+        number: :func:`dataclasses.replace` gives a copy with its own, empty cache.
+        """
+        return self._kernel
+
     def initial_state(
         self, start: Pose | None = None, *, tau: float | None = None
     ) -> CartesianDMPState:
@@ -380,7 +361,7 @@ class CartesianDMP:
                 ``tau dz`` [m] and ``tau deta`` [rad]), world frame, held over the step;
                 e.g. :meth:`ForceCoupling.update`.
         """
-        return stepping.step(self, state, dt, coupling)
+        return stepping.step(self._kernel, state, dt, coupling)
 
     # --- serialisation ------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
