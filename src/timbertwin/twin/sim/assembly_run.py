@@ -18,6 +18,7 @@ from typing import Any
 
 from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError, TimbertwinError
+from timbertwin.twin.resume import check_resumable, sha256_of_json
 
 #: what identifies an assembly run besides its name: resuming needs all of them equal
 RESUME_KEYS: tuple[str, ...] = (
@@ -118,19 +119,12 @@ def run_plan_assembly(
 
     from timbertwin.store import open_store
     from timbertwin.twin.admittance import AdaptationConfig
-    from timbertwin.twin.resume import check_resumable, sha256_of_json
-    from timbertwin.twin.sequencer import RetryPolicy, Sequencer
+    from timbertwin.twin.sequencer import RetryPolicy
     from timbertwin.twin.sim.assembly import SimAssemblyCell, SimulatedHuman
     from timbertwin.twin.sim.profiles import get_profile
 
     prof = get_profile(profile)
-    n_plan = len(plan.steps)
-    if steps is not None and not 1 <= steps <= n_plan:
-        raise ConfigurationError(
-            f"--steps {steps}: the plan {plan_source} has {n_plan} steps; give a count from 1 "
-            f"to {n_plan}, or leave --steps out to run them all"
-        )
-    todo = list(plan.steps[:steps] if steps else plan.steps)
+    todo = _steps_to_run(plan, steps, plan_source)
     cell = (make_cell or SimAssemblyCell)(
         plan,
         skill,
@@ -156,96 +150,168 @@ def run_plan_assembly(
     }
     t0 = time.perf_counter()
     with open_store(db) as store:
-        existing = store.find_assembly(name)
-        if existing is None:
-            design_id = store.add_design(name, plan_dict, dict(plan.design))
-            assembly_id = store.create_assembly(design_id, name, config)
-        else:
-            check_resumable(
-                "assembly",
-                name,
-                existing.config,
-                config,
-                keys=RESUME_KEYS,
-                labels=RESUME_LABELS,
-                proceed=f"give another --name to start a new assembly (this one is in {store.url})",
-            )
-            assembly_id = existing.id
-            if existing.status != "running":
-                store.reopen_assembly(assembly_id)
+        assembly_id = _open_assembly(store, name, plan, plan_dict, config)
         helper: Any = None
         if collaboration:
             helper = human(cell) if human is not None else SimulatedHuman(cell)
         policy = RetryPolicy(
             max_retries=max_retries, collaboration=collaboration, stop_on_failure=stop_on_failure
         )
-        before = store.completed_steps(assembly_id)
-        results: list[Any] = []
-
-        def on_step(r: Any) -> None:
-            results.append(r)
-            if progress is not None:
-                progress(r)
-
-        seq = Sequencer(
+        results, failure = _run_steps(
             cell,
+            store,
+            assembly_id,
+            todo,
             policy=policy,
             human=helper,
-            store=store,
-            assembly_id=assembly_id,
-            on_step=on_step,
+            progress=progress,
             before_step=before_step,
+            on_start=on_start,
         )
-        if on_start is not None:
-            on_start(assembly_id, todo)
-        failure: dict[str, Any] | None = None
-        try:
-            seq.run(todo)
-        except (Exception, KeyboardInterrupt) as e:  # recorded, then reported as failed
-            ran = before | {r.index for r in results}
-            crashed = next((s for s in todo if s.index not in ran), None)
-            kind = (
-                "interrupted"
-                if isinstance(e, KeyboardInterrupt)
-                else "aborted"
-                if isinstance(e, AssemblyAborted)
-                else "error"
-            )
-            reason = {
-                "interrupted": "interrupted (Ctrl-C)",
-                "aborted": f"aborted by the operator: {e}",
-            }.get(kind, f"{type(e).__name__}: {e}")
-            failure = {
-                "step": None if crashed is None else int(crashed.index),
-                "stud": None if crashed is None else str(crashed.stud),
-                "kind": kind,
-                "reason": reason,
-            }
-            store.add_event("assembly", "failed", failure, assembly_id=assembly_id)
-        done = store.completed_steps(assembly_id)
-        if failure is not None:
-            status = "failed"
-        else:
-            status = "finished" if all(s.index in done for s in todo) else "stopped"
-        summary: dict[str, Any] = {
-            "assembly": name,
-            "assembly_id": assembly_id,
-            "database": store.url,
-            "steps_requested": len(todo),
-            "steps_completed": len([s for s in todo if s.index in done]),
-            "ran_now": [r.to_dict() for r in results],
-            "status": status,
-            "wall_time_s": time.perf_counter() - t0,
-        }
-        if failure is not None:
-            summary["failure"] = failure
-        fa = sum(a.classification == "false_accept" for r in results for a in r.attempts)
-        summary["false_accepts"] = fa
-        # accepted and released, but the physics says the stud left its seat afterwards
-        summary["lost_after_release"] = sorted(
-            i for i, truth in cell.released.items() if i in done and not truth["placed"]
-        )
+        summary = _summary(store, name, assembly_id, todo, results, failure, cell.released, t0)
         store.finish_assembly(
-            assembly_id, {k: v for k, v in summary.items() if k != "ran_now"}, status=status
+            assembly_id,
+            {k: v for k, v in summary.items() if k != "ran_now"},
+            status=summary["status"],
         )
+    return summary
+
+
+def _run_steps(
+    cell: Any,
+    store: Any,
+    assembly_id: int,
+    todo: list[Any],
+    *,
+    policy: Any,
+    human: Any,
+    progress: Callable[[Any], None] | None,
+    before_step: Callable[[Any], None] | None,
+    on_start: Callable[[int, list[Any]], None] | None,
+) -> tuple[list[Any], dict[str, Any] | None]:
+    """Run ``todo`` through a :class:`~timbertwin.twin.sequencer.Sequencer` on ``cell``;
+    returns the step results and the failure record (None unless an exception or
+    Ctrl-C ended the run; then it is also stored as an event)."""
+    from timbertwin.twin.sequencer import Sequencer
+
+    before = store.completed_steps(assembly_id)
+    results: list[Any] = []
+
+    def on_step(r: Any) -> None:
+        results.append(r)
+        if progress is not None:
+            progress(r)
+
+    seq = Sequencer(
+        cell,
+        policy=policy,
+        human=human,
+        store=store,
+        assembly_id=assembly_id,
+        on_step=on_step,
+        before_step=before_step,
+    )
+    if on_start is not None:
+        on_start(assembly_id, todo)
+    failure: dict[str, Any] | None = None
+    try:
+        seq.run(todo)
+    except (Exception, KeyboardInterrupt) as e:  # recorded, then reported as failed
+        failure = _failure(e, todo, before | {r.index for r in results})
+        store.add_event("assembly", "failed", failure, assembly_id=assembly_id)
+    return results, failure
+
+
+def _steps_to_run(plan: Any, steps: int | None, plan_source: str) -> list[Any]:
+    """The plan's first ``steps`` steps (all for None); a count outside 1..n is refused."""
+    n_plan = len(plan.steps)
+    if steps is not None and not 1 <= steps <= n_plan:
+        raise ConfigurationError(
+            f"--steps {steps}: the plan {plan_source} has {n_plan} steps; give a count from 1 "
+            f"to {n_plan}, or leave --steps out to run them all"
+        )
+    return list(plan.steps[:steps] if steps else plan.steps)
+
+
+def _open_assembly(
+    store: Any, name: str, plan: Any, plan_dict: dict[str, Any], config: dict[str, Any]
+) -> int:
+    """The id of assembly ``name``: created with its design, or found, checked to be
+    resumable (:data:`RESUME_KEYS`) and reopened."""
+    existing = store.find_assembly(name)
+    if existing is None:
+        design_id = store.add_design(name, plan_dict, dict(plan.design))
+        return int(store.create_assembly(design_id, name, config))
+    check_resumable(
+        "assembly",
+        name,
+        existing.config,
+        config,
+        keys=RESUME_KEYS,
+        labels=RESUME_LABELS,
+        proceed=f"give another --name to start a new assembly (this one is in {store.url})",
+    )
+    if existing.status != "running":
+        store.reopen_assembly(existing.id)
+    return int(existing.id)
+
+
+def _failure(e: BaseException, todo: list[Any], ran: set[int]) -> dict[str, Any]:
+    """What a crash, Ctrl-C or abort records: the step it hit (the first not run) and why."""
+    crashed = next((s for s in todo if s.index not in ran), None)
+    kind = (
+        "interrupted"
+        if isinstance(e, KeyboardInterrupt)
+        else "aborted"
+        if isinstance(e, AssemblyAborted)
+        else "error"
+    )
+    reason = {
+        "interrupted": "interrupted (Ctrl-C)",
+        "aborted": f"aborted by the operator: {e}",
+    }.get(kind, f"{type(e).__name__}: {e}")
+    return {
+        "step": None if crashed is None else int(crashed.index),
+        "stud": None if crashed is None else str(crashed.stud),
+        "kind": kind,
+        "reason": reason,
+    }
+
+
+def _summary(
+    store: Any,
+    name: str,
+    assembly_id: int,
+    todo: list[Any],
+    results: list[Any],
+    failure: dict[str, Any] | None,
+    released: dict[int, dict[str, Any]],
+    t0: float,
+) -> dict[str, Any]:
+    """The run's summary: status, steps, wall time since ``t0`` (``time.perf_counter``),
+    false accepts, studs lost after their release."""
+    done = store.completed_steps(assembly_id)
+    if failure is not None:
+        status = "failed"
+    else:
+        status = "finished" if all(s.index in done for s in todo) else "stopped"
+    summary: dict[str, Any] = {
+        "assembly": name,
+        "assembly_id": assembly_id,
+        "database": store.url,
+        "steps_requested": len(todo),
+        "steps_completed": len([s for s in todo if s.index in done]),
+        "ran_now": [r.to_dict() for r in results],
+        "status": status,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    if failure is not None:
+        summary["failure"] = failure
+    summary["false_accepts"] = sum(
+        a.classification == "false_accept" for r in results for a in r.attempts
+    )
+    # accepted and released, but the physics says the stud left its seat afterwards
+    summary["lost_after_release"] = sorted(
+        i for i, truth in released.items() if i in done and not truth["placed"]
+    )
     return summary
