@@ -45,10 +45,10 @@ class SimExecutionSettings:
             from the measured wrench, both arms (a measurement, like UR's payload
             setting; the position arm does not use the wrench for control).
         bias_estimation: estimate the F/T bias drift while the part is in free space
-            (:func:`free_space_window_s`) and remove it (both arms, a measurement). Off:
-            measured worse (20 paper-profile poses: 13 placed against 15 without): the
-            free-space window of a short skill is 1.6 s, and its slope, extrapolated
-            over the next 7 s, tilted the held stud by up to 1.3°.
+            (:func:`free_space_window_s`) and remove it (both arms, a measurement). Off
+            by default: a short skill's free-space window is short, and its slope,
+            extrapolated over the rest of the execution, tilts the held stud
+            (BENCHMARKS.md, "Measured notes moved from docstrings").
         press_force_n: the adaptive arm's press before the hand-over
             (:class:`~timbertwin.twin.phases.Press`, along the *nominal*
             joint normal) [N]; 0: no press (hand-over to the stud's weight only).

@@ -6,11 +6,11 @@ therefore obeys ``tau² ë + alpha tau ė + alpha beta e = F_c``: the DMP is a m
 damper whose damping and stiffness per unit "mass" are fixed by the skill,
 ``alpha / tau`` and ``alpha beta / tau²`` (3 s⁻¹ and 1.6 s⁻² for ``tau`` = 10 s and the
 defaults ``alpha`` = 25, ``beta`` = 6.25). With ``F_c = K_p F_ext`` alone the tool is
-either far too slow to yield when a lead-in pushes it (measured in the cell: a 1.5 mm
-misplaced receiving stud raises the force from 0 to the 150 N protective stop in about
-0.1 s; with ``K_p = 2e-4 alpha beta`` the DMP had moved 0.02 mm by then) or, with a gain
-high enough to respond, almost undamped against the stiff contact (it bounced between
-the walls of the channel at ±100 N).
+either far too slow to yield when a lead-in pushes it (a stiff contact reaches the
+protective stop long before the DMP's deviation, at ``alpha / tau`` and
+``alpha beta / tau²``, has moved) or, with a gain high enough to respond, almost
+undamped against the stiff contact (what the simulated cell showed: BENCHMARKS.md,
+"Measured notes moved from docstrings").
 
 **The admittance.** :class:`AdmittanceCoupling` is a
 :class:`~timbertwin.dmp.ForceCoupling` (filter, dead band, PI of eqs. 16–17 on the
@@ -134,7 +134,7 @@ class AdaptationConfig:
     ``tau``, ``alpha`` and ``beta`` (module docstring).
 
     **Tuning.** The simulated arm in position control with contact is stiff,
-    ``k_c`` ≈ 3e4 N/m at the TCP (measured: joint servo plus wood contact), and the
+    ``k_c`` ≈ 3e4 N/m at the TCP (joint servo plus wood contact), and the
     sensor path lags (20 Hz Butterworth in the sensor, ``cutoff_hz`` here, one control
     period). ``M`` sets the speed of the contact loop, ``ω = sqrt((K + k_c) / M)``
     (≈ 57 rad/s for 10 kg), well below the filters' bandwidth; ``D`` makes that loop

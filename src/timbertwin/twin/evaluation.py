@@ -76,18 +76,12 @@ class EvaluationThresholds:
         floor keeps a near-contact-free replay from giving a threshold below the
         sensor's noise (UR e-series: about ±5 N, ±0.2 N·m).
 
-        **The floors, from the data** (100-pose paper campaign, both arms, adaptive with
-        the press before release, BENCHMARKS.md "Campaign"): the replay average is
-        5.6 N / 0.35 N·m, so the floors decide, and one threshold serves both arms.
-        Adaptive placed studs peak at a median 24 N (90th percentile about 50 N).
-        Floors of 25 N / 2.5 N·m rejected 45 placed adaptive studs; 80 N / 5 N·m only 3,
-        but accepted 3 position-control studs that jammed at 40–72 N and rolled after
-        release (false accepts, the worst outcome). 35 N / 4 N·m keeps 5 N below the
-        lowest such failure (39.7 N): no position false accept, 22 adaptive false
-        rejects. The adaptive studs that roll by just over 1° after release are
-        invisible to both checks (held pose within 0.3°, peak 19–23 N), so no
-        threshold removes those; the pose tolerances are kept (tightening tilt to 1°
-        removes none of them).
+        The default floors (35 N / 4 N·m) were chosen on campaign data, between the
+        placed adaptive studs' peaks and the lowest peak of a jammed position-control
+        stud that would otherwise be accepted; with them the floors, not the replay
+        average, decide, and one threshold serves both arms. The data and the
+        alternatives tried: BENCHMARKS.md, "Campaign" (``python benchmarks/campaign.py``)
+        and "Measured notes moved from docstrings".
 
         Args:
             replay_wrench: (T, 6) wrench_ext recorded while replaying the demonstration.

@@ -135,13 +135,13 @@ class Press:
     Only what a real cell knows: the *nominal* joint frame from the design (its normal
     and the receiving stud's neck axis) and the part's weight.
 
-    **Why.** After the insertion the held stud is pressed against one side of its
-    0.5 mm clearance (the admittance's stiffness towards the nominal pose when the
-    receiving stud is misplaced, and the F/T bias drift). Released, it drops onto the
-    neck and rolls on the arc, turning about the neck axis by about ``Δθ c / R`` (``Δθ``
-    the contact's angle from the bottom of the hole, ``c`` the clearance, ``R`` the hole
-    radius: up to 2.4°; measured 1.0–2.8° in 27 of 100 campaign executions, all of them
-    seated and locked while held). During the press the execution loop
+    **Why.** After the insertion the held stud rests against one side of its clearance
+    ``c`` (the admittance's stiffness towards the nominal pose when the receiving stud
+    is misplaced, and the F/T bias drift). Released, it drops onto the neck and rolls
+    on the arc, turning about the neck axis by about ``Δθ c / R`` (``Δθ`` the contact's
+    angle from the bottom of the hole, ``R`` the hole radius: up to 2.4° for
+    ``c`` = 0.5 mm), which the verdict cannot see while the stud is held. During the
+    press the execution loop
 
     * tracks the desired ``wrench_ext = force_n * normal_world`` (the seat pushes back
       along the joint normal: the tool pushes the stud into it with ``force_n``, a few
@@ -154,16 +154,17 @@ class Press:
       the stud slides and cannot roll while pressed;
     * adds a *dither*: a force across the neck axis and the normal (the joint's y),
       ``dither_force_n`` at ``dither_hz``, ramped in with the press and decaying linearly
-      to zero at its end. Without it the stud slides only to within the friction angle
-      of the bottom (``atan μ``: 17–31° for μ 0.3–0.6), always from the side the
-      insertion came from, and rolls by up to that angle × clearance / radius when
-      released (measured: 1.0–1.4° in 4 of 100 campaign executions, every one judged
-      placed by the twin). A sideways force above ``μ × force_n`` makes it slide (45 N
-      against 30 N: the press direction swings by up to 56°, beyond the friction cone of
-      μ ≤ 1.5); as the amplitude decays, the stud stops ever closer to the bottom
-      (like a backlash driven by a decaying oscillation). Measured on the same 100
-      poses: every roll after release at most 0.66°, no false accept; on 100 other
-      poses (seed 1) at most 0.74°, no false accept (was 4) (BENCHMARKS.md).
+      to zero at its end. Without it the stud stops within the friction angle of the
+      bottom (``atan μ``: 17–31° for μ 0.3–0.6), always on the side the insertion came
+      from, and rolls by up to that angle × ``c / R`` when released. A sideways force
+      above ``μ × force_n`` makes it slide (the defaults, 45 N against 30 N, swing the
+      press direction by up to 56°, beyond the friction cone of μ ≤ 1.5); as the
+      amplitude decays the stud stops ever closer to the bottom (like a backlash
+      driven by a decaying oscillation).
+
+    What the press and its dither do to the campaign (placed, false accepts, the turn
+    after release, with and without the dither): BENCHMARKS.md, "Campaign" and "The
+    press and the false accepts" (``python benchmarks/press_variants.py``).
 
     The hand-over (:func:`~timbertwin.twin.execution.execute_skill`, ``handover``) then
     ramps the press down to ``release_force_n`` (the stud's weight plus a little) with

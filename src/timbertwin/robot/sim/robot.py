@@ -355,9 +355,9 @@ class SimRobot(SceneMixin, Robot):
 
         The control-rate path of :func:`~timbertwin.twin.execution.execute_skill`: the
         same validation and renormalisation as :class:`Pose`, the same numbers. Written
-        out rather than shared with ``Pose`` (a shared helper measured 4–8 % slower in
-        two back-to-back benchmark pairs); ``tests/test_robot_sim_fastpaths.py`` keeps
-        the two in step.
+        out rather than shared with ``Pose`` for speed (BENCHMARKS.md, "Measured notes
+        moved from docstrings"); ``tests/test_robot_sim_fastpaths.py`` keeps the two in
+        step.
         """
         px, py, pz = position.tolist()
         qw, qx, qy, qz = quat_wxyz.tolist()

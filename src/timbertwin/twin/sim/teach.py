@@ -195,11 +195,11 @@ def _take_hold(robot: Robot, operator: SimulatedOperator, dt: float) -> tuple[Po
     """The operator grips the arm in free drive and holds it still before recording.
 
     A person grabs the robot, takes the part's weight, and only then presses record.
-    Without this the recording starts while the arm sinks under the payload (measured:
-    the TCP moved 5 mm in the first second at up to 17 mm/s), and a DMP started at rest
-    cannot follow that initial velocity: its transient (time constant ``tau / sqrt(alpha
-    beta)``, about 1 s) left the learned skill 1.7 mm off the demonstration at the first
-    contact, enough to jam the position-controlled execution at the taught pose itself.
+    Without this the recording starts while the arm sinks under the payload, and a DMP
+    started at rest cannot follow that initial velocity: its transient (time constant
+    ``tau / sqrt(alpha beta)``, about 1 s) leaves the learned skill off the
+    demonstration at the first contact (by how much: BENCHMARKS.md, "Measured notes
+    moved from docstrings").
     The hand pulls to the path's start (``operator.intended`` is not advanced) with its
     slow hold correction until the TCP stays under :data:`HOLD_STILL_M_S`.
 
