@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "assemble": ("timbertwin.cli.assemble", "execute an assembly plan in the cell"),
     "campaign": ("timbertwin.cli.campaign", "randomized executions of a skill over the workspace"),
     "report": ("timbertwin.cli.report", "figures and an HTML page for a stored campaign"),
+    "serve": ("timbertwin.cli.serve", "the twin's HTTP API, live stream and web page"),
     "example": ("timbertwin.cli.example", "learn, re-pose and plot a skill (no simulator)"),
 }
 
