@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from timbertwin.design import joint_profile as jp
+from timbertwin.design import polygon as jp
 from timbertwin.design.geometry import Box, ConvexHull
 from timbertwin.design.joint import CrossLapJoint, InsertionPath, JointPhase
 from timbertwin.errors import DesignError

@@ -8,6 +8,7 @@ wires in the UR10e inverse kinematics (:func:`timbertwin.robot.ur10e.inverse_kin
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -15,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.design.frames import frame_dict, frame_from_dict
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
@@ -37,8 +39,6 @@ class RobotSpec:
             raise DesignError(f"robot name must be alphanumeric (with _), got {self.name!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        from timbertwin.design.exchange import frame_dict
-
         return {
             "name": self.name,
             "model": self.model,
@@ -48,8 +48,6 @@ class RobotSpec:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RobotSpec:
-        from timbertwin.design.exchange import frame_from_dict
-
         return cls(
             name=str(d["name"]),
             model=str(d.get("model", "UR10e")),
@@ -183,8 +181,6 @@ def cell_from_json(text: str, source: str = "the cell file") -> ExecutionCellSpe
         DesignError: not JSON, a key missing or of the wrong type, a bad value
             (names the key and ``source``).
     """
-    import json
-
     try:
         d = json.loads(text)
     except json.JSONDecodeError as e:

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from timbertwin.design.plan import step_number
+from timbertwin.design.planner import PlannedDesign
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, axis_label
-
-if TYPE_CHECKING:
-    from timbertwin.design.planner import PlannedDesign
 
 
 def draw_truss(

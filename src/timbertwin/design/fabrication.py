@@ -13,50 +13,28 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from timbertwin.design.geometry import Box, ConvexPiece
-from timbertwin.design.joint_solid import export_ready
+from timbertwin.design.joint_solid import export_ready, manifold3d_module, piece_to_manifold
 from timbertwin.design.joint_solid import mesh_arrays as mesh_arrays
-from timbertwin.design.plan import step_number
+from timbertwin.design.planner import PlannedDesign
+from timbertwin.design.records import step_number
+from timbertwin.design.stud_geometry import StudGeometry
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray
-
-if TYPE_CHECKING:
-    from timbertwin.design.planner import PlannedDesign
-    from timbertwin.design.stud_geometry import StudGeometry
-
-
-def _m3d() -> Any:
-    try:
-        import manifold3d
-    except ImportError as e:  # pragma: no cover - optional dependency
-        raise DesignError("stud solids need manifold3d: pip install 'timbertwin[design]'") from e
-    return manifold3d
-
-
-def _piece(piece: ConvexPiece, weld_m: float) -> Any:
-    m3d = _m3d()
-    if isinstance(piece, Box):
-        cube = m3d.Manifold.cube(tuple(2.0 * piece.half_extents_m + 2.0 * weld_m), True)
-        return cube.transform(piece.pose.as_matrix()[:3, :])
-    v = piece.vertices()
-    c = v.mean(axis=0)
-    r = v - c
-    v = v + weld_m * r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-12)
-    return m3d.Manifold.hull_points(v)
 
 
 def stud_solid(geometry: StudGeometry, weld_m: float = 1e-6) -> Any:
     """The notched stud as a watertight ``manifold3d.Manifold`` in the stud frame."""
-    m3d = _m3d()
+    m3d = manifold3d_module()
     parts = []
     for p, clip in zip(geometry.pieces, geometry.clip_boxes, strict=True):
-        m = _piece(p, weld_m)
+        m = piece_to_manifold(p, weld_m)
         if clip is not None:
-            m = m ^ _piece(clip, 2 * weld_m)
+            m = m ^ piece_to_manifold(clip, 2 * weld_m)
         parts.append(m)
     solid = m3d.Manifold.batch_boolean(parts, m3d.OpType.Add)
     if solid.status() != m3d.Error.NoError or solid.is_empty():
@@ -84,8 +62,6 @@ def stl_defects(vertices: FloatArray, faces: np.ndarray) -> list[str]:
     trimesh, positions closer than ``READER_MERGE_M``). The merged mesh must have no
     degenerate triangle and every edge in exactly two triangles, in opposite directions.
     """
-    from scipy.spatial import cKDTree
-
     v32 = np.asarray(vertices, dtype=np.float32)
     uniq, inverse = np.unique(v32, axis=0, return_inverse=True)
     f = inverse.reshape(-1)[np.asarray(faces, dtype=np.int64)]
@@ -202,7 +178,7 @@ def write_meshes(folder: str | Path, design: PlannedDesign) -> dict[str, Any]:
     Raises:
         DesignError: if a mesh would not be watertight as an STL.
     """
-    m3d = _m3d()
+    m3d = manifold3d_module()
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     files: list[str] = []

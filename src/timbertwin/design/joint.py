@@ -30,9 +30,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from timbertwin.design import joint_profile as jp
+from timbertwin.design import polygon as jp
 from timbertwin.design.geometry import Box, ConvexHull, ConvexPiece
 from timbertwin.design.joint_path import InsertionPath, JointPhase, smoothstep5
+from timbertwin.design.joint_solid import manifold_to_trimesh, pieces_to_manifold
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
 
@@ -492,20 +493,14 @@ class CrossLapJoint:
 
     def receiving_solid(self) -> Any:
         """R as a watertight ``manifold3d.Manifold`` in R's frame (union of its pieces)."""
-        from timbertwin.design.joint_solid import pieces_to_manifold
-
         return pieces_to_manifold(self.receiving_pieces())
 
     def inserted_solid(self) -> Any:
         """I as a watertight ``manifold3d.Manifold`` in I's frame (union of its pieces)."""
-        from timbertwin.design.joint_solid import pieces_to_manifold
-
         return pieces_to_manifold(self.inserted_pieces())
 
     def to_trimesh(self, which: Literal["receiving", "inserted"], T: Pose | None = None) -> Any:
         """One stud's solid as a ``trimesh.Trimesh`` (for STL export), moved by ``T``."""
-        from timbertwin.design.joint_solid import manifold_to_trimesh
-
         if which == "receiving":
             solid = self.receiving_solid()
         elif which == "inserted":

@@ -28,7 +28,9 @@ EXPORT_RESOLUTION_M = 1e-6
 resolution over the workspace, far below any fabrication tolerance)."""
 
 
-def _manifold3d() -> Any:
+def manifold3d_module() -> Any:
+    """The ``manifold3d`` module (an optional dependency), or a ``DesignError`` saying
+    how to install it."""
     try:
         import manifold3d
     except ImportError as e:  # pragma: no cover - depends on the installation
@@ -39,12 +41,13 @@ def _manifold3d() -> Any:
 def piece_to_manifold(piece: ConvexPiece, weld_m: float = 0.0) -> Any:
     """One convex piece as a ``manifold3d.Manifold`` in its part frame.
 
-    ``weld_m`` [m] pushes every vertex that far outwards from the piece's centroid, so
-    that pieces which only touch (a shared face) overlap and fuse in a union.
+    ``weld_m`` [m] grows the piece so that pieces which only touch (a shared face)
+    overlap and fuse in a union: a box by ``weld_m`` on every face, a hull by pushing
+    every vertex that far outwards from its centroid.
     """
-    m3d = _manifold3d()
-    if isinstance(piece, Box) and weld_m == 0.0:
-        cube = m3d.Manifold.cube(tuple(2.0 * piece.half_extents_m), True)
+    m3d = manifold3d_module()
+    if isinstance(piece, Box):
+        cube = m3d.Manifold.cube(tuple(2.0 * piece.half_extents_m + 2.0 * weld_m), True)
         return cube.transform(piece.pose.as_matrix()[:3, :])
     v = np.asarray(piece.vertices(), dtype=np.float64)
     if weld_m > 0.0:
@@ -124,7 +127,7 @@ def pieces_to_manifold(pieces: list[ConvexPiece], weld_m: float = 1e-6) -> Any:
     """
     if not pieces:
         raise DesignError("a solid needs at least one convex piece")
-    m3d = _manifold3d()
+    m3d = manifold3d_module()
     groups: dict[tuple[int, float, float], list[FloatArray]] = {}
     parts = []
     for p in pieces:
@@ -161,7 +164,7 @@ def export_ready(solid: Any, resolution_m: float = EXPORT_RESOLUTION_M) -> Any:
     faces that came from different pieces may collapse too (manifold3d keeps those
     otherwise). Works with manifold3d 3.5 and 4.
     """
-    m3d = _manifold3d()
+    m3d = manifold3d_module()
     out = solid.as_original().simplify(resolution_m)
     if out.status() != m3d.Error.NoError or out.is_empty():
         raise DesignError(f"simplifying a solid at {resolution_m} m failed: {out.status()}")

@@ -1,131 +1,31 @@
 """The assembly plan: steps, the precedence graph and the order the twin executes.
 
-``AssemblyPlan`` is a frozen value, written to and read from JSON by
-:mod:`timbertwin.design.exchange` (schema ``timbertwin.assembly_plan`` version 1).
+``AssemblyPlan`` is a frozen value with its JSON (schema ``timbertwin.assembly_plan``,
+version 1, documented field by field in ``docs/design.md``); its records (studs,
+joints, steps) are in :mod:`timbertwin.design.records`. Units: metres, radians, newtons.
 """
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 from timbertwin.design.cell import ExecutionCellSpec
+from timbertwin.design.frames import frame_dict, frame_from_dict
+from timbertwin.design.records import OPERATIONS as OPERATIONS
+from timbertwin.design.records import AssemblyStep as AssemblyStep
+from timbertwin.design.records import JointRecord as JointRecord
+from timbertwin.design.records import StepMode as StepMode
+from timbertwin.design.records import StudRecord as StudRecord
+from timbertwin.design.records import step_label as step_label
+from timbertwin.design.records import step_number as step_number
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose
 
-StepMode = Literal["insert_skill", "place"]
-
-#: The operations a step may name, in execution order; the twin maps them onto its
-#: services (pick/release: gripper; approach: move_ptp; insert_skill: the CDMP skill
-#: re-posed to the joint frame; place: move_linear; screw: screwdriver).
-OPERATIONS = ("pick", "approach", "insert_skill", "place", "release", "screw")
-
-
-def step_number(index: int) -> int:
-    """The number a person reads for the step at 0-based ``index``: steps count from 1.
-
-    Code, ``plan.json`` and the store keep 0-based indices; every drawing, message,
-    report and flag a person reads numbers steps from 1, converted here only.
-    """
-    return index + 1
-
-
-def step_label(index: int, stud: str | None = None) -> str:
-    """``"step 3 (stud S05)"``: the step at 0-based ``index`` as a person reads it."""
-    return f"step {step_number(index)}" + (f" (stud {stud})" if stud else "")
-
-
-@dataclass(frozen=True, eq=False)
-class StudRecord:
-    """A stud as the twin and the fabrication see it.
-
-    Attributes:
-        name: ``"S07"``.
-        family: ``"alpha"`` or ``"beta"`` (net family).
-        length_m, width_m, height_m: dimensions [m].
-        T_world_stud: target pose of the stud frame (centre, x along, z up).
-        force_n: axial force under the design load [N], tension positive.
-        stress_ratio: utilisation under the design load.
-        supports: names of the supports the stud is screwed to.
-    """
-
-    name: str
-    family: str
-    length_m: float
-    width_m: float
-    height_m: float
-    T_world_stud: Pose
-    force_n: float
-    stress_ratio: float
-    supports: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True, eq=False)
-class JointRecord:
-    """A placed cross-lap joint: ``kind`` interlocking or layered, R and I by name."""
-
-    name: str
-    kind: str
-    receiving: str
-    inserted: str
-    T_world_joint: Pose
-    angle_rad: float
-
-
-@dataclass(frozen=True, eq=False)
-class AssemblyStep:
-    """One stud put in place.
-
-    Attributes:
-        index: position in the execution order (0-based; people read
-            :attr:`label`, numbered from 1).
-        stud: stud name.
-        robot: the robot that reaches every pose of the step, or None (unreachable).
-        mode: ``"insert_skill"`` (interlocks at ``primary_joint``) or ``"place"``
-            (straight down into layered joints, onto the table or a support).
-        receiving: names of the studs it is inserted into (all already in place).
-        joints: the joints it closes (names); ``primary_joint`` among them or None.
-        T_world_stud_target: the stud's target pose.
-        T_stud_tcp: the grasp: TCP in the stud frame (tool z into the top face).
-        T_world_tcp_target: TCP at the target.
-        T_world_tcp_pick: TCP at the stock feed.
-        T_world_tcp_approach: TCP at the start of the insertion path.
-        T_world_tcp_path: TCP along the insertion path (approach ... target).
-        T_world_joints: frames of the joints it closes, same order as ``joints``.
-        screws: what is screwed after insertion (layered joints, support hubs).
-        services: the operations, in order (see :data:`OPERATIONS`).
-        unreachable: why no robot could do the step ("" if one could).
-    """
-
-    index: int
-    stud: str
-    robot: str | None
-    mode: StepMode
-    receiving: tuple[str, ...]
-    joints: tuple[str, ...]
-    primary_joint: str | None
-    T_world_stud_target: Pose
-    T_stud_tcp: Pose
-    T_world_tcp_target: Pose
-    T_world_tcp_pick: Pose
-    T_world_tcp_approach: Pose
-    T_world_tcp_path: tuple[Pose, ...]
-    T_world_joints: tuple[Pose, ...]
-    screws: tuple[str, ...]
-    services: tuple[str, ...]
-    unreachable: str = ""
-
-    def __post_init__(self) -> None:
-        bad = [s for s in self.services if s not in OPERATIONS]
-        if bad:
-            raise DesignError(f"{self.label}: unknown operations {bad}; known: {OPERATIONS}")
-        if self.primary_joint is not None and self.primary_joint not in self.joints:
-            raise DesignError(f"{self.label}: primary joint must be one of its joints")
-
-    @property
-    def label(self) -> str:
-        """``"step 3 (stud S05)"``: numbered from 1, with the stud (:func:`step_label`)."""
-        return step_label(self.index, self.stud)
+SCHEMA = "timbertwin.assembly_plan"
+SCHEMA_VERSION = 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,18 +76,62 @@ class AssemblyPlan:
         """Steps no robot could do."""
         return [s for s in self.steps if s.robot is None]
 
-    def to_json(self, *, indent: int | None = 1) -> str:
-        """The plan as JSON (schema in ``docs/design.md``)."""
-        from timbertwin.design.exchange import plan_to_json
+    def to_dict(self) -> dict[str, Any]:
+        """The plan as plain JSON-able data (schema in ``docs/design.md``)."""
+        return {
+            "schema": SCHEMA,
+            "version": SCHEMA_VERSION,
+            "units": {"length": "m", "angle": "rad", "force": "N"},
+            "T_world_truss": frame_dict(self.T_world_truss),
+            "design": self.design,
+            "cell": self.cell.to_dict(),
+            "studs": [s.to_dict() for s in self.studs],
+            "joints": [j.to_dict() for j in self.joints],
+            "precedence": [list(e) for e in self.precedence],
+            "order": list(self.order),
+            "steps": [s.to_dict() for s in self.steps],
+            "checks": self.checks,
+        }
 
-        return plan_to_json(self, indent=indent)
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> AssemblyPlan:
+        """Read plan data; refuses another schema or a newer version."""
+        if d.get("schema") != SCHEMA:
+            raise DesignError(
+                f"not an assembly plan: schema {d.get('schema')!r}, expected {SCHEMA!r}"
+            )
+        v = d.get("version")
+        if not isinstance(v, int) or v < 1 or v > SCHEMA_VERSION:
+            raise DesignError(f"assembly plan version {v!r} is not supported (1..{SCHEMA_VERSION})")
+        try:
+            return cls(
+                studs=tuple(StudRecord.from_dict(s) for s in d["studs"]),
+                joints=tuple(JointRecord.from_dict(j) for j in d["joints"]),
+                steps=tuple(AssemblyStep.from_dict(s) for s in d["steps"]),
+                precedence=tuple((str(a), str(b)) for a, b in d["precedence"]),
+                order=tuple(d["order"]),
+                cell=ExecutionCellSpec.from_dict(d["cell"]),
+                T_world_truss=frame_from_dict(d["T_world_truss"]),
+                design=dict(d.get("design", {})),
+                checks={str(k): int(v) for k, v in d.get("checks", {}).items()},
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise DesignError(f"assembly plan is malformed: {type(e).__name__}: {e}") from e
+
+    def to_json(self, *, indent: int | None = 1) -> str:
+        """The plan as JSON text (schema in ``docs/design.md``)."""
+        return json.dumps(self.to_dict(), indent=indent)
 
     @classmethod
     def from_json(cls, text: str) -> AssemblyPlan:
         """Read a plan written by :meth:`to_json` (exact round trip)."""
-        from timbertwin.design.exchange import plan_from_json
-
-        return plan_from_json(text)
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise DesignError(f"assembly plan is not valid JSON: {e}") from e
+        if not isinstance(data, dict):
+            raise DesignError("assembly plan JSON must be an object")
+        return cls.from_dict(data)
 
 
 def respects_precedence(

@@ -1,37 +1,31 @@
-"""Plan records and steps: world poses, operations and the robot that does each step."""
+"""The assembly steps: the grasp, each step's poses and operations, and its robot.
+
+Each step goes to the first robot of the cell (nearest base first) whose reach check
+accepts every pose of the step (the pick at its stock feed, 0.15 m above it, and
+samples of the TCP path), or is reported unreachable with, per robot, the first pose
+it fails.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, always_reachable
-from timbertwin.design.plan import AssemblyPlan, AssemblyStep, JointRecord, StudRecord
+from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.structure import stress_check
+from timbertwin.design.records import AssemblyStep, StudRecord
 from timbertwin.spatial import FloatArray, Pose, format_position, quat_wxyz_from_matrix
 
-if TYPE_CHECKING:
-    from timbertwin.design.placement import JointPlacement
-    from timbertwin.design.planner import PlanOptions
-    from timbertwin.design.stud_geometry import StudGeometry
+#: The grasp: TCP on the stud's top face at its centre, tool z into the stud, x along it
+#: (the two grippers, 0.2 m apart, straddle the centre).
+_R_STUD_TCP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
-def default_T_world_truss(structure: ReciprocalStructure, cell: ExecutionCellSpec) -> Pose:
-    """Centre the studs' plan on the cell's tables (truss x along world x), the slab's
-    underside on the support blocks (``z = table_height_m + support_height_m``)."""
-    pts = np.concatenate([s.corners_m() for s in structure.studs])
-    c_truss = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    if cell.tables_m:
-        t = np.array(cell.tables_m)
-        c_cell = np.array(
-            [0.5 * (t[:, 0].min() + t[:, 2].max()), 0.5 * (t[:, 1].min() + t[:, 3].max())]
-        )
-    else:
-        c_cell = np.zeros(2)
-    return Pose((*(c_cell - c_truss), cell.slab_bottom_m))
+def grasp(height_m: float) -> Pose:
+    """``T_stud_tcp`` for a stud of that height."""
+    return Pose.from_rotation_matrix((0.0, 0.0, 0.5 * height_m), _R_STUD_TCP)
 
 
 def _poses(M: FloatArray) -> tuple[Pose, ...]:
@@ -100,78 +94,55 @@ def _assign(
     return None, first_pick, "; ".join(why)
 
 
-def make_plan(
-    structure: ReciprocalStructure,
-    decided: dict[int, JointPlacement],
-    geoms: list[StudGeometry],
-    modes: dict[int, str],
-    primary: dict[int, JointPlacement | None],
-    paths: dict[int, FloatArray],
-    edges: list[tuple[int, int]],
-    order: list[int],
-    cell: ExecutionCellSpec,
-    T_world_truss: Pose | None,
-    reach: ReachCheck | Mapping[str, ReachCheck] | None,
-    opt: PlanOptions,
-    design: dict[str, Any],
-    checks: dict[str, int],
-) -> AssemblyPlan:
-    """Build the frozen plan from the planner's decisions."""
-    from timbertwin.design.planner import grasp
+def _operations(mode: str, screws: tuple[str, ...]) -> tuple[str, ...]:
+    """The step's operations in order (:data:`~timbertwin.design.records.OPERATIONS`)."""
+    ops = ["pick", "approach", "insert_skill" if mode == "insert_skill" else "place"]
+    ops.append("release")
+    if screws:
+        ops.append("screw")
+    return tuple(ops)
 
+
+def make_steps(
+    structure: ReciprocalStructure,
+    decided: Mapping[int, JointPlacement],
+    modes: Mapping[int, str],
+    primary: Mapping[int, JointPlacement | None],
+    paths: Mapping[int, FloatArray],
+    order: list[int],
+    records: tuple[StudRecord, ...],
+    cell: ExecutionCellSpec,
+    T_world_truss: Pose,
+    reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    reach_samples: int,
+) -> tuple[AssemblyStep, ...]:
+    """One step per stud in ``order``: its world poses, operations and robot.
+
+    Args:
+        structure: the structure.
+        decided: every placed joint, by crossing index.
+        modes, primary, paths: per stud index, ``"insert_skill"``/``"place"``, the
+            interlocking joint (or None) and ``T_truss_stud`` along its path (K, 4, 4).
+        order: stud indices in execution order.
+        records: the stud records (for the supports a step screws to).
+        cell: the cell; T_world_truss: where the truss lies.
+        reach: ``reach(T_base_tcp) -> bool``, one for all robots or one per robot name.
+        reach_samples: path samples checked for reachability.
+    """
     studs = structure.studs
-    Tw = T_world_truss if T_world_truss is not None else default_T_world_truss(structure, cell)
-    chords = structure.net.member_lengths()[[s.member for s in studs]]
-    sc = stress_check(
-        np.array([s.force_n for s in studs]),
-        chords,
-        width_m=structure.width_m,
-        height_m=structure.height_m,
-        strength=opt.strength,
-    )
-    labels = structure.net.labels
-    records = tuple(
-        StudRecord(
-            name=s.name,
-            family=s.family,
-            length_m=s.length_m,
-            width_m=s.width_m,
-            height_m=s.height_m,
-            T_world_stud=Tw @ s.T_truss_stud,
-            force_n=s.force_n,
-            stress_ratio=float(sc.ratio[i]),
-            supports=tuple(f"support {labels[k]}" for k in s.on_support if k >= 0),
-        )
-        for i, s in enumerate(studs)
-    )
-    joints = tuple(
-        JointRecord(
-            name=jp.name,
-            kind=jp.kind,
-            receiving=studs[jp.receiving].name,
-            inserted=studs[jp.inserted].name,
-            T_world_joint=Tw @ jp.T_truss_joint,
-            angle_rad=jp.angle_rad,
-        )
-        for jp in (decided[c.index] for c in structure.crossings)
-    )
     T_stud_tcp = grasp(structure.height_m)
-    M_world_truss, M_stud_tcp = Tw.as_matrix(), T_stud_tcp.as_matrix()
+    M_world_truss, M_stud_tcp = T_world_truss.as_matrix(), T_stud_tcp.as_matrix()
     memo: dict[tuple[str, str], bool] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
-        T_world_stud = Tw @ studs[i].T_truss_stud
+        T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
-        idx = np.unique(np.linspace(0, len(tcp_path) - 1, opt.reach_samples).round().astype(int))
+        idx = np.unique(np.linspace(0, len(tcp_path) - 1, reach_samples).round().astype(int))
         named = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
         robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp, memo)
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
-        ops = ["pick", "approach", "insert_skill" if modes[i] == "insert_skill" else "place"]
-        ops.append("release")
-        if screws:
-            ops.append("screw")
         steps.append(
             AssemblyStep(
                 index=k,
@@ -187,20 +158,10 @@ def make_plan(
                 T_world_tcp_pick=pick,
                 T_world_tcp_approach=tcp_path[0],
                 T_world_tcp_path=tcp_path,
-                T_world_joints=tuple(Tw @ jp.T_truss_joint for jp in mine),
+                T_world_joints=tuple(T_world_truss @ jp.T_truss_joint for jp in mine),
                 screws=screws,
-                services=tuple(ops),
+                services=_operations(modes[i], screws),
                 unreachable=why,
             )
         )
-    return AssemblyPlan(
-        studs=records,
-        joints=joints,
-        steps=tuple(steps),
-        precedence=tuple((studs[a].name, studs[b].name) for a, b in edges),
-        order=tuple(studs[i].name for i in order),
-        cell=cell,
-        T_world_truss=Tw,
-        design=design,
-        checks=checks,
-    )
+    return tuple(steps)

@@ -23,12 +23,13 @@ from typing import Literal
 
 import numpy as np
 
+from timbertwin.design import polygon
 from timbertwin.design.geometry import Box, ConvexHull, ConvexPiece
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.placement import JointPlacement, local_joint, skew_rad
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.errors import DesignError
-from timbertwin.spatial import FloatArray, Pose, quat_mul
+from timbertwin.spatial import Pose, quat_mul
 
 FeatureKind = Literal["neck", "hole", "slot_top", "slot_bottom"]
 
@@ -70,33 +71,6 @@ class StudGeometry:
     clip_boxes: tuple[Box | None, ...]
 
 
-def _clip(poly: FloatArray, n: FloatArray, c: float) -> FloatArray:
-    """Sutherland-Hodgman: keep ``n . p >= c`` of a convex polygon (k, 2)."""
-    out: list[FloatArray] = []
-    k = len(poly)
-    for i in range(k):
-        p, q = poly[i], poly[(i + 1) % k]
-        dp, dq = float(n @ p) - c, float(n @ q) - c
-        if dp >= 0:
-            out.append(p)
-        if dp * dq < 0:
-            out.append(p + (q - p) * (dp / (dp - dq)))
-    return np.array(out).reshape(-1, 2)
-
-
-def _area(poly: FloatArray) -> float:
-    if len(poly) < 3:
-        return 0.0
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
-
-
-def _prism(poly: FloatArray, z0: float, z1: float, name: str) -> ConvexHull:
-    k = len(poly)
-    v = np.concatenate([np.c_[poly, np.full(k, z0)], np.c_[poly, np.full(k, z1)]])
-    return ConvexHull(v, name=name)
-
-
 def _transform_all(pieces: list[ConvexPiece], T: Pose) -> list[ConvexPiece]:
     """``transform_piece`` of each piece by ``T`` (one rotation matrix for all of them)."""
     R, t, q = T.rotation_matrix, T.position, T.quat_wxyz
@@ -115,6 +89,147 @@ def _box(x0: float, x1: float, w: float, z0: float, z1: float, name: str) -> Box
         np.array([0.5 * (x1 - x0), 0.5 * w, 0.5 * (z1 - z0)]),
         Pose((0.5 * (x0 + x1), 0.0, 0.5 * (z0 + z1))),
         name=name,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Notch:
+    """A notch's stretch: the feature, its detailed and collision pieces, clip boxes."""
+
+    feature: StudFeature
+    pieces: list[ConvexPiece]
+    collision_pieces: list[ConvexPiece]
+    clips: list[Box | None]
+
+
+@dataclass(frozen=True, eq=False)
+class _Context:
+    """What every notch of one stud needs: the stud, the local joint and its pieces."""
+
+    structure: ReciprocalStructure
+    stud: int
+    T_stud_truss: Pose
+    loc: CrossLapJoint
+    recv_pieces: list[ConvexPiece]
+    ins_pieces: list[ConvexPiece]
+    layered_clearance_m: float
+
+
+def _neck(ctx: _Context, jp: JointPlacement, T_stud_joint: Pose, xc: float) -> _Notch:
+    """Interlocking, R side: the local joint's receiving pieces at the crossing."""
+    half_r = 0.5 * ctx.loc.receiving_length_m
+    det = _transform_all(ctx.recv_pieces, T_stud_joint @ ctx.loc.T_joint_receiving)
+    f = StudFeature(jp.name, "neck", xc - half_r, xc + half_r, xc, jp.angle_rad)
+    return _Notch(f, det, det, [None] * len(det))
+
+
+def _hole(ctx: _Context, jp: JointPlacement, T_stud_joint: Pose, xc: float) -> _Notch:
+    """Interlocking, I side: the hole and channel pieces (one box for collisions)."""
+    st = ctx.structure.studs[ctx.stud]
+    w, h = st.width_m, st.height_m
+    T = T_stud_joint @ ctx.loc.T_joint_inserted_final
+    sk = skew_rad(jp.angle_rad)
+    e = ctx.loc.profile_half_length_m / math.cos(sk) + 0.5 * w * math.tan(sk)
+    det = _transform_all([p for p in ctx.ins_pieces if not p.name.startswith("inserted_arm")], T)
+    clip = _box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, "clip")
+    f = StudFeature(jp.name, "hole", xc - e, xc + e, xc, jp.angle_rad)
+    coarse: list[ConvexPiece] = [_box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, jp.name)]
+    return _Notch(f, det, coarse, [clip if sk > 1e-9 else None] * len(det))
+
+
+def _slot(ctx: _Context, jp: JointPlacement, T_stud_joint: Pose, xc: float) -> _Notch:
+    """Layered: the kept half of the section, and the cut half minus the partner's band."""
+    st = ctx.structure.studs[ctx.stud]
+    w, h = st.width_m, st.height_m
+    top = jp.receiving == ctx.stud
+    other = ctx.structure.studs[jp.inserted if top else jp.receiving]
+    u3 = ctx.T_stud_truss.rotate_vectors([*other.direction, 0.0])
+    u = np.array([u3[0], u3[1]]) / math.hypot(u3[0], u3[1])
+    n = np.array([-u[1], u[0]])
+    c = np.array([xc, float(T_stud_joint.position[1])])
+    sin = max(math.sin(jp.angle_rad), 1e-6)
+    hb = 0.5 * other.width_m + ctx.layered_clearance_m
+    e = hb / sin + 0.5 * w * abs(math.cos(jp.angle_rad)) / sin
+    z_cut = (0.0, 0.5 * h) if top else (-0.5 * h, 0.0)
+    z_keep = (-0.5 * h, 0.0) if top else (0.0, 0.5 * h)
+    tag = f"{jp.name}:slot"
+    pcs: list[ConvexPiece] = [_box(xc - e, xc + e, w, *z_keep, tag)]
+    rect = polygon.rectangle((xc - e, -0.5 * w), (xc + e, 0.5 * w))
+    for sgn in (1.0, -1.0):
+        # keep the side of the band's edge away from the partner: sgn n . p >= sgn n . c + hb
+        # (signed distances by 1-D dot products, a cut through a corner kept repeated: the
+        # vertex sets fix the hull centroids, hence the eroded and the welded pieces)
+        m, c0 = sgn * n, float(sgn * n @ c) + hb
+        poly = polygon.clip_signed(rect, np.array([c0 - float(m @ v) for v in rect]))
+        if polygon.area(poly) > 1e-7:
+            pcs.append(ConvexHull(polygon.extrude(poly, 2, *z_cut), name=tag))
+    kind: FeatureKind = "slot_top" if top else "slot_bottom"
+    f = StudFeature(jp.name, kind, xc - e, xc + e, xc, jp.angle_rad)
+    return _Notch(f, pcs, pcs, [None] * len(pcs))
+
+
+def _notch(ctx: _Context, jp: JointPlacement) -> _Notch:
+    T_stud_joint = ctx.T_stud_truss @ jp.T_truss_joint
+    xc = float(T_stud_joint.position[0])
+    if jp.kind == "interlocking":
+        make = _neck if jp.receiving == ctx.stud else _hole
+        return make(ctx, jp, T_stud_joint, xc)
+    return _slot(ctx, jp, T_stud_joint, xc)
+
+
+def _assemble(
+    st_name: str, stud: int, L: float, w: float, h: float, notches: list[_Notch]
+) -> StudGeometry:
+    """Body boxes between the notches' stretches, from one end to the other."""
+    pieces: list[ConvexPiece] = []
+    tags: list[str] = []
+    cpieces: list[ConvexPiece] = []
+    ctags: list[str] = []
+    clips: list[Box | None] = []
+
+    def body(x0: float, x1: float) -> None:
+        b = _box(x0, x1, w, -0.5 * h, 0.5 * h, "body")
+        pieces.append(b)
+        cpieces.append(b)
+        tags.append("body")
+        ctags.append("body")
+        clips.append(None)
+
+    x = -0.5 * L
+    for nt in notches:
+        f = nt.feature
+        if f.x0_m < x - 1e-9:
+            where = "the stud's end" if not pieces or x == -0.5 * L else "the previous notch"
+            raise DesignError(
+                f"joint {f.joint} on stud {st_name}: its notch ({f.kind}, "
+                f"{f.x0_m + 0.5 * L:.3f}-{f.x1_m + 0.5 * L:.3f} m from the start) overlaps "
+                f"{where}; move the crossings apart (offset, overhang, subdivisions)"
+            )
+        if f.x0_m - x > 1e-6:
+            body(x, f.x0_m)
+        tag = f"{f.joint}:{f.kind}"
+        pieces += nt.pieces
+        tags += [tag] * len(nt.pieces)
+        clips += nt.clips
+        cpieces += nt.collision_pieces
+        ctags += [tag] * len(nt.collision_pieces)
+        x = f.x1_m
+    if x > 0.5 * L + 1e-9:
+        raise DesignError(
+            f"the last notch on stud {st_name} runs {x - 0.5 * L:.3f} m past its end; "
+            "raise the overhang"
+        )
+    if 0.5 * L - x > 1e-6:
+        body(x, 0.5 * L)
+    return StudGeometry(
+        stud=stud,
+        length_m=L,
+        features=tuple(nt.feature for nt in notches),
+        pieces=tuple(pieces),
+        tags=tuple(tags),
+        collision_pieces=tuple(cpieces),
+        collision_tags=tuple(ctags),
+        clip_boxes=tuple(clips),
     )
 
 
@@ -143,111 +258,8 @@ def stud_geometry(
         DesignError: two notches overlap on the stud, or one runs past its end.
     """
     st = structure.studs[stud]
-    L, w, h = st.length_m, st.width_m, st.height_m
-    T_stud_truss = st.T_truss_stud.inverse()
     loc = local or local_joint(joint)
-    half_r = 0.5 * loc.receiving_length_m
-    half_i = loc.profile_half_length_m  # the hole and channel pieces; arms are body
-    recv_pieces, ins_pieces = local_pieces or (loc.receiving_pieces(), loc.inserted_pieces())
-    feats: list[tuple[StudFeature, list[ConvexPiece], list[ConvexPiece], list[Box | None]]] = []
-    for jp in placements:
-        T_stud_joint = T_stud_truss @ jp.T_truss_joint
-        xc = float(T_stud_joint.position[0])
-        name = jp.name
-        if jp.kind == "interlocking" and jp.receiving == stud:
-            T = T_stud_joint @ loc.T_joint_receiving
-            det = _transform_all(recv_pieces, T)
-            f = StudFeature(name, "neck", xc - half_r, xc + half_r, xc, jp.angle_rad)
-            feats.append((f, det, det, [None] * len(det)))
-        elif jp.kind == "interlocking":
-            T = T_stud_joint @ loc.T_joint_inserted_final
-            sk = skew_rad(jp.angle_rad)
-            e = half_i / math.cos(sk) + 0.5 * w * math.tan(sk)
-            det = _transform_all(
-                [p for p in ins_pieces if not p.name.startswith("inserted_arm")], T
-            )
-            clip = _box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, "clip")
-            f = StudFeature(name, "hole", xc - e, xc + e, xc, jp.angle_rad)
-            coarse: list[ConvexPiece] = [_box(xc - e, xc + e, w, -0.5 * h, 0.5 * h, name)]
-            feats.append((f, det, coarse, [clip if sk > 1e-9 else None] * len(det)))
-        else:
-            other = structure.studs[jp.inserted if jp.receiving == stud else jp.receiving]
-            u3 = T_stud_truss.rotate_vectors([*other.direction, 0.0])
-            u = np.array([u3[0], u3[1]]) / math.hypot(u3[0], u3[1])
-            n = np.array([-u[1], u[0]])
-            c = np.array([xc, float(T_stud_joint.position[1])])
-            sin = max(math.sin(jp.angle_rad), 1e-6)
-            hb = 0.5 * other.width_m + layered_clearance_m
-            e = hb / sin + 0.5 * w * abs(math.cos(jp.angle_rad)) / sin
-            top = jp.receiving == stud
-            z_cut = (0.0, 0.5 * h) if top else (-0.5 * h, 0.0)
-            z_keep = (-0.5 * h, 0.0) if top else (0.0, 0.5 * h)
-            tag = f"{name}:slot"
-            pcs: list[ConvexPiece] = [_box(xc - e, xc + e, w, *z_keep, tag)]
-            rect = np.array(
-                [[xc - e, -0.5 * w], [xc + e, -0.5 * w], [xc + e, 0.5 * w], [xc - e, 0.5 * w]]
-            )
-            for sgn in (1.0, -1.0):
-                poly = _clip(rect, sgn * n, float(sgn * n @ c) + hb)
-                if _area(poly) > 1e-7:
-                    pcs.append(_prism(poly, *z_cut, tag))
-            kind: FeatureKind = "slot_top" if top else "slot_bottom"
-            feats.append(
-                (
-                    StudFeature(name, kind, xc - e, xc + e, xc, jp.angle_rad),
-                    pcs,
-                    pcs,
-                    [None] * len(pcs),
-                )
-            )
-    feats.sort(key=lambda t: t[0].x0_m)
-    pieces: list[ConvexPiece] = []
-    tags: list[str] = []
-    cpieces: list[ConvexPiece] = []
-    ctags: list[str] = []
-    clips: list[Box | None] = []
-    x = -0.5 * L
-    for f, det, coarse, clip_list in feats:
-        if f.x0_m < x - 1e-9:
-            where = "the stud's end" if not pieces or x == -0.5 * L else "the previous notch"
-            raise DesignError(
-                f"joint {f.joint} on stud {st.name}: its notch ({f.kind}, "
-                f"{f.x0_m + 0.5 * L:.3f}-{f.x1_m + 0.5 * L:.3f} m from the start) overlaps "
-                f"{where}; move the crossings apart (offset, overhang, subdivisions)"
-            )
-        if f.x0_m - x > 1e-6:
-            b = _box(x, f.x0_m, w, -0.5 * h, 0.5 * h, "body")
-            pieces.append(b)
-            cpieces.append(b)
-            tags.append("body")
-            ctags.append("body")
-            clips.append(None)
-        tag = f"{f.joint}:{f.kind}"
-        pieces += det
-        tags += [tag] * len(det)
-        clips += clip_list
-        cpieces += coarse
-        ctags += [tag] * len(coarse)
-        x = f.x1_m
-    if x > 0.5 * L + 1e-9:
-        raise DesignError(
-            f"the last notch on stud {st.name} runs {x - 0.5 * L:.3f} m past its end; "
-            "raise the overhang"
-        )
-    if 0.5 * L - x > 1e-6:
-        b = _box(x, 0.5 * L, w, -0.5 * h, 0.5 * h, "body")
-        pieces.append(b)
-        cpieces.append(b)
-        tags.append("body")
-        ctags.append("body")
-        clips.append(None)
-    return StudGeometry(
-        stud=stud,
-        length_m=L,
-        features=tuple(f for f, *_ in feats),
-        pieces=tuple(pieces),
-        tags=tuple(tags),
-        collision_pieces=tuple(cpieces),
-        collision_tags=tuple(ctags),
-        clip_boxes=tuple(clips),
-    )
+    recv, ins = local_pieces or (loc.receiving_pieces(), loc.inserted_pieces())
+    ctx = _Context(structure, stud, st.T_truss_stud.inverse(), loc, recv, ins, layered_clearance_m)
+    notches = sorted((_notch(ctx, jp) for jp in placements), key=lambda nt: nt.feature.x0_m)
+    return _assemble(st.name, stud, st.length_m, st.width_m, st.height_m, notches)

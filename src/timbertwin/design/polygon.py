@@ -1,4 +1,4 @@
-"""Planar convex polygons for the cross-lap joint: clipping, arcs, lead-ins, extrusion.
+"""Planar convex polygons: clipping, arcs, lead-ins, extrusion (the joint profile, stud slots).
 
 The joint is a 2-D profile extruded along a stud's width, so every convex piece is a
 convex polygon clipped by half-planes and then extruded into a prism. Polygons are
@@ -35,7 +35,19 @@ def clip(poly: FloatArray, n: FloatArray, b: float) -> FloatArray:
     """
     if len(poly) == 0:
         return poly
-    s = poly @ n - b
+    return dedupe(clip_signed(poly, poly @ n - b))
+
+
+def clip_signed(poly: FloatArray, s: FloatArray) -> FloatArray:
+    """Clip a convex polygon (K, 2) to where an affine function ``s`` is <= 0.
+
+    ``s`` (K,) holds the function's values at the vertices (a half-plane's signed
+    distances); an edge whose ends have strictly opposite signs is cut where ``s``
+    interpolates to 0. Returns the clipped polygon (K', 2), possibly empty (0, 2); a
+    cut through a vertex repeats it (:func:`clip` drops repeats).
+    """
+    if len(poly) == 0:
+        return poly
     out: list[FloatArray] = []
     k = len(poly)
     for i in range(k):
@@ -47,7 +59,7 @@ def clip(poly: FloatArray, n: FloatArray, b: float) -> FloatArray:
             out.append(p + (q - p) * (sp / (sp - sq)))
     if not out:
         return np.zeros((0, 2))
-    return dedupe(np.array(out))
+    return np.array(out)
 
 
 def clip_all(poly: FloatArray, planes: list[HalfPlane]) -> FloatArray:

@@ -1,0 +1,33 @@
+"""The planner's settings (SI units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Planner settings (SI units).
+
+    Attributes:
+        path_samples: samples of the joint's insertion path that are collision-checked.
+        drop_samples: samples of a straight drop.
+        drop_height_m: a placed stud starts this far above its target [m].
+        layered_clearance_m: play per side in a layered half-lap slot [m].
+        max_skew_rad: a crossing interlocks only within this of 90°.
+        tolerance_m: penetration below this does not count as a collision [m].
+        reach_samples: path samples checked for reachability (plus pick and target).
+        strength: timber strength class for the stress ratios.
+        table_clearance_m: least height of a moving stud above the table top [m].
+    """
+
+    path_samples: int = 24
+    drop_samples: int = 6
+    drop_height_m: float = 0.10
+    layered_clearance_m: float = 0.002
+    max_skew_rad: float = math.radians(1.0)
+    tolerance_m: float = 1e-4
+    reach_samples: int = 6
+    strength: str = "C24"
+    table_clearance_m: float = 0.01
