@@ -51,6 +51,7 @@ def fail_first_insertions(monkeypatch: Any, n_failures: int = 1, delay_s: float 
             return ServiceResponse(ok=False, message="pose error: depth 4.0 mm (test)")
         return ServiceResponse(ok=True)
 
+    fake_insert.__annotations__ = dict(InsertSkillService.__call__.__annotations__)
     monkeypatch.setattr(InsertSkillService, "__call__", fake_insert)
     return calls
 

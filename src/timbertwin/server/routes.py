@@ -278,7 +278,14 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
         run = current()
         plan = run.plan
         return {
-            "cell": to_jsonable(plan.cell.to_dict()),
+            "cell": {
+                "robots": [
+                    {"name": r.name, "T_world_base": to_jsonable(r.T_world_base)}
+                    for r in plan.cell.robots
+                ],
+                "tables_m": [list(t) for t in plan.cell.tables_m],
+                "table_height_m": plan.cell.table_height_m,
+            },
             "studs": [
                 {
                     "name": s.name,

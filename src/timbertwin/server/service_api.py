@@ -14,6 +14,7 @@ with its id, a ``teach`` response its demonstration). ``back_out`` backs out the
 from __future__ import annotations
 
 import dataclasses
+import sys
 import types
 import typing
 from collections.abc import Callable, Mapping
@@ -255,7 +256,9 @@ def service_specs(registry: ServiceRegistry) -> dict[str, ServiceSpec]:
     specs: dict[str, ServiceSpec] = {}
     for name in registry.names():
         service = registry.get(name)
-        hints = typing.get_type_hints(type(service).__call__)
+        # resolved in the service's own module (a replaced __call__ keeps its types)
+        module = sys.modules[type(service).__module__]
+        hints = typing.get_type_hints(type(service).__call__, globalns=vars(module))
         req_t, resp_t = hints["request"], hints["return"]
         fields: list[_Field] = []
         for f in dataclasses.fields(req_t):

@@ -23,6 +23,7 @@ renderer.setClearColor(0xf8f8f4);
 const scene = new THREE.Scene();
 const camera = new THREE.PerspectiveCamera(45, canvas.width / canvas.height, 0.05, 50);
 camera.up.set(0, 0, 1);
+camera.position.set(-1.5, -4, 3);
 const controls = new THREE.OrbitControls(camera, canvas);
 scene.add(new THREE.AmbientLight(0xffffff, 0.7));
 const sun = new THREE.DirectionalLight(0xffffff, 0.9);
