@@ -41,15 +41,25 @@ def test_every_step_of_the_default_design_is_reachable_at_every_path_pose(
     assert used == {"ur10e_a", "ur10e_b"}  # both robots work
 
 
-def test_the_default_stays_reachable_when_the_truss_is_placed_10_cm_off(
+def test_the_default_stays_reachable_when_the_truss_is_placed_5_cm_off(
     default_design: PlannedDesign,
 ) -> None:
     Tw = default_design.plan.T_world_truss
-    for dx, dy in ((0.1, 0.0), (-0.1, 0.0), (0.0, 0.1), (0.0, -0.1)):
+    for dx, dy in ((0.05, 0.0), (-0.05, 0.0), (0.0, 0.05), (0.0, -0.05)):
         pd = plan_design(
             default_design.structure, T_world_truss=Pose((dx, dy, 0.0)) @ Tw, reach=ur10e_reach()
         )
         assert pd.plan.unreachable_steps == [], (dx, dy)
+
+
+def test_10_cm_off_the_retreat_of_one_step_is_out_of_reach_and_named(
+    default_design: PlannedDesign,
+) -> None:
+    # with the retreat after release checked, the default's margin is 5 cm, not 10 cm
+    Tw = Pose((0.1, 0.0, 0.0)) @ default_design.plan.T_world_truss
+    pd = plan_design(default_design.structure, T_world_truss=Tw, reach=ur10e_reach())
+    bad = pd.plan.unreachable_steps
+    assert len(bad) == 1 and "cannot reach the retreat" in bad[0].unreachable
 
 
 def test_robot_bases_stand_clear_of_the_truss(default_design: PlannedDesign) -> None:

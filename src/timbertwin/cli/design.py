@@ -13,19 +13,27 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from timbertwin.cli._common import output_dir, print_json
-from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, cell_from_json, paper_cell
+from timbertwin.design.cell import (
+    ExecutionCellSpec,
+    MotionCheck,
+    ReachCheck,
+    cell_from_json,
+    paper_cell,
+)
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.michell import MichellNet, fan_angle_for_span, hencky_net, spiral_net
 from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
 from timbertwin.design.ranges import RANGES, range_text
 from timbertwin.design.reciprocal import ReciprocalStructure, reciprocal_structure
 from timbertwin.design.structure import stress_check
+from timbertwin.design.truss_pose import BASE_CLEARANCE_M
 from timbertwin.errors import ConfigurationError, DesignError, UnreachableError
 from timbertwin.spatial import Pose
 
@@ -136,6 +144,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="support blocks under the slab [mm]: the tilted approach of an interlocking "
         "stud must pass above the table top (default 100)",
     )
+    p.add_argument(
+        "--place",
+        choices=("default", "auto"),
+        default="default",
+        help="where the truss lies: default centred on the tables; auto: the planner "
+        "searches its position and yaw on the tables so that every step is reachable, "
+        "prints it and records it in plan.json's design section",
+    )
     p.add_argument("--no-robots", action="store_true", help="skip the reachability check")
     p.add_argument("--no-meshes", action="store_true", help="do not write STL meshes")
     p.add_argument("--no-drawing", action="store_true", help="do not draw the truss")
@@ -159,6 +175,72 @@ def ur10e_reach(tool_offset_m: float = 0.20) -> ReachCheck:
         return True
 
     return reach
+
+
+#: Joint-limit margin of the motion check [rad]: every joint stays this far inside its
+#: limit, and the elbow this far from straight (the arm's reach singularity). Chosen a
+#: priori (not tuned): 5°, about what a real cell keeps for tracking and deflection.
+JOINT_MARGIN_RAD = math.radians(5.0)
+
+#: Largest joint change between consecutive poses of one motion [rad] (a branch change,
+#: a wrist flip, is far larger). Chosen a priori (not tuned).
+MAX_JOINT_STEP_RAD = math.radians(30.0)
+
+
+def ur10e_motion(
+    tool_offset_m: float = 0.20,
+    margin_rad: float = JOINT_MARGIN_RAD,
+    max_step_rad: float = MAX_JOINT_STEP_RAD,
+) -> MotionCheck:
+    """``follow(T_base_tcp_seq) -> (k, why)`` by the UR10e closed-form IK: the TCP
+    (``tool_offset_m`` along the flange z axis) through the poses in order on one IK
+    branch, every joint ``margin_rad`` inside its limit and the elbow ``margin_rad`` from
+    straight, no joint moving more than ``max_step_rad`` between consecutive poses. Each
+    IK solution of the first pose is tried as the start (nearest the home pose first)."""
+    from timbertwin.robot.ur10e import HOME_JOINTS_RAD, JOINT_LIMITS_RAD, inverse_kinematics_all
+
+    T_tcp_flange = Pose((0.0, 0.0, -tool_offset_m))
+    lo, hi = JOINT_LIMITS_RAD[:, 0] + margin_rad, JOINT_LIMITS_RAD[:, 1] - margin_rad
+
+    def solutions(T: Pose, q_near: np.ndarray) -> np.ndarray:
+        q = inverse_kinematics_all(T @ T_tcp_flange, q_near)
+        ok = np.all((q >= lo) & (q <= hi), axis=1) & (
+            np.abs(np.sin(q[:, 2])) >= math.sin(margin_rad)
+        )
+        return np.asarray(q[ok])
+
+    def follow(poses: Sequence[Pose]) -> tuple[int, str]:
+        if not poses:
+            return -1, ""
+        starts = solutions(poses[0], HOME_JOINTS_RAD)
+        if len(starts) == 0:
+            return 0, f"no IK solution {math.degrees(margin_rad):.0f} deg inside the joint limits"
+        best, why = 0, ""
+        for q in starts:
+            k = 1
+            while k < len(poses):
+                sols = solutions(poses[k], q)
+                if len(sols) == 0:
+                    reason = (
+                        f"no IK solution {math.degrees(margin_rad):.0f} deg inside the joint limits"
+                    )
+                    break
+                jump = np.abs(sols[0] - q)
+                if float(jump.max()) > max_step_rad:
+                    j = int(np.argmax(jump))
+                    reason = (
+                        f"joint {j + 1} would move {math.degrees(float(jump[j])):.0f} deg from "
+                        f"the previous pose (a branch change)"
+                    )
+                    break
+                q, k = sols[0], k + 1
+            else:
+                return -1, ""
+            if k > best:
+                best, why = k, reason
+        return best, why
+
+    return follow
 
 
 def _cell(args: argparse.Namespace) -> ExecutionCellSpec:
@@ -236,6 +318,7 @@ def build(args: argparse.Namespace) -> PlannedDesign:
     cell = _cell(args)
     tool_offset_m = float(cell.extras.get("tool_offset_m", args.tool_offset_m))
     reach = None if args.no_robots else ur10e_reach(tool_offset_m)
+    motion = None if args.no_robots else ur10e_motion(tool_offset_m)
     design = {
         "layout": args.layout,
         "size_m": size,
@@ -255,8 +338,10 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         joint,
         cell=cell,
         reach=reach,
+        motion=motion,
         options=PlanOptions(strength=args.strength),
         design=design,
+        place=getattr(args, "place", "default"),
     )
 
 
@@ -301,6 +386,7 @@ def summarize(pd: PlannedDesign, strength: str) -> dict[str, Any]:
         "table_clearance_m": round(float(pd.extras.get("table_clearance_m", math.nan)), 4),
         "precedence_edges": len(plan.precedence),
         "layout_adjustments": list(st.adjustments),
+        "placement": plan.design.get("placement"),
         "checks": plan.checks,
     }
 
@@ -347,6 +433,20 @@ def run(args: argparse.Namespace) -> int:
     )
     for note in summary["layout_adjustments"]:
         print(f"  layout: {note}")
+    pl = summary["placement"]
+    if pl and pl["feasible"]:
+        print(
+            f"  placed by the planner: truss centre at ({pl['x_m']:.2f}, {pl['y_m']:.2f}) m in "
+            f"the world frame, yaw {pl['yaw_deg']:.0f} deg ({pl['screened']} placements "
+            f"screened, {pl['feasible']} keep the supports on the tables and the robot bases "
+            f"clear, {pl['checked']} checked by the UR10e IK)"
+        )
+    elif pl:
+        print(
+            f"  placement: none of {pl['screened']} placements keeps the supports on the "
+            f"tables and the robot bases {BASE_CLEARANCE_M} m clear of the studs; the "
+            "default (centred) is kept"
+        )
     n_bad = len(summary["unreachable_steps"])
     if n_bad:
         print(f"  UNREACHABLE: {n_bad} of {summary['studs']} steps")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,6 +22,12 @@ from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
 #: ``reach(T_base_tcp) -> bool``: can this robot put its TCP there within joint limits?
 ReachCheck = Callable[[Pose], bool]
+
+#: ``follow(T_base_tcp_seq) -> (k, why)``: can this robot move its TCP through these poses
+#: in order, as one continuous motion (one IK branch, joint limits with a margin)? ``k`` is
+#: the index of the first pose it cannot follow and ``why`` says why; ``(-1, "")`` if it
+#: follows them all.
+MotionCheck = Callable[[Sequence[Pose]], tuple[int, str]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,6 +164,18 @@ def paper_cell(
 def always_reachable(T_base_tcp: Pose) -> bool:
     """A reach check that accepts every pose (no kinematics: plans without robots)."""
     return True
+
+
+def motion_from_reach(reach: ReachCheck) -> MotionCheck:
+    """A motion check from a pose check: every pose reachable (no branch continuity)."""
+
+    def follow(poses: Sequence[Pose]) -> tuple[int, str]:
+        for k, T in enumerate(poses):
+            if not reach(T):
+                return k, "out of reach"
+        return -1, ""
+
+    return follow
 
 
 def within_sphere(radius_m: float = 1.3) -> ReachCheck:

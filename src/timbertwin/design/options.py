@@ -17,7 +17,9 @@ class PlanOptions:
         layered_clearance_m: play per side in a layered half-lap slot [m].
         max_skew_rad: a crossing interlocks only within this of 90°.
         tolerance_m: penetration below this does not count as a collision [m].
-        reach_samples: path samples checked for reachability (plus pick and target).
+        reach_samples: samples of a step's path (start to target) in its reach check.
+        retreat_m: after release the TCP retreats straight up this far [m] (checked).
+        retreat_samples: samples of the retreat in the reach check.
         strength: timber strength class for the stress ratios.
         table_clearance_m: least height of a moving stud above the table top [m].
     """
@@ -28,6 +30,8 @@ class PlanOptions:
     layered_clearance_m: float = 0.002
     max_skew_rad: float = math.radians(1.0)
     tolerance_m: float = 1e-4
-    reach_samples: int = 6
+    reach_samples: int = 12
+    retreat_m: float = 0.10
+    retreat_samples: int = 3
     strength: str = "C24"
     table_clearance_m: float = 0.01

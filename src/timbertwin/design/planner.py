@@ -12,13 +12,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, paper_cell
+from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, ReachCheck, paper_cell
 from timbertwin.design.insertion import StudSolids, choose_insertions, rank_studs
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.options import PlanOptions
@@ -27,12 +27,18 @@ from timbertwin.design.placement import JointPlacement
 from timbertwin.design.plan import AssemblyPlan
 from timbertwin.design.precedence import precedence_edges, topological_order
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.records import JointRecord, StudRecord
-from timbertwin.design.steps import make_steps
+from timbertwin.design.records import AssemblyStep, JointRecord, StudRecord
+from timbertwin.design.steps import grasp, make_steps
 from timbertwin.design.structure import stress_check
 from timbertwin.design.stud_geometry import StudGeometry
-from timbertwin.design.table_check import check_table
-from timbertwin.design.truss_pose import default_T_world_truss
+from timbertwin.design.table_check import check_supports, check_table
+from timbertwin.design.truss_pose import (
+    Placement,
+    default_placement,
+    default_T_world_truss,
+    placement_pose,
+    rank_placements,
+)
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose
 
@@ -124,20 +130,17 @@ class _Decisions:
     order: list[int]
 
 
-def _assembly_plan(
+def _steps(
     structure: ReciprocalStructure,
     d: _Decisions,
+    records: tuple[StudRecord, ...],
     cell: ExecutionCellSpec,
     T_world_truss: Pose,
     reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    motion: MotionCheck | Mapping[str, MotionCheck] | None,
     opt: PlanOptions,
-    design: dict[str, Any],
-    checks: dict[str, int],
-) -> AssemblyPlan:
-    """The frozen plan from the planner's decisions."""
-    studs = structure.studs
-    records = stud_records(structure, T_world_truss, opt.strength)
-    steps = make_steps(
+) -> tuple[AssemblyStep, ...]:
+    return make_steps(
         structure,
         d.decided,
         d.modes,
@@ -148,19 +151,60 @@ def _assembly_plan(
         cell,
         T_world_truss,
         reach,
-        opt.reach_samples,
+        opt,
+        motion,
     )
-    return AssemblyPlan(
-        studs=records,
-        joints=joint_records(structure, d.decided, T_world_truss),
-        steps=steps,
-        precedence=tuple((studs[a].name, studs[b].name) for a, b in d.edges),
-        order=tuple(studs[i].name for i in d.order),
-        cell=cell,
-        T_world_truss=T_world_truss,
-        design=design,
-        checks=checks,
-    )
+
+
+def _step_points(
+    structure: ReciprocalStructure, d: _Decisions, opt: PlanOptions
+) -> list[FloatArray]:
+    """Per step (in order), the TCP positions its reach check samples, truss frame (n, 3)."""
+    M = grasp(structure.height_m).as_matrix()
+    out = []
+    for i in d.order:
+        P = (d.paths[i] @ M)[:, :3, 3]
+        idx = np.unique(np.linspace(0, len(P) - 1, opt.reach_samples).round().astype(int))
+        out.append(np.vstack([P[idx], P[-1] + np.array([0.0, 0.0, opt.retreat_m])]))
+    return out
+
+
+#: Placements the auto placement checks with the real reach check, best screened first.
+AUTO_PLACE_TRIES = 4
+
+
+def _auto_place(
+    structure: ReciprocalStructure,
+    d: _Decisions,
+    records_at: Callable[[Pose], tuple[StudRecord, ...]],
+    cell: ExecutionCellSpec,
+    reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    motion: MotionCheck | Mapping[str, MotionCheck] | None,
+    opt: PlanOptions,
+) -> tuple[Pose, tuple[AssemblyStep, ...], dict[str, Any]]:
+    """The screened placements, best first, through the real reach check: the first
+    with every step reachable, else the one with the fewest unreachable steps; the
+    default placement if none keeps the supports on the tables and the bases clear
+    (``feasible`` 0)."""
+    ranked, screened = rank_placements(structure, cell, _step_points(structure, d, opt))
+    tries = ranked[:AUTO_PLACE_TRIES] or [default_placement(structure, cell)]
+    best: tuple[int, Placement, Pose, tuple[AssemblyStep, ...]] | None = None
+    checked = 0
+    for pl in tries:
+        checked += 1
+        Tw = placement_pose(structure, cell, pl)
+        steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
+        bad = sum(1 for s in steps if s.robot is None)
+        if best is None or bad < best[0]:
+            best = (bad, pl, Tw, steps)
+        if bad == 0:
+            break
+    assert best is not None
+    bad, pl, Tw, steps = best
+    info = {"mode": "auto", **pl.to_dict(), "screened": screened, "feasible": len(ranked)}
+    info["checked"] = checked if ranked else 0
+    info["unreachable_steps"] = bad
+    return Tw, steps, info
 
 
 def plan_design(
@@ -170,8 +214,10 @@ def plan_design(
     cell: ExecutionCellSpec | None = None,
     T_world_truss: Pose | None = None,
     reach: ReachCheck | Mapping[str, ReachCheck] | None = None,
+    motion: MotionCheck | Mapping[str, MotionCheck] | None = None,
     options: PlanOptions | None = None,
     design: Mapping[str, Any] | None = None,
+    place: Literal["default", "auto"] = "default",
 ) -> PlannedDesign:
     """Joints, notched studs, precedence, order and robot steps for a structure.
 
@@ -183,8 +229,15 @@ def plan_design(
         T_world_truss: the truss frame in the world (default: centred on the tables).
         reach: ``reach(T_base_tcp) -> bool``, one for all robots or one per robot
             name (default: everything reachable).
+        motion: ``follow(T_base_tcp_seq) -> (k, why)``, one for all robots or per robot
+            name: checks each step's motion as a whole (one IK branch, ...) where given;
+            ``reach`` is then not used for that robot.
         options: planner settings.
         design: parameters to record in the plan.
+        place: ``"auto"``: search where the truss lies (plan centre and yaw on the
+            tables, :mod:`timbertwin.design.truss_pose`) so that every step is
+            reachable, recorded in the plan's ``design["placement"]``; ``T_world_truss``
+            must then be None.
 
     Raises:
         DesignError: a stud cannot be inserted without collision, a path comes too
@@ -206,6 +259,7 @@ def plan_design(
     clear_m, tol_m = opt.table_clearance_m, opt.tolerance_m
     gap = check_table(structure, geoms, paths, primary, Tw, cell, clear_m, tol_m)
     prepared = [solids.prepared(g) for g in geoms]
+    n_support = check_supports(structure, prepared, paths, primary, cell, tol_m)
     edges, n_block = precedence_edges(structure, solids.decided, paths, prepared)
     rank = {s: k for k, s in enumerate(order_rank)}
     order = topological_order(n, edges, rank, [s.name for s in structure.studs])
@@ -215,9 +269,35 @@ def plan_design(
         "pair_sweeps": ins.pair_sweeps + n_block,
         "precedence_edges": len(edges),
         "table_samples": sum(len(p) for p in paths.values()),
+        "support_samples": n_support,
     }
     d = _Decisions(solids.decided, modes, primary, paths, edges, order)
-    plan = _assembly_plan(structure, d, cell, Tw, reach, opt, dict(design or {}), checks)
+    design_record = dict(design or {})
+
+    def records_at(T: Pose) -> tuple[StudRecord, ...]:
+        return stud_records(structure, T, opt.strength)
+
+    if place == "auto":
+        if T_world_truss is not None:
+            raise DesignError("place='auto' searches T_world_truss: do not give one")
+        Tw, steps, design_record["placement"] = _auto_place(
+            structure, d, records_at, cell, reach, motion, opt
+        )
+    elif place == "default":
+        steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
+    else:
+        raise DesignError(f"place must be 'default' or 'auto', got {place!r}")
+    plan = AssemblyPlan(
+        studs=records_at(Tw),
+        joints=joint_records(structure, d.decided, Tw),
+        steps=steps,
+        precedence=tuple((structure.studs[a].name, structure.studs[b].name) for a, b in edges),
+        order=tuple(structure.studs[i].name for i in order),
+        cell=cell,
+        T_world_truss=Tw,
+        design=design_record,
+        checks=checks,
+    )
     return PlannedDesign(
         structure=structure,
         joint=joint,

@@ -12,7 +12,14 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from timbertwin.design.cell import ExecutionCellSpec, ReachCheck, always_reachable
+from timbertwin.design.cell import (
+    ExecutionCellSpec,
+    MotionCheck,
+    ReachCheck,
+    always_reachable,
+    motion_from_reach,
+)
+from timbertwin.design.options import PlanOptions
 from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.records import AssemblyStep, StudRecord
@@ -34,25 +41,71 @@ def _poses(M: FloatArray) -> tuple[Pose, ...]:
     return tuple(Pose(M[k, :3, 3], q[k]) for k in range(len(M)))
 
 
-def _reach_for(reach: ReachCheck | Mapping[str, ReachCheck] | None, name: str) -> ReachCheck:
+Reach = ReachCheck | Mapping[str, ReachCheck] | None
+Motion = MotionCheck | Mapping[str, MotionCheck] | None
+
+
+def _motion_for(reach: Reach, motion: Motion, name: str) -> MotionCheck:
+    """The robot's motion check: ``motion`` if it names one, else its pose check."""
+    m = motion.get(name) if isinstance(motion, Mapping) else motion
+    if m is not None:
+        return m
     if reach is None:
-        return always_reachable
+        return motion_from_reach(always_reachable)
     if isinstance(reach, Mapping):
-        return reach.get(name, always_reachable)
-    return reach
+        return motion_from_reach(reach.get(name, always_reachable))
+    return motion_from_reach(reach)
+
+
+def step_motion(
+    tcp_path: tuple[Pose, ...], samples: int, retreat_m: float, retreat_samples: int
+) -> list[tuple[str, Pose]]:
+    """The poses a robot follows in one continuous motion for a step, labelled.
+
+    The skill's (or drop's) path from its start (``path sample 0``, the pose the robot
+    approaches) to the target, ``samples`` of it, then the retreat after release:
+    straight up ``retreat_m`` [m] in ``retreat_samples`` steps.
+    """
+    idx = np.unique(np.linspace(0, len(tcp_path) - 1, samples).round().astype(int))
+    out = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
+    target = tcp_path[-1]
+    for k in range(1, retreat_samples + 1):
+        out.append(
+            (
+                f"retreat {k}/{retreat_samples}",
+                Pose((0.0, 0.0, retreat_m * k / retreat_samples)) @ target,
+            )
+        )
+    return out
+
+
+def _pick_motion(pick: Pose, lift_m: float) -> list[tuple[str, Pose]]:
+    """Down onto the stud at the feed and back up: above pick, pick, above pick."""
+    above = Pose((0.0, 0.0, lift_m)) @ pick
+    return [("above pick", above), ("pick", pick), ("above pick", above)]
+
+
+def _first_failure(
+    follow: MotionCheck, motion: list[tuple[str, Pose]], T_base_world: Pose
+) -> tuple[str, Pose, str] | None:
+    k, why = follow([T_base_world @ T for _, T in motion])
+    if k < 0:
+        return None
+    return motion[k][0], motion[k][1], why
 
 
 def _assign(
     cell: ExecutionCellSpec,
-    reach: ReachCheck | Mapping[str, ReachCheck] | None,
-    named: list[tuple[str, Pose]],
+    reach: Reach,
+    motion: Motion,
+    step_poses: list[tuple[str, Pose]],
     T_world_stud: Pose,
     T_stud_tcp: Pose,
-    memo: dict[tuple[str, str], bool],
+    memo: dict[str, tuple[str, Pose, str] | None],
 ) -> tuple[str | None, Pose, str]:
-    """First robot (nearest base first) reaching every pose; pick poses per robot feed.
+    """First robot (nearest base first) that follows the step's motion and its pick.
 
-    ``memo`` keeps each robot's answer for its pick poses (the same for every step)."""
+    ``memo`` keeps each robot's answer for its pick motion (the same for every step)."""
     robots = sorted(
         cell.robots,
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
@@ -60,36 +113,22 @@ def _assign(
     why: list[str] = []
     first_pick = robots[0].T_world_feed @ T_stud_tcp
     for r in robots:
-        check = _reach_for(reach, r.name)
+        follow = _motion_for(reach, motion, r.name)
         pick = r.T_world_feed @ T_stud_tcp
-        above = Pose((0.0, 0.0, 0.15)) @ pick
-        # the farthest poses first: a robot that fails, fails early
-        poses = [*named[::-1], ("pick", pick), ("above pick", above)]
         T_base_world = r.T_world_base.inverse()
-
-        def ok(
-            label: str,
-            T: Pose,
-            r_name: str = r.name,
-            base: Pose = T_base_world,
-            check: ReachCheck = check,
-        ) -> bool:
-            if "pick" not in label:
-                return check(base @ T)
-            key = (r_name, label)
-            if key not in memo:
-                memo[key] = check(base @ T)
-            return memo[key]
-
-        bad = next(((lb, T) for lb, T in poses if not ok(lb, T)), None)
+        bad = _first_failure(follow, step_poses, T_base_world)
+        if bad is None:
+            if r.name not in memo:
+                memo[r.name] = _first_failure(follow, _pick_motion(pick, 0.15), T_base_world)
+            bad = memo[r.name]
         if bad is None:
             return r.name, pick, ""
-        label, T = bad
-        p = T.position
+        label, T, reason = bad
         rel = (T_base_world @ T).position
         why.append(
-            f"{r.name} cannot reach the {label} pose: TCP at {format_position(p, 'world')}, "
-            f"{float(np.hypot(rel[0], rel[1])):.3f} m from its base axis"
+            f"{r.name} cannot reach the {label} pose: TCP at "
+            f"{format_position(T.position, 'world')}, "
+            f"{float(np.hypot(rel[0], rel[1])):.3f} m from its base axis ({reason})"
         )
     return None, first_pick, "; ".join(why)
 
@@ -113,8 +152,9 @@ def make_steps(
     records: tuple[StudRecord, ...],
     cell: ExecutionCellSpec,
     T_world_truss: Pose,
-    reach: ReachCheck | Mapping[str, ReachCheck] | None,
-    reach_samples: int,
+    reach: Reach,
+    opt: PlanOptions,
+    motion: Motion = None,
 ) -> tuple[AssemblyStep, ...]:
     """One step per stud in ``order``: its world poses, operations and robot.
 
@@ -127,21 +167,22 @@ def make_steps(
         records: the stud records (for the supports a step screws to).
         cell: the cell; T_world_truss: where the truss lies.
         reach: ``reach(T_base_tcp) -> bool``, one for all robots or one per robot name.
-        reach_samples: path samples checked for reachability.
+        opt: path samples, retreat height and samples of the reach check.
+        motion: ``follow(T_base_tcp_seq) -> (k, why)``, one for all robots or per robot
+            name; where given it checks the step's motion instead of ``reach``.
     """
     studs = structure.studs
     T_stud_tcp = grasp(structure.height_m)
     M_world_truss, M_stud_tcp = T_world_truss.as_matrix(), T_stud_tcp.as_matrix()
-    memo: dict[tuple[str, str], bool] = {}
+    memo: dict[str, tuple[str, Pose, str] | None] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
-        idx = np.unique(np.linspace(0, len(tcp_path) - 1, reach_samples).round().astype(int))
-        named = [(f"path sample {int(j)}", tcp_path[int(j)]) for j in idx]
-        robot, pick, why = _assign(cell, reach, named, T_world_stud, T_stud_tcp, memo)
+        poses = step_motion(tcp_path, opt.reach_samples, opt.retreat_m, opt.retreat_samples)
+        robot, pick, why = _assign(cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo)
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         steps.append(
             AssemblyStep(

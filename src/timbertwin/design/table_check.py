@@ -1,4 +1,5 @@
-"""The table as an obstacle: every insertion path stays above the table top."""
+"""The cell as an obstacle: every insertion path stays above the table top and clear of
+the support blocks."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from timbertwin.design.cell import ExecutionCellSpec
-from timbertwin.design.collision import piece_vertices
+from timbertwin.design.collision import PreparedSolid, piece_vertices, prepare, swept_collision
+from timbertwin.design.geometry import Box
 from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.stud_geometry import StudGeometry
@@ -74,3 +76,60 @@ def check_table(
             )
         worst = min(worst, float(low[:-1].min()))
     return worst
+
+
+#: A support block reaches this far [m] beyond its hub radius, under the ends of the
+#: studs screwed to the hub (they rest on it). A model of the jig, not tuned.
+SUPPORT_BLOCK_OVERLAP_M = 0.05
+
+
+def support_blocks(structure: ReciprocalStructure, cell: ExecutionCellSpec) -> list[Box]:
+    """The support blocks in the truss frame: under each support hub a square block
+    (half side hub radius + :data:`SUPPORT_BLOCK_OVERLAP_M`) from the table top up to the
+    slab's underside (truss z = 0); none without supports."""
+    h = cell.support_height_m
+    if h <= 0.0:
+        return []
+    out = []
+    for k, r in sorted(structure.hub_radius_m.items()):
+        x, y = structure.net.nodes_m[k]
+        half = r + SUPPORT_BLOCK_OVERLAP_M
+        box = Box(np.array([half, half, 0.5 * h]), Pose((x, y, -0.5 * h)), name=f"support {k}")
+        out.append(box)
+    return out
+
+
+def check_supports(
+    structure: ReciprocalStructure,
+    prepared: list[PreparedSolid],
+    paths: Mapping[int, FloatArray],
+    primary: Mapping[int, JointPlacement | None],
+    cell: ExecutionCellSpec,
+    tolerance_m: float = 1e-4,
+) -> int:
+    """No stud hits a support block along its insertion path (:func:`support_blocks`).
+
+    Returns:
+        The number of path samples checked.
+
+    Raises:
+        DesignError: a stud's path hits a block; names the stud, the support and the sample.
+    """
+    blocks = support_blocks(structure, cell)
+    if not blocks:
+        return 0
+    static = prepare(blocks, tolerance_m=tolerance_m)
+    n = 0
+    for i, solid in enumerate(prepared):
+        hit = swept_collision(solid, paths[i], static, Pose())
+        n += len(paths[i])
+        if hit is not None:
+            jp = primary.get(i)
+            how = f"interlocking at {jp.name}" if jp is not None else "dropping"
+            k = int(hit.tag_static.split()[-1])
+            raise DesignError(
+                f"stud {structure.studs[i].name} ({how}) hits the support block under "
+                f"support {structure.net.labels[k]} at path sample {hit.sample} of "
+                f"{len(paths[i])} ({hit.tag_moving})"
+            )
+    return n
