@@ -122,7 +122,15 @@ def test_a_plan_executes_end_to_end(skill, tmp_path):
     last = cell.insert.last_result
     assert last is not None and np.isfinite(last.press_start_s)
     assert last.t[-1] > skill.dmp.tau + 0.5 + 0.4
-    assert cell.released == {1: {"seated": True, "locked": True, "placed": True}}
+    assert set(cell.released) == {1}
+    truth = cell.released[1]
+    assert {k: truth[k] for k in ("seated", "locked", "placed")} == {
+        "seated": True,
+        "locked": True,
+        "placed": True,
+    }
+    # the continuous deviations are kept beside the booleans (a tolerance can change later)
+    assert all(np.isfinite(truth[k]) for k in ("position_error_mm", "roll_after_release_deg"))
 
 
 def test_forced_failure_goes_through_retry_then_collaboration_and_resumes(skill, tmp_path):
