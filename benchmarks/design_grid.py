@@ -86,8 +86,10 @@ def grid_points(grid: str, n_random: int, seed: int) -> list[dict[str, Any]]:
     return pts
 
 
-def _argv(p: dict[str, Any]) -> list[str]:
+def _argv(p: dict[str, Any], place: str = "default") -> list[str]:
     argv = ["design", "--layout", p["layout"]]
+    if place != "default":
+        argv += ["--place", place]
     argv += ["--depth" if p["layout"] == "hencky" else "--support-radius", f"{p['size']:.6g}"]
     argv += ["--subdivisions", str(p["subdivisions"])]
     for key, flag in (
@@ -101,14 +103,16 @@ def _argv(p: dict[str, Any]) -> list[str]:
     return argv
 
 
-def evaluate(p: dict[str, Any], parser: argparse.ArgumentParser) -> dict[str, Any]:
+def evaluate(
+    p: dict[str, Any], parser: argparse.ArgumentParser, place: str = "default"
+) -> dict[str, Any]:
     """Build one point as ``timbertwin design`` does; its outcome and time [s]."""
     from timbertwin.cli.design import build
     from timbertwin.errors import TimbertwinError
 
-    args = parser.parse_args(_argv(p))
+    args = parser.parse_args(_argv(p, place))
     t0 = time.perf_counter()
-    out: dict[str, Any] = {"point": p, "argv": " ".join(_argv(p))}
+    out: dict[str, Any] = {"point": p, "argv": " ".join(_argv(p, place))}
     try:
         pd = build(args)
     except TimbertwinError as e:
@@ -137,6 +141,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--layout", choices=tuple(RANGES), default=None, help="only this layout")
     ap.add_argument("--show", action="store_true", help="print every point that fails")
+    ap.add_argument(
+        "--place", choices=("default", "auto"), default="default", help="timbertwin design --place"
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
@@ -146,7 +153,7 @@ def main() -> None:
     pts = grid_points(args.grid, args.random, args.seed)
     if args.layout:
         pts = [p for p in pts if p["layout"] == args.layout]
-    results = [evaluate(p, parser) for p in pts]
+    results = [evaluate(p, parser, args.place) for p in pts]
     rows: dict[str, dict[str, Any]] = {}
     for name in [*RANGES, "all"]:
         rs = [r for r in results if name in ("all", r["point"]["layout"])]
@@ -168,6 +175,7 @@ def main() -> None:
         "grid": args.grid,
         "random": args.random if args.grid == "reporting" else 0,
         "seed": args.seed,
+        "place": args.place,
         "rows": rows,
         "refusals": dict(reasons.most_common(8)),
     }

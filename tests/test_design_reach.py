@@ -81,7 +81,7 @@ def test_a_path_through_a_support_block_is_refused_naming_stud_and_support(
     i = next(k for k, s in enumerate(pd.structure.studs) if max(s.on_support) >= 0)
     low = pd.paths[i].copy()
     low[:, 2, 3] -= 0.05
-    with pytest.raises(DesignError, match=rf"stud {pd.structure.studs[i].name} .* support block"):
+    with pytest.raises(DesignError, match=rf"stud {pd.structure.studs[i].name} .* support block "):
         check_supports(pd.structure, solids, {**paths, i: low}, primary, cell)
 
 

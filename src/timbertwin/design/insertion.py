@@ -26,7 +26,7 @@ from timbertwin.design.placement import (
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.stud_geometry import StudGeometry, stud_geometry
 from timbertwin.errors import DesignError
-from timbertwin.spatial import FloatArray
+from timbertwin.spatial import FloatArray, Pose
 
 
 def rank_studs(structure: ReciprocalStructure) -> list[int]:
@@ -59,13 +59,15 @@ class StudSolids:
 
     ``decided`` (crossing index -> placement) grows as studs are placed; a stud's
     geometry depends on the placements on it, so it is cached per stud and set of
-    placements, and its prepared (eroded) collision solid per geometry.
+    placements, and its prepared (eroded) collision solid per geometry. ``obstacles``
+    (truss frame: the support blocks) are what no insertion path may hit either.
     """
 
     structure: ReciprocalStructure
     joint: CrossLapJoint
     opt: PlanOptions
     decided: dict[int, JointPlacement] = field(default_factory=dict)
+    obstacles: PreparedSolid | None = None
 
     def __post_init__(self) -> None:
         self.loc = local_joint(self.joint)
@@ -155,8 +157,8 @@ def _first_hit(
     path: FloatArray,
     earlier: list[int],
 ) -> tuple[str, int]:
-    """What the stud's path first hits among its receiving studs ("" if nothing), and
-    the number of sweeps made."""
+    """What the stud's path first hits among its receiving studs and the obstacles (""
+    if nothing), and the number of stud-pair sweeps made."""
     studs = solids.structure.studs
     moving = solids.prepared(solids.geometry(s, trial))
     n = 0
@@ -172,6 +174,11 @@ def _first_hit(
                 f"{how}: {hit.tag_moving} hits {studs[recv].name} ({hit.tag_static}) at "
                 f"sample {hit.sample}"
             ), n
+    if solids.obstacles is not None:
+        hit = swept_collision(moving, path, solids.obstacles, Pose())
+        if hit is not None:
+            how = f"interlocking at J{prim:02d}" if prim is not None else "dropping"
+            return f"{how}: {hit.tag_moving} hits the {hit.tag_static} at sample {hit.sample}", n
     return "", n
 
 

@@ -19,6 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, ReachCheck, paper_cell
+from timbertwin.design.collision import prepare
 from timbertwin.design.insertion import StudSolids, choose_insertions, rank_studs
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.options import PlanOptions
@@ -31,7 +32,7 @@ from timbertwin.design.records import AssemblyStep, JointRecord, StudRecord
 from timbertwin.design.steps import grasp, make_steps
 from timbertwin.design.structure import stress_check
 from timbertwin.design.stud_geometry import StudGeometry
-from timbertwin.design.table_check import check_supports, check_table
+from timbertwin.design.table_check import check_supports, check_table, support_blocks
 from timbertwin.design.truss_pose import (
     Placement,
     default_placement,
@@ -247,7 +248,9 @@ def plan_design(
     joint = joint or CrossLapJoint(width_m=structure.width_m, height_m=structure.height_m)
     _check_section(structure, joint)
     cell = cell or paper_cell()
-    solids = StudSolids(structure, joint, opt)
+    blocks = support_blocks(structure, cell)
+    obstacles = prepare(blocks, tolerance_m=opt.tolerance_m) if blocks else None
+    solids = StudSolids(structure, joint, opt, obstacles=obstacles)
     n_joint_checks = check_joint_path(joint, opt.path_samples, opt.tolerance_m)
     order_rank = rank_studs(structure)
     ins = choose_insertions(solids, order_rank)

@@ -94,7 +94,8 @@ def support_blocks(structure: ReciprocalStructure, cell: ExecutionCellSpec) -> l
     for k, r in sorted(structure.hub_radius_m.items()):
         x, y = structure.net.nodes_m[k]
         half = r + SUPPORT_BLOCK_OVERLAP_M
-        box = Box(np.array([half, half, 0.5 * h]), Pose((x, y, -0.5 * h)), name=f"support {k}")
+        name = f"support block {structure.net.labels[k]}"
+        box = Box(np.array([half, half, 0.5 * h]), Pose((x, y, -0.5 * h)), name=name)
         out.append(box)
     return out
 
@@ -126,10 +127,8 @@ def check_supports(
         if hit is not None:
             jp = primary.get(i)
             how = f"interlocking at {jp.name}" if jp is not None else "dropping"
-            k = int(hit.tag_static.split()[-1])
             raise DesignError(
-                f"stud {structure.studs[i].name} ({how}) hits the support block under "
-                f"support {structure.net.labels[k]} at path sample {hit.sample} of "
-                f"{len(paths[i])} ({hit.tag_moving})"
+                f"stud {structure.studs[i].name} ({how}) hits the {hit.tag_static} at path "
+                f"sample {hit.sample} of {len(paths[i])} ({hit.tag_moving})"
             )
     return n

@@ -135,16 +135,18 @@ def rank_placements(
         on = np.zeros(S.shape[:2], dtype=bool)
         for x0, y0, x1, y1 in t:
             on |= (S[..., 0] >= x0) & (S[..., 0] <= x1) & (S[..., 1] >= y0) & (S[..., 1] <= y1)
-        ok = (clear >= BASE_CLEARANCE_M) & on.all(axis=1)
-        W = (P @ R.T)[None] + C[:, None]  # (M, N, 2)
-        dist = np.linalg.norm(W[:, :, None, :] - bases[None, None], axis=3)  # (M, N, R)
+        keep = np.nonzero((clear >= BASE_CLEARANCE_M) & on.all(axis=1))[0]
+        if len(keep) == 0:
+            continue
+        W = (P @ R.T)[None] + C[keep, None]  # (M', N, 2)
+        dist = np.linalg.norm(W[:, :, None, :] - bases[None, None], axis=3)  # (M', N, R)
         slack = np.minimum(r_hi - dist, dist - r_lo)
-        per_step = np.minimum.reduceat(slack, np.cumsum([0, *sizes[:-1]]), axis=1)  # (M, K, R)
-        best = per_step.max(axis=2)  # (M, K): the better robot's least slack per step
+        per_step = np.minimum.reduceat(slack, np.cumsum([0, *sizes[:-1]]), axis=1)  # (M', K, R)
+        best = per_step.max(axis=2)  # (M', K): the better robot's least slack per step
         count = (best >= 0.0).sum(axis=1)
         least = best.min(axis=1)
-        for m in np.nonzero(ok)[0]:
-            scored.append((int(count[m]), float(least[m]), iy, int(m)))
+        for j, m in enumerate(keep):
+            scored.append((int(count[j]), float(least[j]), iy, int(m)))
     scored.sort(key=lambda x: (-x[0], -x[1]))
     out = [Placement(float(C[m, 0]), float(C[m, 1]), float(yaws[iy])) for _, _, iy, m in scored]
     return out, len(C) * len(yaws)
