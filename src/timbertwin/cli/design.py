@@ -154,6 +154,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--no-robots", action="store_true", help="skip the reachability check")
     p.add_argument("--no-meshes", action="store_true", help="do not write STL meshes")
+    p.add_argument(
+        "--compas-timber",
+        action="store_true",
+        help="also write timber_model.json, a compas_timber TimberModel (beams, cross-lap "
+        "joints, our joint kinds as attributes; needs the 'compas' extra)",
+    )
     p.add_argument("--no-drawing", action="store_true", help="do not draw the truss")
     p.add_argument("--out", type=Path, default=Path("timbertwin_out/design"), help="output folder")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -407,6 +413,10 @@ def run(args: argparse.Namespace) -> int:
         summary["net_volume_m3"] = round(m["volume_m3"], 6)
     if not args.no_drawing:
         draw_truss(pd, [out / "truss.png", out / "truss.svg"])
+    if getattr(args, "compas_timber", False):
+        from timbertwin.design.compas_timber_export import write_timber_model
+
+        summary["compas_timber"] = str(write_timber_model(out / "timber_model.json", pd.plan))
     summary["out"] = str(out)
     summary["time_s"] = round(time.perf_counter() - t0, 3)
     if args.json:

@@ -183,12 +183,13 @@ def _auto_place(
     motion: MotionCheck | Mapping[str, MotionCheck] | None,
     opt: PlanOptions,
 ) -> tuple[Pose, tuple[AssemblyStep, ...], dict[str, Any]]:
-    """The screened placements, best first, through the real reach check: the first
-    with every step reachable, else the one with the fewest unreachable steps; the
-    default placement if none keeps the supports on the tables and the bases clear
-    (``feasible`` 0)."""
+    """The best screened placements, then the default one, through the real reach check:
+    the first with every step reachable, else the one with the fewest unreachable steps
+    (the earlier on a tie). ``feasible`` counts the placements that keep the supports on
+    the tables and the bases clear; with none, only the default is checked."""
     ranked, screened = rank_placements(structure, cell, _step_points(structure, d, opt))
-    tries = ranked[:AUTO_PLACE_TRIES] or [default_placement(structure, cell)]
+    # the default placement last: the search never does worse than not searching
+    tries = [*ranked[:AUTO_PLACE_TRIES], default_placement(structure, cell)]
     best: tuple[int, Placement, Pose, tuple[AssemblyStep, ...]] | None = None
     checked = 0
     for pl in tries:
@@ -203,7 +204,7 @@ def _auto_place(
     assert best is not None
     bad, pl, Tw, steps = best
     info = {"mode": "auto", **pl.to_dict(), "screened": screened, "feasible": len(ranked)}
-    info["checked"] = checked if ranked else 0
+    info["checked"] = checked
     info["unreachable_steps"] = bad
     return Tw, steps, info
 
