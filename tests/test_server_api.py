@@ -290,3 +290,30 @@ def test_a_campaign_is_started_and_its_progress_and_records_read(client, files):
     assert client.get(f"/api/campaigns/{c['id']}").json()["run"]["status"] == "error"
     assert client.get(f"/api/campaigns/{c['id']}/executions").json() == []
     assert client.post("/api/campaigns", json={**body, "skill_id": 99}).status_code == 404
+
+
+@pytest.mark.sim
+def test_an_assembly_in_its_worker_process_is_paused_streamed_and_aborted(client, files):
+    # the default worker mode: the run is in a process of its own; its controls are
+    # answered by it, its state is what it published (no service replaced here)
+    did, sid = _post_plan_and_skill(client, files)
+    body = {"design_id": did, "skill_id": sid, "steps": 4}
+    assert client.post("/api/assembly", json=body).status_code == 202
+    assert client.post("/api/assembly/pause").json()["status"] == "paused"
+    st = _wait(client, lambda s: s["assembly_id"] is not None or _ended(s))
+    assert st["status"] == "paused", st
+    assert {s["state"] for s in st["steps"].values()} == {"pending"}
+    with client.stream("GET", "/api/stream") as r:
+        for line in r.iter_lines():
+            if line.startswith("data: "):
+                frame = json.loads(line[6:])
+                break
+    assert frame["assembly"]["status"] == "paused" and frame["robots"]
+    assert client.post("/api/assembly/answer", json={"confirm": True}).status_code == 409
+    assert client.post("/api/assembly", json=body).status_code == 422  # one at a time
+    assert client.post("/api/assembly/abort").status_code == 200
+    st = _wait(client, _ended)
+    assert st["status"] == "aborted", st
+    rec = client.get(f"/api/assemblies/{st['assembly_id']}").json()
+    assert rec["status"] == "failed" and rec["summary"]["failure"]["kind"] == "aborted"
+    assert client.post("/api/assembly/pause").status_code == 422  # nothing runs

@@ -35,12 +35,15 @@ def design_and_skill(folder: Path) -> tuple[Path, Path]:
 def fail_first_insertions(monkeypatch: Any, n_failures: int = 1, delay_s: float = 0.0) -> list[Any]:
     """Replace ``insert_skill``: the first ``n_failures`` calls fail, the rest succeed.
 
-    Each call lasts ``delay_s`` (driving the live stream through the cell's robot).
+    Each call lasts ``delay_s`` (driving the live stream through the cell's robot). The
+    replacement exists in this process only, so the server runs its assemblies in a
+    thread (``TIMBERTWIN_SERVE_WORKER=thread``) while the test runs.
     """
     from timbertwin.twin.services import ServiceResponse
     from timbertwin.twin.skill_services import InsertSkillService
 
     calls: list[Any] = []
+    monkeypatch.setenv("TIMBERTWIN_SERVE_WORKER", "thread")
 
     def fake_insert(self: Any, ctx: Any, request: Any) -> ServiceResponse:
         calls.append(request)

@@ -9,6 +9,7 @@ Services that move a robot are refused unless ``allow_motion``.
 from __future__ import annotations
 
 import ipaddress
+import os
 import secrets
 from dataclasses import dataclass
 
@@ -16,6 +17,12 @@ from timbertwin.errors import ConfigurationError
 
 #: largest request body accepted [bytes] (a plan of a large truss is ~1 MB)
 DEFAULT_MAX_BODY_BYTES = 4_000_000
+
+#: where assemblies and campaigns run: a worker process each, or a thread of the server
+WORKER_MODES = ("process", "thread")
+
+#: the environment variable that chooses the worker mode when the config does not
+WORKER_ENV = "TIMBERTWIN_SERVE_WORKER"
 
 
 def is_loopback(host: str) -> bool:
@@ -44,6 +51,11 @@ class ServerConfig:
         allow_motion: allow the services that move a robot.
         max_body_bytes: largest request body [bytes].
         stream_hz: frames per second of the live stream [Hz].
+        worker: where assemblies and campaigns run: ``"process"`` (a worker process
+            each, so the simulation never holds the server's GIL; docs/server.md,
+            "Under load") or ``"thread"`` (a thread of the server: for debugging, and
+            for tests that replace a service in their own process). None:
+            ``$TIMBERTWIN_SERVE_WORKER``, else ``"process"``.
     """
 
     host: str = "127.0.0.1"
@@ -53,6 +65,7 @@ class ServerConfig:
     allow_motion: bool = False
     max_body_bytes: int = DEFAULT_MAX_BODY_BYTES
     stream_hz: float = 30.0
+    worker: str | None = None
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -63,7 +76,16 @@ class ServerConfig:
             raise ConfigurationError(f"max_body_bytes must be >= 1024, got {self.max_body_bytes}")
         if not 1.0 <= self.stream_hz <= 240.0:
             raise ConfigurationError(f"stream_hz must be 1-240 Hz, got {self.stream_hz}")
+        if self.worker is not None and self.worker not in WORKER_MODES:
+            raise ConfigurationError(f"--worker must be process or thread, got {self.worker!r}")
         check_bind(self.host, self.token)
+
+    def worker_mode(self) -> str:
+        """``worker``, else ``$TIMBERTWIN_SERVE_WORKER``, else ``"process"`` (read now)."""
+        mode = self.worker or os.environ.get(WORKER_ENV) or "process"
+        if mode not in WORKER_MODES:
+            raise ConfigurationError(f"${WORKER_ENV} must be process or thread, got {mode!r}")
+        return mode
 
 
 def check_bind(host: str, token: str | None) -> None:

@@ -12,9 +12,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from timbertwin import __version__
 from timbertwin.errors import ConfigurationError, DesignError
 from timbertwin.server.jsonio import to_jsonable
-from timbertwin.server.runner import AssemblyRun, CampaignRun
+from timbertwin.server.runner import AssemblyRun
 from timbertwin.server.service_api import ServiceSpec
 from timbertwin.server.state import ServerState
+from timbertwin.server.worker import AssemblyProcess
 
 #: the largest plan (and skill) accepted in one body [bytes]; the body limit applies too
 MAX_PLAN_BYTES = 4_000_000
@@ -221,7 +222,7 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
             raise HTTPException(409, f"campaign {name} is already running")
         opts = body.model_dump(exclude={"skill_id"})
         opts.update(name=name, arms=tuple(body.arms))
-        run = CampaignRun(skill=skill, db=st.db, options=opts)
+        run = st.new_campaign(skill=skill, options=opts)
         st.campaigns[name] = run
         run.start()
         return run.state()
@@ -248,11 +249,10 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
             )
         name = body.name or f"{design_rec.name}-{body.profile}-{body.seed}"
         options = body.model_dump(exclude={"design_id", "skill_id", "name", "operator"})
-        run = AssemblyRun(
+        run = st.new_assembly(
             plan=plan,
+            plan_dict=design_rec.plan,
             skill=skill,
-            live=st.live,
-            db=st.db,
             name=name,
             plan_source=f"design {body.design_id}",
             skill_source=f"skill {body.skill_id}",
@@ -262,7 +262,7 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
         st.start_assembly(run)
         return run.state()
 
-    def current() -> AssemblyRun:
+    def current() -> AssemblyRun | AssemblyProcess:
         if st.assembly is None:
             raise HTTPException(404, "no assembly was started on this server")
         return st.assembly

@@ -1,4 +1,7 @@
-"""Assemblies and campaigns run by the server, each in its own background thread.
+"""Assemblies and campaigns, each in a background thread of the process that runs it.
+
+The server runs them in a worker process (:mod:`.worker`), where these classes run as
+they would in the server; with ``worker="thread"`` they run in the server's process.
 
 An assembly runs :func:`~timbertwin.twin.sim.assembly_run.run_plan_assembly` (the path
 of ``timbertwin assemble``) on a :class:`LiveCell`: the simulated assembly cell whose
@@ -14,17 +17,24 @@ from __future__ import annotations
 
 import threading
 import traceback
-from typing import Any
+from typing import Any, Protocol
 
 from timbertwin.design.exchange import frame_dict
 from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError
 from timbertwin.server.jsonio import to_jsonable
-from timbertwin.server.live import LiveState, ObservedRobot, link_points_world, ready_robots
+from timbertwin.server.live import ObservedRobot, link_points_world, ready_robots
 from timbertwin.spatial import Pose
 from timbertwin.twin.services import ServiceContext, ServiceRegistry
 from timbertwin.twin.sim.assembly import SimAssemblyCell, WebHuman
 from timbertwin.twin.sim.assembly_run import AssemblyAborted, run_plan_assembly
+
+
+class Publisher(Protocol):
+    """Where a run publishes its live state: a :class:`~timbertwin.server.live.LiveState`,
+    or, in a worker process, the channel to the server (:mod:`.worker`)."""
+
+    def publish(self, **fields: Any) -> None: ...
 
 
 class _WatchedRegistry(ServiceRegistry):
@@ -108,7 +118,7 @@ class AssemblyRun:
         *,
         plan: Any,
         skill: Any,
-        live: LiveState,
+        live: Publisher,
         db: str | None,
         name: str,
         plan_source: str,
@@ -306,7 +316,8 @@ class AssemblyRun:
             "status": self.status,
             "current": self.current,
             "prompt": self.prompt,
-            "steps": {str(k): v for k, v in sorted(self.steps.items())},
+            # copies: the entries change while a stream (or the worker's sender) reads
+            "steps": {str(k): dict(v) for k, v in sorted(self.steps.items())},
             "error": self.error,
             "summary": None
             if self.summary is None
@@ -320,7 +331,14 @@ class AssemblyRun:
 class CampaignRun:
     """One campaign in a background thread; progress counted as executions are stored."""
 
-    def __init__(self, *, skill: Any, db: str | None, options: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        *,
+        skill: Any,
+        db: str | None,
+        options: dict[str, Any],
+        on_change: Any = None,
+    ) -> None:
         self.skill = skill
         self.db = db
         self.options = options
@@ -329,6 +347,7 @@ class CampaignRun:
         self.total = int(options.get("n", 100)) * len(options.get("arms", ("adaptive", "position")))
         self.summary: dict[str, Any] | None = None
         self.error: str | None = None
+        self._on_change = on_change
         self._thread = threading.Thread(target=self._main, name="campaign", daemon=True)
 
     def start(self) -> None:
@@ -343,6 +362,8 @@ class CampaignRun:
 
     def _on_result(self, spec: Any, outcome: Any) -> None:
         self.done += 1
+        if self._on_change is not None:
+            self._on_change(self)
 
     def _main(self) -> None:
         from timbertwin.experiments.campaign_run import run_stored_campaign

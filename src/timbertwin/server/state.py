@@ -6,11 +6,12 @@ open_joint_cell`) with the receiving stud at :data:`WORKBENCH_T_WORLD_JOINT` and
 stud to insert in the gripper, opened on the first motion call, kept between calls (so
 ``back_out`` backs out the last ``insert_skill``), reopened by ``POST
 /api/workbench/reset``. Calls are serialised by a lock. Assemblies run in their own
-cells.
+cells, in a worker process each (:mod:`.worker`) unless the config says ``thread``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from typing import Any
 
@@ -21,6 +22,7 @@ from timbertwin.server.config import ServerConfig
 from timbertwin.server.live import LiveState
 from timbertwin.server.runner import AssemblyRun, CampaignRun
 from timbertwin.server.service_api import ServiceSpec, server_registry, service_specs
+from timbertwin.server.worker import AssemblyProcess, CampaignProcess
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.twin.services import ServiceContext
 
@@ -101,8 +103,8 @@ class ServerState:
         self.registry = server_registry()
         self.specs: dict[str, ServiceSpec] = service_specs(self.registry)
         self.workbench = Workbench()
-        self.assembly: AssemblyRun | None = None
-        self.campaigns: dict[str, CampaignRun] = {}
+        self.assembly: AssemblyRun | AssemblyProcess | None = None
+        self.campaigns: dict[str, CampaignRun | CampaignProcess] = {}
         self.closing = False
         self.live.publish(assembly=None, robots={}, moving=None, wrench_ext=None)
 
@@ -117,19 +119,42 @@ class ServerState:
     def _record_event(self, kind: str, message: str, data: dict[str, Any]) -> None:
         self.store.add_event(kind, message, data)
 
-    def start_assembly(self, run: AssemblyRun) -> None:
+    def new_assembly(
+        self, *, plan: Any, plan_dict: dict[str, Any], **kwargs: Any
+    ) -> AssemblyRun | AssemblyProcess:
+        """An assembly run, in a worker process or a thread (``config.worker_mode()``)."""
+        if self.config.worker_mode() == "thread":
+            return AssemblyRun(plan=plan, live=self.live, db=self.db, **kwargs)
+        return AssemblyProcess(plan=plan, plan_dict=plan_dict, live=self.live, db=self.db, **kwargs)
+
+    def new_campaign(self, *, skill: Any, options: dict[str, Any]) -> CampaignRun | CampaignProcess:
+        """A campaign run, in a worker process or a thread (``config.worker_mode()``)."""
+        if self.config.worker_mode() == "thread":
+            return CampaignRun(skill=skill, db=self.db, options=options)
+        return CampaignProcess(skill=skill, db=self.db, options=options)
+
+    def start_assembly(self, run: AssemblyRun | AssemblyProcess) -> None:
         if self.assembly is not None and self.assembly.active:
             raise ConfigurationError(
                 f"assembly {self.assembly.name} is {self.assembly.status}: abort it or wait "
                 "until it ends (one assembly at a time)"
             )
+        if isinstance(self.assembly, AssemblyProcess):
+            self.assembly.superseded = True
         self.assembly = run
         run.start()
 
     def close(self) -> None:
         self.closing = True
-        if self.assembly is not None and self.assembly.active:
-            self.assembly.abort()
-            self.assembly.join(10.0)
+        run = self.assembly
+        if run is not None and run.active:
+            with contextlib.suppress(ConfigurationError):
+                run.abort()
+            run.join(10.0)
+        if isinstance(run, AssemblyProcess):
+            run.terminate()
+        for campaign in self.campaigns.values():
+            if isinstance(campaign, CampaignProcess) and campaign.active:
+                campaign.terminate()
         self.workbench.reset()
         self.store.close()
