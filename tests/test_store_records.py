@@ -72,6 +72,9 @@ def test_design_round_trip(store: Store) -> None:
     assert type(record.parameters["n_bars"]) is int
     assert record.created_at.tzinfo is not None
     assert [d.id for d in store.designs()] == [design_id]
+    (listed,) = store.designs(plans=False)  # a listing: the plan is not read
+    assert listed.plan == {} and listed.name == "michell-3"
+    assert listed.parameters == record.parameters and listed.created_at == record.created_at
 
 
 def test_demonstration_round_trip_is_lossless(store: Store) -> None:

@@ -156,7 +156,8 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
 
     @app.get("/api/designs", tags=["store"])
     def designs() -> list[dict[str, Any]]:
-        return [record_json(d, drop=("plan",)) for d in st.store.designs()]
+        """Stored designs without their plans (read one: ``/api/designs/{id}``)."""
+        return [record_json(d, drop=("plan",)) for d in st.store.designs(plans=False)]
 
     @app.get("/api/designs/{design_id}", tags=["store"])
     def design(design_id: int) -> dict[str, Any]:

@@ -74,10 +74,21 @@ class ArtifactsMixin(StoreCore):
         with self._session("get_design", write=False) as session:
             return _design(self._get(session, DesignRow, design_id, "design"))
 
-    def designs(self) -> list[DesignRecord]:
-        """Every stored design, oldest first."""
+    def designs(self, *, plans: bool = True) -> list[DesignRecord]:
+        """Every stored design, oldest first.
+
+        ``plans=False`` is a listing: the plans are not read (a plan is ~0.2 MB of JSON
+        to decode), each record's ``plan`` is ``{}``; read one with :meth:`get_design`.
+        """
         with self._session("designs", write=False) as session:
-            return [_design(r) for r in session.scalars(select(DesignRow).order_by(DesignRow.id))]
+            if plans:
+                rows = session.scalars(select(DesignRow).order_by(DesignRow.id))
+                return [_design(r) for r in rows]
+            cols = (DesignRow.id, DesignRow.name, DesignRow.parameters, DesignRow.created_at)
+            return [
+                DesignRecord(id=i, name=n, plan={}, parameters=loaded(p), created_at=aware(created))
+                for i, n, p, created in session.execute(select(*cols).order_by(DesignRow.id))
+            ]
 
     # --- demonstrations ----------------------------------------------------------
     def add_demonstration(
