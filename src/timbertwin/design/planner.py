@@ -209,6 +209,44 @@ def _auto_place(
     return Tw, steps, info
 
 
+def _decide(
+    structure: ReciprocalStructure,
+    joint: CrossLapJoint,
+    cell: ExecutionCellSpec,
+    opt: PlanOptions,
+    T_world_truss: Pose,
+) -> tuple[_Decisions, StudSolids, list[StudGeometry], dict[str, int], float]:
+    """Insertions, the table and support checks, precedence and order; the counts of
+    what was checked and the least gap to the table [m]."""
+    blocks = support_blocks(structure, cell)
+    obstacles = prepare(blocks, tolerance_m=opt.tolerance_m) if blocks else None
+    solids = StudSolids(structure, joint, opt, obstacles=obstacles)
+    n_joint_checks = check_joint_path(joint, opt.path_samples, opt.tolerance_m)
+    order_rank = rank_studs(structure)
+    ins = choose_insertions(solids, order_rank)
+    n = len(structure.studs)
+    geoms = [solids.geometry(i) for i in range(n)]
+    paths = {i: ins.by_stud[i].path for i in order_rank}
+    primary = {i: ins.by_stud[i].primary for i in order_rank}
+    clear_m, tol_m = opt.table_clearance_m, opt.tolerance_m
+    gap = check_table(structure, geoms, paths, primary, T_world_truss, cell, clear_m, tol_m)
+    prepared = [solids.prepared(g) for g in geoms]
+    n_support = check_supports(structure, prepared, paths, primary, cell, tol_m)
+    edges, n_block = precedence_edges(structure, solids.decided, paths, prepared)
+    rank = {s: k for k, s in enumerate(order_rank)}
+    order = topological_order(n, edges, rank, [s.name for s in structure.studs])
+    modes = {i: ins.by_stud[i].mode for i in order_rank}
+    checks = {
+        "joint_path_samples": n_joint_checks,
+        "pair_sweeps": ins.pair_sweeps + n_block,
+        "precedence_edges": len(edges),
+        "table_samples": sum(len(p) for p in paths.values()),
+        "support_samples": n_support,
+    }
+    d = _Decisions(solids.decided, modes, primary, paths, edges, order)
+    return d, solids, geoms, checks, gap
+
+
 def plan_design(
     structure: ReciprocalStructure,
     joint: CrossLapJoint | None = None,
@@ -249,59 +287,36 @@ def plan_design(
     joint = joint or CrossLapJoint(width_m=structure.width_m, height_m=structure.height_m)
     _check_section(structure, joint)
     cell = cell or paper_cell()
-    blocks = support_blocks(structure, cell)
-    obstacles = prepare(blocks, tolerance_m=opt.tolerance_m) if blocks else None
-    solids = StudSolids(structure, joint, opt, obstacles=obstacles)
-    n_joint_checks = check_joint_path(joint, opt.path_samples, opt.tolerance_m)
-    order_rank = rank_studs(structure)
-    ins = choose_insertions(solids, order_rank)
-    n = len(structure.studs)
-    geoms = [solids.geometry(i) for i in range(n)]
-    paths = {i: ins.by_stud[i].path for i in order_rank}
-    primary = {i: ins.by_stud[i].primary for i in order_rank}
+    if place not in ("default", "auto"):
+        raise DesignError(f"place must be 'default' or 'auto', got {place!r}")
+    if place == "auto" and T_world_truss is not None:
+        raise DesignError("place='auto' searches T_world_truss: do not give one")
     Tw = T_world_truss if T_world_truss is not None else default_T_world_truss(structure, cell)
-    clear_m, tol_m = opt.table_clearance_m, opt.tolerance_m
-    gap = check_table(structure, geoms, paths, primary, Tw, cell, clear_m, tol_m)
-    prepared = [solids.prepared(g) for g in geoms]
-    n_support = check_supports(structure, prepared, paths, primary, cell, tol_m)
-    edges, n_block = precedence_edges(structure, solids.decided, paths, prepared)
-    rank = {s: k for k, s in enumerate(order_rank)}
-    order = topological_order(n, edges, rank, [s.name for s in structure.studs])
-    modes = {i: ins.by_stud[i].mode for i in order_rank}
-    checks = {
-        "joint_path_samples": n_joint_checks,
-        "pair_sweeps": ins.pair_sweeps + n_block,
-        "precedence_edges": len(edges),
-        "table_samples": sum(len(p) for p in paths.values()),
-        "support_samples": n_support,
-    }
-    d = _Decisions(solids.decided, modes, primary, paths, edges, order)
+    d, solids, geoms, checks, gap = _decide(structure, joint, cell, opt, Tw)
     design_record = dict(design or {})
 
     def records_at(T: Pose) -> tuple[StudRecord, ...]:
         return stud_records(structure, T, opt.strength)
 
     if place == "auto":
-        if T_world_truss is not None:
-            raise DesignError("place='auto' searches T_world_truss: do not give one")
         Tw, steps, design_record["placement"] = _auto_place(
             structure, d, records_at, cell, reach, motion, opt
         )
-    elif place == "default":
-        steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
     else:
-        raise DesignError(f"place must be 'default' or 'auto', got {place!r}")
+        steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
+    names = [s.name for s in structure.studs]
     plan = AssemblyPlan(
         studs=records_at(Tw),
         joints=joint_records(structure, d.decided, Tw),
         steps=steps,
-        precedence=tuple((structure.studs[a].name, structure.studs[b].name) for a, b in edges),
-        order=tuple(structure.studs[i].name for i in order),
+        precedence=tuple((names[a], names[b]) for a, b in d.edges),
+        order=tuple(names[i] for i in d.order),
         cell=cell,
         T_world_truss=Tw,
         design=design_record,
         checks=checks,
     )
+    n = len(names)
     return PlannedDesign(
         structure=structure,
         joint=joint,

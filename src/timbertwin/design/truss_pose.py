@@ -113,8 +113,8 @@ def rank_placements(
         (candidates best first, the number of placements screened).
     """
     t = np.array(cell.tables_m) if cell.tables_m else np.array([[-1.0, -1.0, 1.0, 1.0]])
-    xs = np.arange(t[:, 0].min(), t[:, 2].max() + 1e-9, grid_m)
-    ys = np.arange(t[:, 1].min(), t[:, 3].max() + 1e-9, grid_m)
+    xs = np.round(np.arange(t[:, 0].min(), t[:, 2].max() + 1e-9, grid_m), 9)
+    ys = np.round(np.arange(t[:, 1].min(), t[:, 3].max() + 1e-9, grid_m), 9)
     C = np.array([(x, y) for x in xs for y in ys])  # (M, 2) plan centres
     c0 = _plan_centre(structure)
     bases = np.array([r.T_world_base.position[:2] for r in cell.robots])  # (R, 2)
