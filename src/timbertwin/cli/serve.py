@@ -41,6 +41,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--max-body-mb", type=float, default=4.0, help="largest request body accepted [MB]"
     )
     p.add_argument("--stream-hz", type=float, default=30.0, help="live stream rate [Hz]")
+    p.add_argument(
+        "--worker",
+        choices=("process", "thread"),
+        default=None,
+        help="where assemblies and campaigns run: a worker process each (default, or "
+        "$TIMBERTWIN_SERVE_WORKER) or a thread of the server (debugging)",
+    )
     return p
 
 
@@ -57,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         allow_motion=args.allow_motion,
         max_body_bytes=int(args.max_body_mb * 1e6),
         stream_hz=args.stream_hz,
+        worker=args.worker,
     )
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{args.port}/"
