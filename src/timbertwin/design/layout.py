@@ -160,6 +160,143 @@ def _name(m: int) -> str:
     return f"S{m:02d}"
 
 
+def _member_ends(net: MichellNet) -> dict[int, list[tuple[int, int]]]:
+    """node -> [(member, 0 start | 1 end)]."""
+    ends: dict[int, list[tuple[int, int]]] = {}
+    for m, (a, b) in enumerate(net.members):
+        ends.setdefault(int(a), []).append((m, 0))
+        ends.setdefault(int(b), []).append((m, 1))
+    return ends
+
+
+def _axes(net: MichellNet, offset_m: float) -> list[tuple[FloatArray, FloatArray]]:
+    """Per member its stud's axis ``(point, direction)``: the chord shifted sideways by
+    ``offset_m``, alternating along each net line."""
+    axes: list[tuple[FloatArray, FloatArray]] = []
+    for m, (a, b) in enumerate(net.members):
+        p, q = net.nodes_m[a], net.nodes_m[b]
+        d = (q - p) / np.linalg.norm(q - p)
+        sign = 1.0 if _parity(net, m, net.families[m]) % 2 == 0 else -1.0
+        axes.append((p + sign * offset_m * np.array([-d[1], d[0]]), d))
+    return axes
+
+
+def _nominal_extents(
+    net: MichellNet,
+    axes: list[tuple[FloatArray, FloatArray]],
+    hub: dict[int, float],
+    overhang_m: float,
+    supports: set[int],
+) -> tuple[FloatArray, FloatArray, list[tuple[int, int]]]:
+    """``t0, t1`` along each axis: the hub at a support, the overhang past a free node;
+    and per member the support node at each end (or -1)."""
+    t0 = np.zeros(net.n_members)
+    t1 = np.zeros(net.n_members)
+    for m, (a, b) in enumerate(net.members):
+        p0, d = axes[m]
+        ta = float((net.nodes_m[a] - p0) @ d)
+        tb = float((net.nodes_m[b] - p0) @ d)
+        t0[m] = ta + hub[int(a)] if int(a) in supports else ta - overhang_m
+        t1[m] = tb - hub[int(b)] if int(b) in supports else tb + overhang_m
+    on_support = [
+        (int(a) if int(a) in supports else -1, int(b) if int(b) in supports else -1)
+        for a, b in net.members
+    ]
+    return t0, t1, on_support
+
+
+def _notch_extents(
+    crossings: list[CrossingPoint], n: int, rules: LayoutRules
+) -> tuple[FloatArray, FloatArray]:
+    """The extent ``lo, hi`` each stud's notches need on its line."""
+    lo = np.full(n, np.inf)
+    hi = np.full(n, -np.inf)
+    for c in crossings:
+        need = 0.5 * rules.width_m / math.sin(c.angle_rad) + rules.min_end_distance_m
+        for m, t in zip(c.studs, c.t, strict=True):
+            lo[m] = min(lo[m], t - need)
+            hi[m] = max(hi[m], t + need)
+    return lo, hi
+
+
+def _extend_for_notches(
+    t0: FloatArray,
+    t1: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    on_support: list[tuple[int, int]],
+    notes: list[str],
+) -> None:
+    """Free ends extended (in place) until every notch fits."""
+    n = len(t0)
+    extended = [
+        _name(m)
+        for m in range(n)
+        if (on_support[m][0] < 0 and lo[m] < t0[m]) or (on_support[m][1] < 0 and hi[m] > t1[m])
+    ]
+    for m in range(n):
+        if on_support[m][0] < 0:
+            t0[m] = min(t0[m], lo[m])
+        if on_support[m][1] < 0:
+            t1[m] = max(t1[m], hi[m])
+    if extended:
+        notes.append(f"overhang extended for the notch on {', '.join(extended)}")
+
+
+def _trim_overlaps(
+    axes: list[tuple[FloatArray, FloatArray]],
+    t0: FloatArray,
+    t1: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    on_support: list[tuple[int, int]],
+    pairs: set[tuple[int, int]],
+    rules: LayoutRules,
+    notes: list[str],
+) -> None:
+    """Free ends of overlapping studs trimmed (in place) to what their notches need."""
+    trimmed: set[int] = set()
+    for _ in range(4):
+        bad = _overlaps(axes, t0, t1, pairs, rules.gap_m, rules.width_m)
+        changed = False
+        for x, y in bad:
+            for m in (x, y):
+                new0 = lo[m] - TRIM_MARGIN_M if on_support[m][0] < 0 else t0[m]
+                new1 = hi[m] + TRIM_MARGIN_M if on_support[m][1] < 0 else t1[m]
+                if new0 > t0[m] + 1e-9 or new1 < t1[m] - 1e-9:
+                    t0[m], t1[m] = max(t0[m], new0), min(t1[m], new1)
+                    trimmed.add(m)
+                    changed = True
+        if not changed:
+            break
+    if trimmed:
+        notes.append(
+            "overhang trimmed to clear a neighbour on "
+            + ", ".join(_name(m) for m in sorted(trimmed))
+        )
+
+
+def _refuse_overlaps(
+    axes: list[tuple[FloatArray, FloatArray]],
+    t0: FloatArray,
+    t1: FloatArray,
+    pairs: set[tuple[int, int]],
+    rules: LayoutRules,
+) -> None:
+    bad = _overlaps(axes, t0, t1, pairs, rules.gap_m, rules.width_m)
+    if bad:
+        x, y = bad[0]
+        where = np.mean(
+            [axes[m][0] + axes[m][1] * t for m in (x, y) for t in (t0[m], t1[m])], axis=0
+        )
+        raise LayoutError(
+            f"studs {_name(x)} and {_name(y)} overlap without a joint near "
+            f"({where[0]:.2f}, {where[1]:.2f}) m: the layout self-intersects "
+            f"(clear gap {rules.gap_m * 1000:.0f} mm needed; change offset, overhang, "
+            "fan angle or subdivisions)"
+        )
+
+
 def layout_at_offset(
     net: MichellNet,
     offset_m: float,
@@ -174,92 +311,25 @@ def layout_at_offset(
         LayoutError: a conflict that is not settled (names the stud or joint).
     """
     supports = set(net.supports.tolist())
-    ends: dict[int, list[tuple[int, int]]] = {}  # node -> [(member, 0 start | 1 end)]
-    for m, (a, b) in enumerate(net.members):
-        ends.setdefault(int(a), []).append((m, 0))
-        ends.setdefault(int(b), []).append((m, 1))
-    axes: list[tuple[FloatArray, FloatArray]] = []
-    for m, (a, b) in enumerate(net.members):
-        p, q = net.nodes_m[a], net.nodes_m[b]
-        d = (q - p) / np.linalg.norm(q - p)
-        sign = 1.0 if _parity(net, m, net.families[m]) % 2 == 0 else -1.0
-        axes.append((p + sign * offset_m * np.array([-d[1], d[0]]), d))
+    ends = _member_ends(net)
+    axes = _axes(net, offset_m)
     hub = _hubs(net, ends, axes, rules)
-    # nominal extents: hub at a support, the requested overhang past a free node
-    t0 = np.zeros(net.n_members)
-    t1 = np.zeros(net.n_members)
-    for m, (a, b) in enumerate(net.members):
-        p0, d = axes[m]
-        ta = float((net.nodes_m[a] - p0) @ d)
-        tb = float((net.nodes_m[b] - p0) @ d)
-        t0[m] = ta + hub[int(a)] if int(a) in supports else ta - overhang_m
-        t1[m] = tb - hub[int(b)] if int(b) in supports else tb + overhang_m
-    on_support = [
-        (int(a) if int(a) in supports else -1, int(b) if int(b) in supports else -1)
-        for a, b in net.members
-    ]
+    t0, t1, on_support = _nominal_extents(net, axes, hub, overhang_m, supports)
     if not resolve:
         _check_lengths(t0, t1, rules, on_support=None)
     crossings = _crossings(net, axes, ends, supports, rules)
-    # the extent each stud's notches need on its line
-    lo = np.full(net.n_members, np.inf)
-    hi = np.full(net.n_members, -np.inf)
-    for c in crossings:
-        need = 0.5 * rules.width_m / math.sin(c.angle_rad) + rules.min_end_distance_m
-        for m, t in zip(c.studs, c.t, strict=True):
-            lo[m] = min(lo[m], t - need)
-            hi[m] = max(hi[m], t + need)
+    lo, hi = _notch_extents(crossings, net.n_members, rules)
     notes: list[str] = []
     if resolve:
-        extended = [
-            _name(m)
-            for m in range(net.n_members)
-            if (on_support[m][0] < 0 and lo[m] < t0[m]) or (on_support[m][1] < 0 and hi[m] > t1[m])
-        ]
-        for m in range(net.n_members):
-            if on_support[m][0] < 0:
-                t0[m] = min(t0[m], lo[m])
-            if on_support[m][1] < 0:
-                t1[m] = max(t1[m], hi[m])
-        if extended:
-            notes.append(f"overhang extended for the notch on {', '.join(extended)}")
+        _extend_for_notches(t0, t1, lo, hi, on_support, notes)
     _check_end_room(crossings, t0, t1, rules, axes)
     _check_spacing(crossings, t0, net.n_members, rules)
     pairs = {c.studs for c in crossings}
     if resolve:
-        trimmed: set[int] = set()
-        for _ in range(4):
-            bad = _overlaps(axes, t0, t1, pairs, rules.gap_m, rules.width_m)
-            changed = False
-            for x, y in bad:
-                for m in (x, y):
-                    new0 = lo[m] - TRIM_MARGIN_M if on_support[m][0] < 0 else t0[m]
-                    new1 = hi[m] + TRIM_MARGIN_M if on_support[m][1] < 0 else t1[m]
-                    if new0 > t0[m] + 1e-9 or new1 < t1[m] - 1e-9:
-                        t0[m], t1[m] = max(t0[m], new0), min(t1[m], new1)
-                        trimmed.add(m)
-                        changed = True
-            if not changed:
-                break
-        if trimmed:
-            notes.append(
-                "overhang trimmed to clear a neighbour on "
-                + ", ".join(_name(m) for m in sorted(trimmed))
-            )
+        _trim_overlaps(axes, t0, t1, lo, hi, on_support, pairs, rules, notes)
         _fit_lengths(t0, t1, lo, hi, on_support, rules, notes)
     _check_lengths(t0, t1, rules, on_support=on_support)
-    bad = _overlaps(axes, t0, t1, pairs, rules.gap_m, rules.width_m)
-    if bad:
-        x, y = bad[0]
-        where = np.mean(
-            [axes[m][0] + axes[m][1] * t for m in (x, y) for t in (t0[m], t1[m])], axis=0
-        )
-        raise LayoutError(
-            f"studs {_name(x)} and {_name(y)} overlap without a joint near "
-            f"({where[0]:.2f}, {where[1]:.2f}) m: the layout self-intersects "
-            f"(clear gap {rules.gap_m * 1000:.0f} mm needed; change offset, overhang, "
-            "fan angle or subdivisions)"
-        )
+    _refuse_overlaps(axes, t0, t1, pairs, rules)
     lines = tuple(
         StudLine(
             member=m,

@@ -181,6 +181,82 @@ def offset_candidates(offset_m: float) -> list[float]:
     return [offset_m, *others]
 
 
+def _layout_at_some_offset(
+    net: MichellNet, offset_m: float, overhang_m: float, rules: LayoutRules, resolve: bool
+) -> Layout:
+    """The layout at the requested offset or, resolving, at the nearest that settles it.
+
+    Raises:
+        DesignError: the first conflict at the requested offset (and that no offset of
+            :data:`OFFSET_SEARCH_M` settles it).
+    """
+    first: LayoutError | None = None
+    layout: Layout | None = None
+    for off in offset_candidates(offset_m) if resolve else [offset_m]:
+        try:
+            layout = layout_at_offset(net, off, overhang_m, rules, resolve=resolve)
+        except LayoutError as e:
+            first = first or e
+            if e.net_level:
+                break
+            continue
+        if off != offset_m:
+            layout = replace(
+                layout,
+                notes=(
+                    f"offset {1000 * offset_m:.0f} mm -> {1000 * off:.0f} mm "
+                    f"({first}: at the requested offset)",
+                    *layout.notes,
+                ),
+            )
+        break
+    if layout is None:
+        assert first is not None
+        if resolve and not first.net_level:
+            lo, hi = OFFSET_SEARCH_M
+            raise DesignError(
+                f"{first} (at the requested offset; no offset in {1000 * lo:.0f}-"
+                f"{1000 * hi:.0f} mm settles it)"
+            )
+        raise DesignError(str(first))
+    return layout
+
+
+def _studs_and_crossings(
+    layout: Layout, forces: FloatArray, width_m: float, height_m: float
+) -> tuple[list[Stud], list[Crossing]]:
+    """The layout's lines as studs (with their axial forces [N]) and its crossings."""
+    studs = [
+        Stud(
+            index=ln.member,
+            member=ln.member,
+            family=ln.family,
+            start_m=ln.p0 + ln.t0 * ln.d,
+            end_m=ln.p0 + ln.t1 * ln.d,
+            width_m=width_m,
+            height_m=height_m,
+            on_support=ln.on_support,
+            force_n=float(forces[ln.member]),
+        )
+        for ln in layout.lines
+    ]
+    crossings = [
+        Crossing(
+            index=k,
+            studs=c.studs,
+            node=c.node,
+            point_m=c.point_m,
+            angle_rad=c.angle_rad,
+            along_m=(
+                c.t[0] - layout.lines[c.studs[0]].t0,
+                c.t[1] - layout.lines[c.studs[1]].t0,
+            ),
+        )
+        for k, c in enumerate(layout.crossings)
+    ]
+    return studs, crossings
+
+
 def reciprocal_structure(
     net: MichellNet,
     *,
@@ -234,63 +310,8 @@ def reciprocal_structure(
         min_end_distance_m=min_end_distance_m,
         min_joint_spacing_m=min_joint_spacing_m,
     )
-    first: LayoutError | None = None
-    layout: Layout | None = None
-    for off in offset_candidates(offset_m) if resolve else [offset_m]:
-        try:
-            layout = layout_at_offset(net, off, overhang_m, rules, resolve=resolve)
-        except LayoutError as e:
-            first = first or e
-            if e.net_level:
-                break
-            continue
-        if off != offset_m:
-            layout = replace(
-                layout,
-                notes=(
-                    f"offset {1000 * offset_m:.0f} mm -> {1000 * off:.0f} mm "
-                    f"({first}: at the requested offset)",
-                    *layout.notes,
-                ),
-            )
-        break
-    if layout is None:
-        assert first is not None
-        if resolve and not first.net_level:
-            lo, hi = OFFSET_SEARCH_M
-            raise DesignError(
-                f"{first} (at the requested offset; no offset in {1000 * lo:.0f}-"
-                f"{1000 * hi:.0f} mm settles it)"
-            )
-        raise DesignError(str(first))
-    studs = [
-        Stud(
-            index=ln.member,
-            member=ln.member,
-            family=ln.family,
-            start_m=ln.p0 + ln.t0 * ln.d,
-            end_m=ln.p0 + ln.t1 * ln.d,
-            width_m=width_m,
-            height_m=height_m,
-            on_support=ln.on_support,
-            force_n=float(forces[ln.member]),
-        )
-        for ln in layout.lines
-    ]
-    crossings = [
-        Crossing(
-            index=k,
-            studs=c.studs,
-            node=c.node,
-            point_m=c.point_m,
-            angle_rad=c.angle_rad,
-            along_m=(
-                c.t[0] - layout.lines[c.studs[0]].t0,
-                c.t[1] - layout.lines[c.studs[1]].t0,
-            ),
-        )
-        for k, c in enumerate(layout.crossings)
-    ]
+    layout = _layout_at_some_offset(net, offset_m, overhang_m, rules, resolve)
+    studs, crossings = _studs_and_crossings(layout, forces, width_m, height_m)
     return ReciprocalStructure(
         net=net,
         studs=tuple(studs),
