@@ -24,6 +24,7 @@ from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError
 from timbertwin.server.jsonio import to_jsonable
 from timbertwin.server.live import ObservedRobot, link_points_world, ready_robots
+from timbertwin.server.progress import CampaignProgress
 from timbertwin.spatial import Pose
 from timbertwin.twin.services import ServiceContext, ServiceRegistry
 from timbertwin.twin.sim.assembly import SimAssemblyCell, WebHuman
@@ -328,7 +329,7 @@ class AssemblyRun:
         self.live.publish(assembly=self.state(), robots=self._robots)
 
 
-class CampaignRun:
+class CampaignRun(CampaignProgress):
     """One campaign in a background thread; progress counted as executions are stored."""
 
     def __init__(
@@ -339,14 +340,9 @@ class CampaignRun:
         options: dict[str, Any],
         on_change: Any = None,
     ) -> None:
+        super().__init__(options)
         self.skill = skill
         self.db = db
-        self.options = options
-        self.status = "running"
-        self.done = 0
-        self.total = int(options.get("n", 100)) * len(options.get("arms", ("adaptive", "position")))
-        self.summary: dict[str, Any] | None = None
-        self.error: str | None = None
         self._on_change = on_change
         self._thread = threading.Thread(target=self._main, name="campaign", daemon=True)
 
@@ -376,13 +372,3 @@ class CampaignRun:
         except Exception as e:
             self.error = f"{type(e).__name__}: {e}"
             self.status = "error"
-
-    def state(self) -> dict[str, Any]:
-        return {
-            "name": self.options.get("name"),
-            "status": self.status,
-            "done": self.done,
-            "total": self.total,
-            "error": self.error,
-            "summary": to_jsonable(self.summary),
-        }

@@ -36,8 +36,8 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from timbertwin.errors import ConfigurationError
-from timbertwin.server.jsonio import to_jsonable
 from timbertwin.server.live import LiveState, ready_robots
+from timbertwin.server.progress import CampaignProgress
 
 #: statuses after which an assembly does nothing more
 FINAL_STATUSES = frozenset({"finished", "failed", "stopped", "aborted", "error"})
@@ -383,17 +383,12 @@ class AssemblyProcess:
             self._cond.notify_all()
 
 
-class CampaignProcess:
+class CampaignProcess(CampaignProgress):
     """A campaign in a worker process, as the server sees it (the API of
     :class:`~timbertwin.server.runner.CampaignRun`)."""
 
     def __init__(self, *, skill: Any, db: str | None, options: dict[str, Any]) -> None:
-        self.options = options
-        self.status = "running"
-        self.done = 0
-        self.total = int(options.get("n", 100)) * len(options.get("arms", ("adaptive", "position")))
-        self.summary: Any = None
-        self.error: str | None = None
+        super().__init__(options)
         spec = {
             "skill": skill.to_dict(),
             "skill_source": "the server's campaign skill",
@@ -454,13 +449,3 @@ class CampaignProcess:
         if self.status == "running":
             self.error = f"the campaign's worker process ended (exit code {self._proc.exitcode})"
             self.status = "error"
-
-    def state(self) -> dict[str, Any]:
-        return {
-            "name": self.options.get("name"),
-            "status": self.status,
-            "done": self.done,
-            "total": self.total,
-            "error": self.error,
-            "summary": to_jsonable(self.summary),
-        }
