@@ -31,10 +31,17 @@ from typing import Any
 import numpy as np
 
 from timbertwin.design.plan import step_label
-from timbertwin.errors import ConfigurationError, SkillError, TimbertwinError, UnreachableError
+from timbertwin.errors import (
+    ConfigurationError,
+    NotSupportedError,
+    SkillError,
+    TimbertwinError,
+    UnreachableError,
+)
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
+from timbertwin.twin.phases import GRAVITY_M_S2
 from timbertwin.twin.services import (
     GripperRequest,
     ScrewRequest,
@@ -81,7 +88,10 @@ class HandOverService:
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True, message="kinematic step")
-        grasped = getattr(robot, "grasped_stud", lambda: None)()
+        try:
+            grasped = robot.grasped_stud()
+        except NotSupportedError:  # no grip sensor: nothing tells that the stud is held
+            grasped = None
         ok = grasped is not None
         return ServiceResponse(ok=ok, message="" if ok else "no stud in the gripper")
 
@@ -348,7 +358,7 @@ class SimAssemblyCell:
         T_tcp = robot.get_tcp_pose()
         T_stud = T_tcp @ self.joint.T_inserted_tcp.inverse() @ d.grasp_offset
         mass = robot.cell.stud(INSERTED_STUD).mass_kg
-        robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, mass * 9.81, 0.0, 0.0, 0.0])
+        robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, mass * GRAVITY_M_S2, 0.0, 0.0, 0.0])
         robot.set_gripper(False)
         robot.set_stud_pose(INSERTED_STUD, T_stud)
         robot.set_gripper(True)

@@ -32,11 +32,11 @@ from timbertwin.errors import ConfigurationError
 from timbertwin.robot.sim.cell import SceneStud, SimSceneSpec
 from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
 from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.twin.phases import GRAVITY_M_S2, Payload
 from timbertwin.twin.skill import tcp_goal_for_joint, tcp_start_for_joint
 
 if TYPE_CHECKING:
     from timbertwin.robot.sim import SensorSpec, SimRobot, WrenchLimit
-    from timbertwin.twin.phases import Payload
 
 __all__ = [
     "INSERTED_STUD",
@@ -173,7 +173,6 @@ def payloads_for_cell(spec: JointCellSpec) -> tuple[Payload, Payload]:
     origin of I's frame) held at the *nominal* grasp ``T_inserted_tcp``. The drawn grasp
     offset is unknown to the twin and ignored (1 mm of COM error is 0.01 N·m).
     """
-    from timbertwin.twin.phases import Payload
 
     tool = spec.cell.tool
     c = np.asarray(tool.com_m, dtype=np.float64) - np.array([0.0, 0.0, tool.tcp_offset_m])
@@ -236,8 +235,7 @@ def open_joint_cell(
     robot.connect()
     stud = spec.stud(INSERTED_STUD)
     T0 = stud.pose
-    g = 9.81  # MuJoCo's default gravity [m/s²]; the cell does not change it
-    robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, stud.mass_kg * g, 0.0, 0.0, 0.0])
+    robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, stud.mass_kg * GRAVITY_M_S2, 0.0, 0.0, 0.0])
     robot.set_stud_pose(INSERTED_STUD, T0)
     robot.set_gripper(True)
     robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
