@@ -27,7 +27,10 @@ from timbertwin.spatial import Pose, quat_mul, quat_wxyz_from_axis_angle
 from timbertwin.twin.resume import check_resumable
 from timbertwin.twin.sim.profiles import Disturbance, get_profile
 
-ARMS = ("adaptive", "position")
+#: The arms of the ablation (``timbertwin.experiments.sim_executor.ARM_SETUPS`` says what
+#: each runs); a campaign runs a subset, by default :data:`DEFAULT_ARMS`.
+ARMS = ("adaptive", "position", "coupling", "adaptive_paper")
+DEFAULT_ARMS = ("adaptive", "position")
 
 #: What identifies a campaign when it is resumed (the number of workers may change).
 RESUME_KEYS = ("n", "profile", "seed", "arms", "workspace", "executor_sha256")
@@ -96,7 +99,7 @@ class CampaignConfig:
     n: int = 100
     profile: str = "paper"
     seed: int = 0
-    arms: tuple[str, ...] = ARMS
+    arms: tuple[str, ...] = DEFAULT_ARMS
     workspace: Workspace = field(default_factory=Workspace)
     workers: int = 2
     #: SHA-256 of what each execution runs (for the simulated cell: the skill and the

@@ -24,7 +24,13 @@ from timbertwin.errors import TimbertwinError
 from timbertwin.experiments.campaign import ExecutionOutcome, ExecutionSpec, Executor
 from timbertwin.spatial import FloatArray, Pose
 from timbertwin.twin.admittance import AdaptationConfig
-from timbertwin.twin.evaluation import EvaluationThresholds
+from timbertwin.twin.evaluation import (
+    EvaluationThresholds,
+    ProbeTolerances,
+    evaluate_with_probe,
+    judge_by_thresholds,
+)
+from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.skill import Skill, tcp_goal_for_joint
 
 
@@ -56,6 +62,16 @@ class SimExecutionSettings:
         release_force_n: press force left when the gripper opens [N].
         press_dither_n, press_dither_hz: the press's decaying sideways dither (peak [N],
             frequency [Hz]; :class:`~timbertwin.twin.phases.Press`).
+        probe: :meth:`ProbeConfig.to_dict` of the extraction probe made before the
+            release, every arm; None: no probe (then the twin's verdict is ``floor``).
+        probe_tolerances: :meth:`ProbeTolerances.to_dict` of the twin's verdict.
+        paper_thresholds: :meth:`EvaluationThresholds.to_dict` of the paper's verdict
+            (:func:`~timbertwin.twin.evaluation.paper_thresholds`); None: not judged.
+
+    ``thresholds`` give the verdict ``floor`` (the replay threshold with the 35 N floor,
+    the twin's verdict before the probe); every execution is judged by every verdict
+    (``metrics["verdicts"]``), the twin's own (``probe``, or ``floor`` without a probe)
+    is the stored ``verdict``.
     """
 
     skill: dict[str, Any]
@@ -72,6 +88,36 @@ class SimExecutionSettings:
     release_force_n: float = 10.0
     press_dither_n: float = 45.0
     press_dither_hz: float = 2.0
+    probe: dict[str, float] | None = field(default_factory=lambda: ProbeConfig().to_dict())
+    probe_tolerances: dict[str, float] = field(default_factory=lambda: ProbeTolerances().to_dict())
+    paper_thresholds: dict[str, float] | None = None
+
+
+@dataclass(frozen=True)
+class ArmSetup:
+    """What one arm of the ablation runs (README, "The ablation").
+
+    Attributes:
+        coupling: the PI force coupling (eqs. 16-17) on the DMP's acceleration.
+        press: the press with dither before the release (only with the coupling).
+        handover: the hand-over of the stud's weight to the joint (only with the coupling).
+        modulation: ``"rigid"`` re-posing or ``"paper"`` (eqs. 9-15 as written).
+    """
+
+    coupling: bool
+    press: bool
+    handover: bool
+    modulation: str = "rigid"
+
+
+#: The ablation: position control; the coupling alone; the coupling with press and
+#: hand-over (the twin's execution); the same with the paper's modulation.
+ARM_SETUPS: dict[str, ArmSetup] = {
+    "position": ArmSetup(coupling=False, press=False, handover=False),
+    "coupling": ArmSetup(coupling=True, press=False, handover=False),
+    "adaptive": ArmSetup(coupling=True, press=True, handover=True),
+    "adaptive_paper": ArmSetup(coupling=True, press=True, handover=True, modulation="paper"),
+}
 
 
 def joint_from_params(params: dict[str, Any]) -> CrossLapJoint:
@@ -111,9 +157,9 @@ def _request(settings: SimExecutionSettings, spec: ExecutionSpec, skill: Skill, 
     from timbertwin.twin.skill_services import InsertSkillRequest
 
     load, stud = payloads_for_cell(cell)
-    adaptive = spec.arm == "adaptive"
+    arm = ARM_SETUPS[spec.arm]
     press = None
-    if settings.press_force_n > 0:
+    if arm.press and settings.press_force_n > 0:
         press = {
             "force_n": settings.press_force_n,
             "duration_s": settings.press_s,
@@ -125,15 +171,46 @@ def _request(settings: SimExecutionSettings, spec: ExecutionSpec, skill: Skill, 
     return InsertSkillRequest(
         skill=skill,
         T_world_joint=spec.T_world_joint,
-        adaptation=AdaptationConfig(**settings.adaptation) if adaptive else None,
+        adaptation=AdaptationConfig(**settings.adaptation) if arm.coupling else None,
         thresholds=EvaluationThresholds(**settings.thresholds),
         settle_s=settings.settle_s,
         payload=load if settings.gravity_compensation else None,
-        handover=stud,
-        handover_s=settings.handover_s,
+        handover=stud if arm.handover else None,
+        handover_s=settings.handover_s if arm.handover else 0.0,
         press=press,
         bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
+        modulation="paper" if arm.modulation == "paper" else "rigid",
+        probe=None if settings.probe is None else ProbeConfig(**settings.probe),
+        part=stud,
     )
+
+
+def judge_all(
+    settings: SimExecutionSettings,
+    metrics: dict[str, Any],
+    probe: dict[str, Any] | None,
+    *,
+    stopped: bool,
+) -> dict[str, dict[str, Any]]:
+    """Every verdict of one execution from its stored numbers: ``floor``, ``paper``
+    (if ``settings.paper_thresholds``) and ``probe`` (if a probe ran or was asked)."""
+
+    def by_thresholds(th: dict[str, float]) -> dict[str, Any]:
+        v = judge_by_thresholds(metrics, EvaluationThresholds(**th), protective_stop=stopped)
+        return {**v.to_dict(), "metrics": {}}
+
+    out = {"floor": by_thresholds(settings.thresholds)}
+    if settings.paper_thresholds is not None:
+        out["paper"] = by_thresholds(settings.paper_thresholds)
+    if settings.probe is not None:
+        v = evaluate_with_probe(
+            metrics,
+            probe,
+            ProbeTolerances(**settings.probe_tolerances),
+            protective_stop=stopped,
+        )
+        out["probe"] = {**v.to_dict(), "metrics": {}}
+    return out
 
 
 def _setup_error(message: str, goal: Pose) -> ExecutionOutcome:
@@ -221,9 +298,21 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         if math.isfinite(result.press_start_s)
         else None,
         "measured_peak_force_n": peak_f,
+        "modulation": request.modulation,
+    }
+    probe = None if response.probe is None else response.probe.to_dict()
+    if probe is not None:
+        metrics["probe"] = probe
+    verdicts = judge_all(settings, {**verdict.metrics, **metrics}, probe, stopped=result.stopped)
+    metrics["verdicts"] = verdicts
+    own = verdicts["probe"] if "probe" in verdicts else verdict.to_dict()
+    own = {
+        **own,
+        "metrics": dict(verdict.metrics),
+        "method": "probe" if "probe" in verdicts else "floor",
     }
     dt = float(robot.control_period_s)
-    return ExecutionOutcome(verdict.to_dict(), truth, metrics, _stored_series(settings, result, dt))
+    return ExecutionOutcome(own, truth, metrics, _stored_series(settings, result, dt))
 
 
 def _stored_series(settings: SimExecutionSettings, result: Any, dt: float) -> dict[str, FloatArray]:

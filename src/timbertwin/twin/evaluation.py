@@ -28,6 +28,7 @@ class Outcome(enum.StrEnum):
     POSE_ERROR = "pose_error"  # final pose too far from the goal (not seated)
     FORCE_EXCEEDED = "force_exceeded"  # wrench above the replay-derived threshold
     PROTECTIVE_STOP = "protective_stop"  # the controller stopped the arm
+    NOT_LOCKED = "not_locked"  # the extraction probe was not held back
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -176,9 +177,23 @@ def evaluate_execution(
         "depth_error_mm": float(abs(dp[2]) * 1e3),
         "yaw_error_deg": float(np.rad2deg(abs(dr[2]))),
         "tilt_error_deg": float(np.rad2deg(np.hypot(dr[0], dr[1]))),
+        # the components (signed): depth along the joint normal, the turn about the
+        # joint's x (the neck axis of the cross-lap), the tilt about its y
+        "depth_mm": float(dp[2] * 1e3),
+        "turn_error_deg": float(np.rad2deg(dr[0])),
+        "tilt_y_error_deg": float(np.rad2deg(dr[1])),
         "peak_force_n": peak_f,
         "peak_torque_nm": peak_m,
     }
+    return judge_by_thresholds(metrics, thresholds, protective_stop=protective_stop)
+
+
+def judge_by_thresholds(
+    metrics: dict[str, float], thresholds: EvaluationThresholds, *, protective_stop: bool = False
+) -> Verdict:
+    """The decision of :func:`evaluate_execution` from its ``metrics`` alone (so stored
+    executions can be judged again with other thresholds)."""
+    peak_f, peak_m = metrics["peak_force_n"], metrics["peak_torque_nm"]
     reasons: list[str] = []
     first: Outcome | None = None
     if protective_stop:
@@ -201,7 +216,119 @@ def evaluate_execution(
         if value > limit:
             first = first or Outcome.POSE_ERROR
             reasons.append(f"{label} {value:.2f} {unit} above {limit:.2f} {unit}")
-    return Verdict(first or Outcome.SUCCESS, metrics, tuple(reasons))
+    return Verdict(first or Outcome.SUCCESS, dict(metrics), tuple(reasons))
+
+
+#: The factor of the paper's force threshold on the replay's average (section 6.2 gives
+#: no number): the noise of a UR e-series F/T sensor (about ±5 N) over the average.
+PAPER_FORCE_FACTOR = 3.0
+
+
+def paper_thresholds(
+    replay_mean_force_n: float, replay_mean_torque_nm: float
+) -> EvaluationThresholds:
+    """The paper's evaluation as written (section 6.2): the threshold *from the replay's
+    average* (``PAPER_FORCE_FACTOR`` times it, no floor), the default pose tolerances.
+
+    The baseline verdict ``paper`` of a campaign; where it fails (the adaptive arm's
+    contact forces are above three times the replay's average) is measured in
+    BENCHMARKS.md, "Verdict".
+    """
+    for name, v in (("force", replay_mean_force_n), ("torque", replay_mean_torque_nm)):
+        if not (np.isfinite(v) and v > 0):
+            raise ConfigurationError(f"the replay's mean {name} must be > 0, got {v}")
+    return EvaluationThresholds(
+        force_n=PAPER_FORCE_FACTOR * float(replay_mean_force_n),
+        torque_nm=PAPER_FORCE_FACTOR * float(replay_mean_torque_nm),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProbeTolerances:
+    """The pose checks of the probe verdict (:func:`evaluate_with_probe`), joint frame.
+
+    Only what the TCP measures of the part's seat: the depth along the joint normal
+    and the turn and tilt (the grasp offset and the receiving stud's misplacement are
+    in the layer plane and about the normal, so the in-plane and yaw errors say little
+    and are checked loosely). Tuned on the tuning seeds (docs/twin.md, "Tuning protocol").
+
+    Attributes:
+        depth_m: largest |depth error| along the joint normal [m].
+        turn_rad: largest |turn error| about the joint's x axis (the neck) [rad].
+        tilt_rad: largest |tilt error| about the joint's y axis [rad].
+        in_plane_m: largest in-plane error [m].
+        yaw_rad: largest yaw error about the normal [rad].
+    """
+
+    depth_m: float = 0.0015
+    turn_rad: float = float(np.deg2rad(2.0))
+    tilt_rad: float = float(np.deg2rad(1.5))
+    in_plane_m: float = 0.004
+    yaw_rad: float = float(np.deg2rad(2.0))
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ConfigurationError(f"ProbeTolerances.{name} must be > 0, got {v}")
+
+    def to_dict(self) -> dict[str, float]:
+        return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
+
+
+def evaluate_with_probe(
+    metrics: dict[str, float],
+    probe: dict[str, Any] | None,
+    tolerances: ProbeTolerances,
+    *,
+    protective_stop: bool = False,
+) -> Verdict:
+    """The twin's verdict: the seat by the TCP's pose and the interlock by the probe.
+
+    Accept when the controller did not stop, the extraction probe was held back
+    (``probe["blocked"]``, :func:`timbertwin.twin.probe.extraction_probe`), and the final
+    pose's depth, turn, tilt, in-plane and yaw errors (``metrics`` of
+    :func:`evaluate_execution`) are within ``tolerances``. No force threshold: a high
+    contact force while inserting does not say the part is not placed; the probe says
+    whether it is held. Works from stored numbers alone, so a campaign can be judged
+    again with other tolerances without running it again.
+    """
+    reasons: list[str] = []
+    first: Outcome | None = None
+    if protective_stop:
+        first = Outcome.PROTECTIVE_STOP
+        reasons.append("protective stop during execution")
+    if probe is None:
+        first = first or Outcome.NOT_LOCKED
+        reasons.append("no extraction probe")
+    elif probe.get("error") or not probe.get("blocked"):
+        first = first or Outcome.NOT_LOCKED
+        peak, limit = float(probe.get("peak_force_n", 0.0)), float(probe.get("limit_n", 0.0))
+        reasons.append(
+            str(probe.get("error") or "")
+            or f"the extraction probe was not held back (peak {peak:.1f} N of {limit:.1f} N)"
+        )
+    checks = [
+        (abs(metrics["depth_mm"]), tolerances.depth_m * 1e3, "depth error", "mm"),
+        (abs(metrics["turn_error_deg"]), float(np.rad2deg(tolerances.turn_rad)), "turn error", "°"),
+        (
+            abs(metrics["tilt_y_error_deg"]),
+            float(np.rad2deg(tolerances.tilt_rad)),
+            "tilt error",
+            "°",
+        ),
+        (metrics["in_plane_error_mm"], tolerances.in_plane_m * 1e3, "in-plane error", "mm"),
+        (metrics["yaw_error_deg"], float(np.rad2deg(tolerances.yaw_rad)), "yaw error", "°"),
+    ]
+    for value, limit, label, unit in checks:
+        if value > limit:
+            first = first or Outcome.POSE_ERROR
+            reasons.append(f"{label} {value:.2f} {unit} above {limit:.2f} {unit}")
+    out = {k: float(v) for k, v in metrics.items() if isinstance(v, int | float)}
+    if probe is not None:
+        out["probe_peak_force_n"] = float(probe.get("peak_force_n", float("nan")))
+        out["probe_travel_mm"] = float(probe.get("travel_mm", float("nan")))
+    return Verdict(first or Outcome.SUCCESS, out, tuple(reasons))
 
 
 @dataclass(frozen=True)

@@ -15,13 +15,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from timbertwin.dmp.cartesian import Method
 from timbertwin.errors import ProtectiveStopError, RobotError
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
 from timbertwin.twin.execution import ExecutionResult, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
-from timbertwin.twin.phases import Payload, Press
+from timbertwin.twin.phases import GRAVITY_M_S2, Payload, Press
+from timbertwin.twin.probe import ProbeConfig, ProbeResult, extraction_probe
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill, joint_of, tcp_goal_for_joint
 
@@ -49,6 +51,12 @@ class InsertSkillRequest:
         bias_window_s: estimate and remove the sensor's bias drift over the first
             seconds, where the stud is surely in free space (0: off;
             :class:`~timbertwin.twin.phases.BiasDriftEstimate`).
+        modulation: how the skill is re-posed to the joint (``"rigid"``, or
+            ``"paper"``: eqs. 9-15 as written, started from the robot's measured pose).
+        probe: run the extraction probe after the execution, before the gripper opens
+            (:func:`~timbertwin.twin.probe.extraction_probe`, along the nominal joint
+            normal); None: no probe.
+        part: the held part (its weight is the probe's free pull; default ``handover``).
     """
 
     skill: Skill
@@ -61,6 +69,9 @@ class InsertSkillRequest:
     handover_s: float = 0.3
     press: Mapping[str, float] | None = field(default_factory=dict)
     bias_window_s: float = 0.0
+    modulation: Method = "rigid"
+    probe: ProbeConfig | None = None
+    part: Payload | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -68,6 +79,7 @@ class InsertSkillResponse(ServiceResponse):
     verdict: Verdict | None = None
     result: ExecutionResult | None = None
     goal_tcp: Pose | None = None
+    probe: ProbeResult | None = None
 
 
 def thresholds_for(skill: Skill) -> EvaluationThresholds:
@@ -93,7 +105,12 @@ class InsertSkillService:
         t0 = robot.get_time()
         joint = joint_of(request.skill)
         goal = tcp_goal_for_joint(joint, request.T_world_joint)
-        moved = request.skill.dmp.modulated(goal=goal, method="rigid")
+        if request.modulation == "paper":
+            moved = request.skill.dmp.modulated(
+                goal=goal, method="paper", start=robot.get_tcp_pose()
+            )
+        else:
+            moved = request.skill.dmp.modulated(goal=goal, method=request.modulation)
         coupling = None if request.adaptation is None else request.adaptation.make_coupling(moved)
         press = (
             Press.for_joint_frame(request.T_world_joint.rotation_matrix, **request.press)
@@ -112,6 +129,16 @@ class InsertSkillService:
             press=press,
         )
         self.last_result = result
+        probe = None
+        if request.probe is not None and not result.stopped:
+            part = request.part or request.handover
+            probe = extraction_probe(
+                robot,
+                result.final_commanded,
+                request.T_world_joint.rotation_matrix[:, 2],
+                part_weight_n=0.0 if part is None else part.mass_kg * GRAVITY_M_S2,
+                config=request.probe,
+            )
         thresholds = request.thresholds or thresholds_for(request.skill)
         verdict = evaluate_execution(
             final_tcp=result.final_pose,
@@ -129,6 +156,7 @@ class InsertSkillService:
             verdict=verdict,
             result=result,
             goal_tcp=goal,
+            probe=probe,
         )
 
 

@@ -42,10 +42,15 @@ __all__ = [
     "INSERTED_STUD",
     "RECEIVING_STUD",
     "JointCellSpec",
+    "SeatedLimits",
+    "extraction_directions",
+    "is_seated",
+    "joint_deviation",
     "joint_state",
     "make_joint_cell",
     "open_joint_cell",
     "payloads_for_cell",
+    "pull_test",
     "release_and_read_ground_truth",
 ]
 
@@ -53,10 +58,100 @@ __all__ = [
 RECEIVING_STUD = "receiving"
 INSERTED_STUD = "inserted"
 
-#: Ground-truth tolerance of "seated" (paper: CNC tolerance 0.5 mm; a seated stud is
-#: within the clearance of its final pose, plus margin).
-SEATED_TOLERANCE_M = 1.0e-3
-SEATED_TOLERANCE_RAD = math.radians(1.0)
+#: Ground truth (docs/twin.md, "Ground truth"), fixed before any constant of the twin was
+#: tuned. *Seated*: I's pose relative to R is within the play the joint's clearance ``c``
+#: allows, plus a margin: the hole centre within ``c + SEATED_MARGIN_M`` of the neck axis
+#: and of the crossing centre along it (the hole is ``c`` wider than the neck, the
+#: shoulders ``c`` from I's sides); I's axis tilted from the design by at most ``2c / w``
+#: (the hole is ``w`` long) plus ``atan(lead_in / 2 / lever)``, the tilt that moves I's far
+#: end (``lever`` from the crossing, where the next joint or a support is) by half the
+#: lead-in that guides the next joint in; the interlocking turn complete within
+#: ``SEATED_TURN_SHARE`` of the lock angle (the channel turned at least 90 % of the way from
+#: the flats; the round hole itself does not hold the turn: in the structure the supports
+#: and the screw do). The margin 0.5 mm is the paper's CNC tolerance, with which the next
+#: joint's parts are made.
+SEATED_MARGIN_M = 0.5e-3
+SEATED_TURN_SHARE = 0.1
+#: *Interlocked*: after the release, with the tool withdrawn, a pull of ``PULL_FORCE_N`` at
+#: the crossing along each extraction direction (straight out along the joint normal, and
+#: out along I's channel) for ``PULL_S`` moves the hole centre (relative to R) by less than
+#: the joint's play ``2c`` plus ``PULL_COMPLIANCE_M`` (soft contact). A stud that is not
+#: locked leaves the joint under the pull (it is stopped at ``PULL_ESCAPE_M``).
+PULL_FORCE_N = 50.0
+PULL_S = 0.25
+PULL_COMPLIANCE_M = 1.0e-3
+PULL_ESCAPE_M = 0.010
+#: How far the tool withdraws (world +z) after the release, before the pulls [m].
+RETREAT_M = 0.06
+
+
+@dataclass(frozen=True)
+class SeatedLimits:
+    """The tolerances of *seated* for one joint as built (see ``SEATED_MARGIN_M``).
+
+    Attributes:
+        offset_m: largest distance of I's hole centre from the design's, per axis of J [m].
+        tilt_rad: largest tilt of I's axes about J's y and z [rad].
+        turn_rad: largest error of the interlocking turn, about J's x (the neck) [rad].
+    """
+
+    offset_m: float
+    tilt_rad: float
+    turn_rad: float
+
+    @classmethod
+    def for_joint(cls, joint: CrossLapJoint) -> SeatedLimits:
+        c = joint.clearance_m
+        lever = 0.5 * joint.inserted_length_m + abs(joint.inserted_offset_m)
+        return cls(
+            offset_m=c + SEATED_MARGIN_M,
+            tilt_rad=2.0 * c / joint.width_m + math.atan(0.5 * joint.lead_in_m / lever),
+            turn_rad=SEATED_TURN_SHARE * joint.lock_angle_rad,
+        )
+
+    def to_dict(self) -> dict[str, float]:
+        return {
+            "offset_mm": self.offset_m * 1e3,
+            "tilt_deg": math.degrees(self.tilt_rad),
+            "turn_deg": math.degrees(self.turn_rad),
+        }
+
+
+def joint_deviation(robot: Any, joint: CrossLapJoint) -> dict[str, float]:
+    """I's deviation from its design pose relative to R, in the joint frame (continuous).
+
+    ``dx_mm, dy_mm, dz_mm``: the hole centre's offset from the design's (x along R's
+    neck axis); ``radial_mm``: its distance from the neck axis; ``turn_deg``: the rotation
+    about the neck axis (the interlocking turn's error), ``tilt_y_deg``, ``tilt_z_deg``:
+    about J's y and z; ``position_error_mm``, ``angle_error_deg``: the whole relative
+    pose's distance from the design (I's origin).
+    """
+    T_r_i = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
+    T_j_i = joint.T_joint_receiving @ T_r_i
+    hole = (T_j_i @ Pose((0.0, joint.inserted_offset_m, 0.0))).position
+    rot = quat_error(T_j_i.quat_wxyz, joint.T_joint_inserted_final.quat_wxyz)
+    d_m, d_rad = T_r_i.distance(joint.T_joint_receiving.inverse() @ joint.T_joint_inserted_final)
+    return {
+        "dx_mm": float(hole[0] * 1e3),
+        "dy_mm": float(hole[1] * 1e3),
+        "dz_mm": float(hole[2] * 1e3),
+        "radial_mm": float(np.hypot(hole[1], hole[2]) * 1e3),
+        "turn_deg": float(math.degrees(rot[0])),
+        "tilt_y_deg": float(math.degrees(rot[1])),
+        "tilt_z_deg": float(math.degrees(rot[2])),
+        "position_error_mm": float(d_m * 1e3),
+        "angle_error_deg": float(math.degrees(d_rad)),
+    }
+
+
+def is_seated(dev: dict[str, float], limits: SeatedLimits) -> bool:
+    """*Seated* from :func:`joint_deviation` and the joint's :class:`SeatedLimits`."""
+    off = limits.offset_m * 1e3
+    return (
+        max(abs(dev["dx_mm"]), abs(dev["dy_mm"]), abs(dev["dz_mm"])) <= off
+        and math.hypot(dev["tilt_y_deg"], dev["tilt_z_deg"]) <= math.degrees(limits.tilt_rad)
+        and abs(dev["turn_deg"]) <= math.degrees(limits.turn_rad)
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,92 +345,164 @@ def open_joint_cell(
     return robot
 
 
-def joint_state(
-    robot: Any,
-    joint: CrossLapJoint,
-    T_world_joint: Pose | None = None,
-    *,
-    tolerance_m: float = SEATED_TOLERANCE_M,
-    tolerance_rad: float = SEATED_TOLERANCE_RAD,
-) -> tuple[bool, bool]:
-    """Ground truth from the physics: ``(seated, locked)``.
+def joint_state(robot: Any, joint: CrossLapJoint) -> tuple[bool, bool]:
+    """Ground truth by geometry alone: ``(seated, locked)`` (no pull; while held too).
 
-    Both are judged on I's pose *relative to R* (so a misplaced R does not count
-    against the stud), ``T_R_I`` against its design value
-    ``inv(T_joint_receiving) @ T_joint_inserted_final``:
-
-    * **seated**: within ``tolerance_m`` and ``tolerance_rad`` of the final pose;
-    * **locked**: the interlocking rotation is done: the hole's centre is on R's neck
-      axis (within the clearance + 0.5 mm, in the joint's y-z plane) and the remaining
-      rotation about the neck axis is below half the lock angle, where the channel is
-      turned away from the flats and no translation can pull I out.
+    Both are judged on I's pose *relative to R* (a misplaced R does not count against
+    the stud): **seated** by :func:`is_seated` with the joint's :class:`SeatedLimits`;
+    **locked** (geometric): the hole's centre is on R's neck axis (within the clearance
+    + 0.5 mm) and the turn about the neck axis is within half the lock angle, where the
+    channel is turned away from the flats. The campaign's *interlocked* is the pull test
+    of :func:`release_and_read_ground_truth` instead.
 
     Args:
         robot: a connected SimRobot of a joint cell (``stud_pose`` is used).
         joint: the joint (with the cell's clearance).
-        T_world_joint: unused (kept for symmetry with the other functions).
     """
-    del T_world_joint
-    T_w_r = robot.stud_pose(RECEIVING_STUD)
-    T_w_i = robot.stud_pose(INSERTED_STUD)
-    T_r_i = T_w_r.inverse() @ T_w_i
-    T_r_i_goal = joint.T_joint_receiving.inverse() @ joint.T_joint_inserted_final
-    d_m, d_rad = T_r_i.distance(T_r_i_goal)
-    seated = d_m <= tolerance_m and d_rad <= tolerance_rad
-    # In the joint frame (R's frame is J shifted along x): I's hole centre and tilt.
-    T_j_i = joint.T_joint_receiving @ T_r_i
-    hole = T_j_i @ Pose((0.0, joint.inserted_offset_m, 0.0))  # hole centre in J
-    off_axis = float(np.hypot(hole.position[1], hole.position[2]))
-    rot = quat_error(T_j_i.quat_wxyz, joint.T_joint_inserted_final.quat_wxyz)
+    dev = joint_deviation(robot, joint)
+    seated = is_seated(dev, SeatedLimits.for_joint(joint))
     locked = (
-        off_axis <= joint.clearance_m + 0.5e-3 and abs(float(rot[0])) < 0.5 * joint.lock_angle_rad
+        dev["radial_mm"] <= (joint.clearance_m + 0.5e-3) * 1e3
+        and abs(math.radians(dev["turn_deg"])) < 0.5 * joint.lock_angle_rad
     )
     return seated, locked
 
 
-def release_and_read_ground_truth(
-    robot: Any, built: CrossLapJoint, *, settle_s: float = 0.3
-) -> dict[str, Any]:
-    """Open the gripper, let the stud settle, and read the ground truth: the one way.
+def _hole_in_r(robot: Any, joint: CrossLapJoint) -> FloatArray:
+    """I's hole centre in R's frame [m]."""
+    T_r_i = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
+    hole: FloatArray = (T_r_i @ Pose((0.0, joint.inserted_offset_m, 0.0))).position
+    return hole
 
-    Read while held (before the gripper opens) and after ``settle_s`` of physics with
-    the stud released, both relative to the receiving stud. A protective stop is first
-    let come to rest (0.1 s) and reset, so the gripper can open.
+
+def extraction_directions(robot: Any, joint: CrossLapJoint) -> dict[str, FloatArray]:
+    """World directions (unit, (3,)) in which I leaves the joint if it is not locked.
+
+    ``normal``: out along the joint normal (R's +z, the way I came in); ``channel``: out
+    along I's channel (from the mouth to the hole, I's frame), which a stud that is not
+    turned slides out along.
+    """
+    R_r = robot.stud_pose(RECEIVING_STUD).rotation_matrix
+    R_i = robot.stud_pose(INSERTED_STUD).rotation_matrix
+    d2 = joint._d2  # channel direction, hole to mouth, in I's (y, z)
+    out = {"normal": R_r[:, 2], "channel": -(R_i @ np.array([0.0, d2[0], d2[1]]))}
+    return {k: v / np.linalg.norm(v) for k, v in out.items()}
+
+
+def pull_test(
+    robot: Any,
+    joint: CrossLapJoint,
+    direction_world: FloatArray,
+    *,
+    force_n: float = PULL_FORCE_N,
+    duration_s: float = PULL_S,
+    escape_m: float = PULL_ESCAPE_M,
+) -> float:
+    """Pull the released I at its crossing along ``direction_world``; its largest move [m].
+
+    The force acts at I's hole centre (a force at I's origin plus the moment of the
+    offset), so the pull does not turn I about the neck. It is removed after
+    ``duration_s`` or once the hole centre moved ``escape_m`` relative to R, and the stud
+    is left 0.1 s to come to rest.
+    """
+    T_w_i = robot.stud_pose(INSERTED_STUD)
+    r = T_w_i.rotation_matrix @ np.array([0.0, joint.inserted_offset_m, 0.0])
+    f = force_n * np.asarray(direction_world, dtype=np.float64)
+    p0 = _hole_in_r(robot, joint)
+    moved = 0.0
+    step = float(robot.control_period_s)
+    robot.apply_stud_wrench(INSERTED_STUD, np.concatenate([f, np.cross(r, f)]))
+    try:
+        for _ in range(max(1, round(duration_s / (5 * step)))):
+            robot.step_idle(5 * step)
+            moved = max(moved, float(np.linalg.norm(_hole_in_r(robot, joint) - p0)))
+            if moved > escape_m:
+                break
+    finally:
+        robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
+    robot.step_idle(0.1)
+    return moved
+
+
+def _withdraw_tool(robot: Any) -> str:
+    """Move the open tool up off the released stud; "" or why it could not."""
+    from timbertwin.errors import TimbertwinError
+
+    T = robot.get_tcp_pose()
+    try:
+        robot.move_linear(Pose(T.position + np.array([0.0, 0.0, RETREAT_M]), T.quat_wxyz))
+    except TimbertwinError as e:
+        return str(e)
+    return ""
+
+
+def release_and_read_ground_truth(
+    robot: Any, built: CrossLapJoint, *, settle_s: float = 0.3, pull: bool = True
+) -> dict[str, Any]:
+    """Open the gripper, let the stud settle, withdraw the tool, pull: the ground truth.
+
+    The one way a campaign's ground truth is read (docs/twin.md, "Ground truth"):
+
+    1. the deviation while held (:func:`joint_deviation`);
+    2. a protective stop is let come to rest (0.1 s) and reset; the gripper opens and the
+       stud is left ``settle_s`` of physics; the tool withdraws ``RETREAT_M`` up;
+    3. **seated**: the deviation at rest (:func:`is_seated`, :class:`SeatedLimits`);
+    4. **interlocked**: :func:`pull_test` along each of :func:`extraction_directions`,
+       each move below ``2c + PULL_COMPLIANCE_M``.
 
     Args:
         robot: a connected SimRobot of a joint cell, the inserted stud in the gripper.
         built: the joint as built in the cell (with this pair's clearance).
         settle_s: physics time after the release before the stud is judged [s].
+        pull: run the pull test (False: *locked* is the geometric check of
+            :func:`joint_state`, e.g. where the tool cannot withdraw).
 
     Returns:
-        ``seated``, ``locked``, ``placed`` (both) after the release, the same while held
-        (``seated_while_held``, ``locked_while_held``), the deviations from the design's
-        relative pose (``position_error_mm``, ``angle_error_deg``, and ``..._while_held``)
-        and the turn about the neck axis on release (``roll_after_release_deg``).
+        ``seated``, ``locked`` (interlocked by the pull test), ``placed`` (both),
+        ``locked_geometric``, the deviations at rest (``deviation``) and while held
+        (``deviation_while_held``), the limits (``seated_limits``), each pull's move
+        (``pull_move_mm``), ``position_error_mm``, ``angle_error_deg`` (at rest; and
+        ``..._while_held``), ``roll_after_release_deg`` (the turn on release), and
+        ``withdraw_error`` when the tool could not withdraw (then no pull was made).
     """
-    T_goal = built.T_joint_receiving.inverse() @ built.T_joint_inserted_final
+    limits = SeatedLimits.for_joint(built)
+    held = joint_deviation(robot, built)
     held_seated, held_locked = joint_state(robot, built)
-    T_held = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
-    held_m, held_rad = T_held.distance(T_goal)
     if robot.get_safety_status().protective_stop:
         robot.step_idle(0.1)
         robot.reset_protective_stop()
     robot.set_gripper(False)
     robot.step_idle(settle_s)
-    seated, locked = joint_state(robot, built)
-    T_r_i = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
-    err_m, err_rad = T_r_i.distance(T_goal)
-    # the stud's turn from held to released in R's frame; x: about the neck axis [rad]
-    roll_rad = float(quat_error(T_r_i.quat_wxyz, T_held.quat_wxyz)[0])
-    return {
+    withdraw_error = _withdraw_tool(robot) if pull else "no pull test asked"
+    rest = joint_deviation(robot, built)
+    seated = is_seated(rest, limits)
+    _, locked_geometric = joint_state(robot, built)
+    pulls: dict[str, float] = {}
+    if not withdraw_error:
+        for name, d in extraction_directions(robot, built).items():
+            pulls[name] = pull_test(robot, built, d) * 1e3
+        play_mm = (2.0 * built.clearance_m + PULL_COMPLIANCE_M) * 1e3
+        locked = all(v < play_mm for v in pulls.values())
+    else:
+        locked = locked_geometric
+    out: dict[str, Any] = {
         "seated": bool(seated),
         "locked": bool(locked),
         "placed": bool(seated and locked),
+        "locked_geometric": bool(locked_geometric),
         "seated_while_held": bool(held_seated),
         "locked_while_held": bool(held_locked),
-        "position_error_mm": float(err_m * 1e3),
-        "angle_error_deg": float(math.degrees(err_rad)),
-        "position_error_while_held_mm": float(held_m * 1e3),
-        "angle_error_while_held_deg": float(math.degrees(held_rad)),
-        "roll_after_release_deg": math.degrees(roll_rad),
+        "deviation": rest,
+        "deviation_while_held": held,
+        "seated_limits": limits.to_dict(),
+        "pull_move_mm": pulls,
+        "pull_force_n": PULL_FORCE_N,
+        "position_error_mm": rest["position_error_mm"],
+        "angle_error_deg": rest["angle_error_deg"],
+        "position_error_while_held_mm": held["position_error_mm"],
+        "angle_error_while_held_deg": held["angle_error_deg"],
+        "roll_after_release_deg": rest["turn_deg"] - held["turn_deg"],
     }
+    if withdraw_error:
+        out["withdraw_error"] = withdraw_error
+    return out
