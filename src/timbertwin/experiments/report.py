@@ -3,8 +3,9 @@
 * ``success_map.png`` — where the joints were, and which executions placed the stud,
   in the robot base frame (a campaign's cell has one robot, its base at the world
   origin: there the world frame is the base frame);
-* ``trajectories.png`` — executed position and orientation at five poses against the
-  rigidly re-posed demonstration (the paper's Fig. 9);
+* ``trajectories.png`` — executed TCP position and orientation at five poses minus the
+  rigidly re-posed demonstration, in each joint's frame, in mm and degrees (the
+  paper's Fig. 9);
 * ``wrench.png`` — force and torque magnitude with and without adaptation, and the
   demonstration replay (the paper's Fig. 10);
 * ``peaks.png`` — peak force and torque per arm;
@@ -24,15 +25,18 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.errors import ConfigurationError
 from timbertwin.experiments.summary import ExecutionLike
 from timbertwin.spatial import (
     FloatArray,
     Pose,
     axis_label,
     frame_phrase,
+    quat_error,
     quat_make_continuous,
     quat_mul,
     quat_rotate,
+    quat_slerp,
 )
 
 #: the frame of a campaign's poses: its cell's one robot stands at the world origin
@@ -130,44 +134,163 @@ def _success_map_figure(plt: Any, executions: Sequence[ExecutionLike]) -> Any:
     return fig
 
 
+def demo_at_times(
+    t: FloatArray, demo_t: FloatArray, demo_position: FloatArray, demo_quat_wxyz: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The demonstration, sampled on its clock ``demo_t`` [s], re-sampled at the times ``t``.
+
+    Position linearly, orientation by slerp between the neighbouring samples; before the
+    first sample the first pose, after the last one (``t`` beyond the demonstration's
+    duration: the press and hand-over of an execution) the last pose, held.
+
+    Returns:
+        ``(position (N, 3) [m], quat_wxyz (N, 4))`` at the ``N`` times ``t``.
+    """
+    t = np.asarray(t, dtype=np.float64).reshape(-1)
+    td = np.asarray(demo_t, dtype=np.float64).reshape(-1)
+    p = np.asarray(demo_position, dtype=np.float64)
+    q = quat_make_continuous(demo_quat_wxyz)
+    if len(td) == 0 or p.shape != (len(td), 3) or q.shape != (len(td), 4):
+        raise ConfigurationError(
+            f"a demonstration needs t (T,), position (T, 3) and quat_wxyz (T, 4) with T >= 1, "
+            f"got {td.shape}, {p.shape}, {q.shape}"
+        )
+    if len(td) == 1:
+        return np.tile(p[0], (len(t), 1)), np.tile(q[0], (len(t), 1))
+    p_at = np.column_stack([np.interp(t, td, p[:, k]) for k in range(3)])
+    tc = np.clip(t, td[0], td[-1])
+    j = np.clip(np.searchsorted(td, tc, side="right") - 1, 0, len(td) - 2)
+    u = (tc - td[j]) / (td[j + 1] - td[j])
+    return p_at, quat_slerp(q[j], q[j + 1], u)
+
+
+def deviation_in_joint_frame(
+    position: FloatArray,
+    quat_wxyz: FloatArray,
+    ref_position: FloatArray,
+    ref_quat_wxyz: FloatArray,
+    T_world_joint: Pose,
+) -> tuple[FloatArray, FloatArray]:
+    """Deviation of a TCP path from a reference path (both in the world), in the joint frame.
+
+    As ``twin.evaluation.pose_error_in_joint``, sample by sample:
+    ``dp = R_joint^T (p - p_ref)`` [m] and ``dr = R_joint^T quat_error(q, q_ref)`` [rad],
+    the rotation vector from the reference orientation to the executed one.
+
+    Returns:
+        ``(dp (N, 3) [m], dr (N, 3) [rad])``.
+    """
+    R = T_world_joint.rotation_matrix
+    dp = (np.asarray(position, dtype=np.float64) - ref_position) @ R
+    dr = quat_error(quat_wxyz, ref_quat_wxyz) @ R
+    return np.asarray(dp, dtype=np.float64), np.asarray(dr, dtype=np.float64)
+
+
+#: the six panels of the Fig. 9 analog, row by row: (component, unit, panel title)
+_DEVIATION_PANELS = (
+    ("Δx", "mm", "position along the joint's x"),
+    ("Δy", "mm", "position along the joint's y"),
+    ("Δz", "mm", "position along the joint's z (layer normal)"),
+    ("rx", "deg", "rotation about the joint's x"),
+    ("ry", "deg", "rotation about the joint's y"),
+    ("rz", "deg", "rotation about the joint's z"),
+)
+
+
+def _execution_deviation(
+    rec: Any, demonstration: dict[str, np.ndarray]
+) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """``(t [s], dp [mm], dr [deg])`` of one execution against its re-posed demo, or None."""
+    ts = _ts(rec)
+    if not {"t", "measured_position", "measured_quat_wxyz"} <= ts.keys():
+        return None
+    if "goal_tcp" not in rec.metrics or "T_world_joint" not in rec.request:
+        return None
+    goal = Pose.from_dict(rec.metrics["goal_tcp"])
+    p_demo, q_demo = reposed_demo(demonstration["position"], demonstration["quat_wxyz"], goal)
+    td = demonstration["t"] - demonstration["t"][0]
+    t = np.asarray(ts["t"], dtype=np.float64)
+    p_ref, q_ref = demo_at_times(t, td, p_demo, q_demo)
+    dp, dr = deviation_in_joint_frame(
+        ts["measured_position"],
+        ts["measured_quat_wxyz"],
+        p_ref,
+        q_ref,
+        Pose.from_dict(rec.request["T_world_joint"]),
+    )
+    return t, 1e3 * dp, np.rad2deg(dr)
+
+
+def _draw_deviations(
+    plt: Any, panels: Any, show: list[int], by_key: _ByKey, demonstration: dict[str, np.ndarray]
+) -> int:
+    """One line per shown execution and arm in each of the six panels; how many were drawn."""
+    colors = plt.cm.tab10(np.linspace(0, 1, 10))
+    drawn = 0
+    for c, i in enumerate(show):
+        for arm, (ls, _) in ARM_STYLE.items():
+            rec = by_key.get((i, arm))
+            if rec is None or (dev := _execution_deviation(rec, demonstration)) is None:
+                continue
+            t, dp_mm, dr_deg = dev
+            tilt = "tilted" if rec.request.get("tilted") else "level"
+            label = f"execution {i}, {arm}, {tilt}"
+            for k, ax in enumerate(panels):
+                y = dp_mm[:, k] if k < 3 else dr_deg[:, k - 3]
+                ax.plot(t, y, color=colors[c % 10], ls=ls, lw=1.1, label=label if k == 0 else None)
+            drawn += 1
+    if drawn:
+        t_end = float(demonstration["t"][-1] - demonstration["t"][0])
+        for k, ax in enumerate(panels):
+            end = "end of the demonstration (held after)" if k == 0 else None
+            ax.axvline(t_end, color="k", ls=":", lw=1, label=end)
+    return drawn
+
+
+def _label_deviation_panels(panels: Any) -> None:
+    for k, (ax, (name, unit, what)) in enumerate(zip(panels, _DEVIATION_PANELS, strict=True)):
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_title(what, fontsize=9)
+        ax.set_ylabel(f"{name} in {frame_phrase('joint')} [{unit}]")
+        ax.grid(alpha=0.3)
+        if k >= 3:
+            ax.set_xlabel("time [s]")
+
+
+def _say_in_panels(panels: Any, text: str) -> None:
+    for ax in panels:
+        ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=9)
+
+
 def _trajectories_figure(
     plt: Any, show: list[int], by_key: _ByKey, demonstration: dict[str, np.ndarray] | None
 ) -> Any:
-    """Executed TCP position and quaternion against the re-posed demonstration (Fig. 9)."""
-    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    colors = plt.cm.tab10(np.linspace(0, 1, 10))
-    for c, i in enumerate(show):
-        rec = by_key.get((i, "adaptive"))
-        if rec is None:
-            continue
-        ts = _ts(rec)
-        if "t" not in ts:
-            continue
-        col = colors[c % 10]
-        for k in range(3):
-            axes[0].plot(
-                ts["t"],
-                ts["measured_position"][:, k],
-                color=col,
-                lw=1.2,
-                label=f"execution {i}" if k == 0 else None,
-            )
-        q = quat_make_continuous(ts["measured_quat_wxyz"])
-        for k in range(4):
-            axes[1].plot(ts["t"], q[:, k], color=col, lw=1.2)
-        if demonstration is not None and "goal_tcp" in rec.metrics:
-            g = Pose.from_dict(rec.metrics["goal_tcp"])
-            p, qd = reposed_demo(demonstration["position"], demonstration["quat_wxyz"], g)
-            td = demonstration["t"] - demonstration["t"][0]
-            axes[0].plot(td, p, color=col, lw=0.8, ls="--")
-            axes[1].plot(td, qd, color=col, lw=0.8, ls="--")
-    axes[0].set_ylabel(f"TCP position in {frame_phrase(BASE_FRAME)} [m]")
-    axes[1].set_ylabel("TCP quaternion (w, x, y, z)")
-    axes[1].set_xlabel("time [s]")
-    axes[0].legend(fontsize=8, ncol=3)
-    axes[0].set_title(
-        "Executed (solid) vs re-posed demonstration (dashed) at five poses (cf. Fig. 9)"
+    """Executed TCP pose minus the re-posed demonstration, in each joint's frame (Fig. 9).
+
+    One panel per component (Δx, Δy, Δz [mm]; rx, ry, rz [deg]), one line per shown
+    execution and arm (colour: the pose, line style: the arm), the demonstration sampled
+    at the execution's times and held at its last pose after its end (dotted line).
+    """
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7.5), sharex=True)
+    panels = axes.ravel()
+    drawn = (
+        0 if demonstration is None else _draw_deviations(plt, panels, show, by_key, demonstration)
     )
+    _label_deviation_panels(panels)
+    title = (
+        "Executed TCP pose: deviation from the re-posed demonstration, joint frame "
+        "(cf. Fig. 9)\nposition R_joint^T (p_exec - p_demo), orientation as a rotation "
+        "vector; solid adaptive, dashed position control"
+    )
+    if drawn:
+        handles, labels = panels[0].get_legend_handles_labels()
+        axes[0, 2].legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    elif demonstration is None:
+        _say_in_panels(panels, "no demonstration given")
+        title += "\n(no demonstration: a campaign names it by demonstration_id in its config)"
+    else:
+        _say_in_panels(panels, "no shown execution has\na stored TCP path and goal")
+    fig.suptitle(title)
     return fig
 
 
