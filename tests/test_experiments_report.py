@@ -122,4 +122,4 @@ def test_the_success_map_names_the_frame_of_its_axes(tmp_path, monkeypatch):
     (x_left, y_left), (x_right, _) = labels["success_map"]
     assert x_left == x_right == "x in the robot base frame [m]"
     assert y_left == "y in the robot base frame [m]"
-    assert labels["trajectories"][0][1] == "TCP position in the robot base frame [m]"
+    assert labels["trajectories"][0][1].endswith("in the joint frame [mm]")

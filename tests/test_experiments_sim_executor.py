@@ -33,6 +33,12 @@ TRUTH_KEYS = {
     "seated",
     "locked",
     "placed",
+    "locked_geometric",
+    "deviation",
+    "deviation_while_held",
+    "seated_limits",
+    "pull_move_mm",
+    "pull_force_n",
     "seated_while_held",
     "locked_while_held",
     "position_error_mm",
@@ -75,6 +81,75 @@ def test_an_undisturbed_adaptive_execution_is_placed_accepted_and_recorded(setti
     # stored series at timeseries_hz (50 Hz of a 500 Hz loop)
     t = out.timeseries["t"]
     assert np.allclose(np.diff(t), 1.0 / settings.timeseries_hz)
+    # the pull test ran in both extraction directions and the stud stayed in its play
+    play_mm = 2 * CrossLapJoint().clearance_m * 1e3 + 1.0
+    assert set(out.ground_truth["pull_move_mm"]) == {"normal", "channel"}
+    assert all(0 < v < play_mm for v in out.ground_truth["pull_move_mm"].values())
+    # every verdict is stored; the twin's own is the probe's, and the probe was held back
+    assert set(out.metrics["verdicts"]) == {"floor", "probe"}
+    assert out.verdict["method"] == "probe"
+    assert out.metrics["probe"]["blocked"] and out.metrics["probe"]["travel_mm"] < 3.0
+
+
+def test_every_arm_of_the_ablation_runs_what_it_says(settings):
+    outs = {arm: run_sim_execution(settings, _spec(arm)) for arm in ("coupling", "adaptive_paper")}
+    # the coupling alone: no press; the paper's modulation is used where asked
+    assert outs["coupling"].metrics["press_start_s"] is None
+    assert outs["coupling"].metrics["modulation"] == "rigid"
+    assert outs["adaptive_paper"].metrics["modulation"] == "paper"
+    assert outs["adaptive_paper"].metrics["press_start_s"] is not None
+    # the coupling alone seats an undisturbed stud
+    assert outs["coupling"].ground_truth["placed"]
+
+
+def test_the_pull_test_lets_a_stud_that_is_not_turned_out_and_holds_a_turned_one():
+    from timbertwin.twin.sim.joint_cell import (
+        INSERTED_STUD,
+        RECEIVING_STUD,
+        extraction_directions,
+        open_joint_cell,
+        pull_test,
+    )
+
+    joint = CrossLapJoint()
+    spec = joint_cell_spec(joint, T_JOINT)
+    with open_joint_cell(spec) as robot:
+        robot.set_gripper(False)
+        T = robot.get_tcp_pose()
+        robot.move_linear(Pose(T.position + np.array([0.0, 0.0, 0.1]), T.quat_wxyz))
+        T_w_r = robot.stud_pose(RECEIVING_STUD)
+        # seated and turned: the final pose
+        final = T_w_r @ joint.T_joint_receiving.inverse() @ joint.T_joint_inserted_final
+        robot.set_stud_pose(INSERTED_STUD, final)
+        robot.step_idle(0.2)
+        held = pull_test(robot, joint, extraction_directions(robot, joint)["normal"])
+        assert held < 2 * joint.clearance_m + 1e-3
+        # all the way in but not turned: the channel is parallel to the flats
+        untur = (
+            T_w_r
+            @ joint.T_joint_receiving.inverse()
+            @ joint.T_joint_inserted(joint.lock_angle_rad, np.zeros(3))
+        )
+        robot.set_stud_pose(INSERTED_STUD, untur)
+        robot.step_idle(0.05)
+        d = extraction_directions(robot, joint)
+        assert (
+            max(pull_test(robot, joint, d["normal"]), pull_test(robot, joint, d["channel"])) > 0.005
+        )
+
+
+def test_the_probe_is_not_held_back_in_free_space():
+    from timbertwin.twin.probe import ProbeConfig, extraction_probe
+    from timbertwin.twin.sim.joint_cell import open_joint_cell
+
+    with open_joint_cell(joint_cell_spec(CrossLapJoint(), T_JOINT)) as robot:
+        start = robot.get_tcp_pose()
+        r = extraction_probe(robot, start, T_JOINT.rotation_matrix[:, 2], config=ProbeConfig())
+        assert not r.blocked and r.error == ""
+        assert r.travel_m == pytest.approx(ProbeConfig().travel_m)
+        assert abs(r.peak_force_n) < ProbeConfig().margin_n
+        # and the tool came back to where it began
+        assert np.linalg.norm(robot.get_tcp_pose().position - start.position) < 2e-4
 
 
 def test_the_misplacement_reaches_the_physics_and_jams_position_control(settings):

@@ -39,7 +39,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of poses and disturbances")
     p.add_argument("--workers", type=int, default=2, help="worker processes")
     p.add_argument(
-        "--arms", default="adaptive,position", help="comma-separated: adaptive, position"
+        "--arms",
+        default="adaptive,position",
+        help="comma-separated arms of the ablation: adaptive (coupling + press + hand-over), "
+        "position (position control), coupling (the coupling alone), adaptive_paper "
+        "(adaptive with the paper's modulation, eqs. 9-15)",
     )
     p.add_argument("--tilted-share", type=float, default=0.1, help="share tilted in six axes")
     p.add_argument("--report", type=Path, default=None, help="also write the report here")

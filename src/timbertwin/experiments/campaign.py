@@ -32,6 +32,13 @@ from timbertwin.twin.sim.profiles import Disturbance, get_profile
 ARMS = ("adaptive", "position", "coupling", "adaptive_paper")
 DEFAULT_ARMS = ("adaptive", "position")
 
+#: The tuning protocol (docs/twin.md, "Tuning protocol"): every tuned constant of the
+#: execution and the verdict was chosen on campaigns at these seeds only; reported numbers
+#: (BENCHMARKS.md, "Verdict") come from :data:`REPORTING_SEEDS`, never used to choose
+#: anything. Seed 0 is the demo's default, on which the earlier constants were chosen.
+TUNING_SEEDS = (0, 100, 101)
+REPORTING_SEEDS = (201, 202, 203, 204, 205)
+
 #: What identifies a campaign when it is resumed (the number of workers may change).
 RESUME_KEYS = ("n", "profile", "seed", "arms", "workspace", "executor_sha256")
 

@@ -30,6 +30,18 @@ def default_workspace(skill: Any, tilted_share: float = 0.1) -> Any:
     )
 
 
+def paper_verdict_thresholds(skill: Any) -> dict[str, float] | None:
+    """The paper verdict's thresholds from the skill's replay average (None: no replay)."""
+    import math
+
+    from timbertwin.twin.evaluation import paper_thresholds
+
+    f, m = skill.replay_mean_force_n, skill.replay_mean_torque_nm
+    if not (math.isfinite(f) and math.isfinite(m) and f > 0 and m > 0):
+        return None
+    return paper_thresholds(f, m).to_dict()
+
+
 def store_demonstration(store: Any, name: str, demo: Any) -> int:
     """Store a :class:`~timbertwin.demo.Demonstration` (metadata + arrays); returns its id."""
     arrays = {"t": demo.t, "position": demo.position, "quat_wxyz": demo.quat_wxyz}
@@ -76,7 +88,9 @@ def run_stored_campaign(
 
     name = name or f"{skill.name}-{profile}-n{n}-seed{seed}"
     settings = SimExecutionSettings(
-        skill=skill.to_dict(), thresholds=thresholds_for(skill).to_dict()
+        skill=skill.to_dict(),
+        thresholds=thresholds_for(skill).to_dict(),
+        paper_thresholds=paper_verdict_thresholds(skill),
     )
     config = CampaignConfig(
         name=name,

@@ -181,7 +181,6 @@ def _request(settings: SimExecutionSettings, spec: ExecutionSpec, skill: Skill, 
         bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
         modulation="paper" if arm.modulation == "paper" else "rigid",
         probe=None if settings.probe is None else ProbeConfig(**settings.probe),
-        part=stud,
     )
 
 

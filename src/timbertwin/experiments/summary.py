@@ -1,7 +1,17 @@
-"""Campaign totals: success with a Wilson interval, verdicts against ground truth, peaks."""
+"""Campaign totals: success with a Wilson interval, verdicts against ground truth, peaks.
+
+Every stored execution carries the twin's own verdict (``verdict``) and, in
+``metrics["verdicts"]``, every verdict it was judged by (``paper``: the paper's section
+6.2 as written; ``floor``: the replay threshold with a 35 N floor; ``probe``: the twin's,
+with the extraction probe). The summary counts each against the ground truth, per arm;
+arms are compared paired (same poses, same disturbances) with the exact McNemar test.
+Intervals: Wilson (``scipy.stats.binomtest``); for a count of zero, the one-sided
+Clopper-Pearson upper bound.
+"""
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -9,7 +19,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from timbertwin.experiments.stats import wilson_interval
+from timbertwin.experiments.stats import clopper_pearson_upper, paired_counts, proportion_ci
 
 
 class ExecutionLike(Protocol):
@@ -58,6 +68,7 @@ class ArmSummary:
     peak_force_n_max: float
     peak_torque_nm_median: float
     peak_torque_nm_max: float
+    verdicts: dict[str, dict[str, Any]]
 
     @property
     def false_accepts(self) -> int:
@@ -78,6 +89,10 @@ class ArmSummary:
             "peak_force_n_max": self.peak_force_n_max,
             "peak_torque_nm_median": self.peak_torque_nm_median,
             "peak_torque_nm_max": self.peak_torque_nm_max,
+            "false_accepts_upper95": clopper_pearson_upper(self.false_accepts, self.n)
+            if self.n
+            else float("nan"),
+            "verdicts": {k: dict(v) for k, v in self.verdicts.items()},
         }
 
 
@@ -94,7 +109,7 @@ def summarize_arm(arm: str, executions: Sequence[ExecutionLike]) -> ArmSummary:
     )
     pf = np.array([float(e.metrics.get("peak_force_n", np.nan)) for e in executions])
     pm = np.array([float(e.metrics.get("peak_torque_nm", np.nan)) for e in executions])
-    lo, hi = wilson_interval(placed, n) if n else (float("nan"), float("nan"))
+    lo, hi = proportion_ci(placed, n) if n else (float("nan"), float("nan"))
 
     def stat(a: np.ndarray, fn: Any) -> float:
         a = a[np.isfinite(a)]
@@ -116,7 +131,44 @@ def summarize_arm(arm: str, executions: Sequence[ExecutionLike]) -> ArmSummary:
         peak_force_n_max=stat(pf, np.max),
         peak_torque_nm_median=stat(pm, np.median),
         peak_torque_nm_max=stat(pm, np.max),
+        verdicts=_verdicts(executions),
     )
+
+
+def _verdict_counts(pairs: Sequence[tuple[bool, bool]]) -> dict[str, Any]:
+    """``(accepted, placed)`` pairs of one verdict: its confusion and rates."""
+    n = len(pairs)
+    c = Counter(
+        ("true_accept" if p else "false_accept") if a else ("false_reject" if p else "true_reject")
+        for a, p in pairs
+    )
+    placed = sum(p for _, p in pairs)
+    accepted = sum(a for a, _ in pairs)
+    conf = {k: c.get(k, 0) for k in ("true_accept", "true_reject", "false_accept", "false_reject")}
+    return {
+        "n": n,
+        "accepted": accepted,
+        "accept_rate": accepted / n if n else float("nan"),
+        "accept_ci95": list(proportion_ci(accepted, n)) if n else [float("nan")] * 2,
+        "confusion": conf,
+        "false_accepts": conf["false_accept"],
+        "false_accepts_upper95": clopper_pearson_upper(conf["false_accept"], n)
+        if n
+        else float("nan"),
+        "false_reject_share_of_placed": conf["false_reject"] / placed if placed else float("nan"),
+    }
+
+
+def _verdicts(executions: Sequence[ExecutionLike]) -> dict[str, dict[str, Any]]:
+    """Every verdict stored in ``metrics["verdicts"]``, counted against the ground truth
+    (over the executions that have it); ``twin``: the stored verdict itself."""
+    by_name: dict[str, list[tuple[bool, bool]]] = {"twin": []}
+    for e in executions:
+        placed = bool(e.ground_truth.get("placed"))
+        by_name["twin"].append((bool(e.verdict.get("accepted")), placed))
+        for name, v in (e.metrics.get("verdicts") or {}).items():
+            by_name.setdefault(name, []).append((bool(v.get("accepted")), placed))
+    return {k: _verdict_counts(v) for k, v in sorted(by_name.items())}
 
 
 def summarize(executions: Iterable[ExecutionLike]) -> dict[str, Any]:
@@ -141,4 +193,60 @@ def summarize(executions: Iterable[ExecutionLike]) -> dict[str, Any]:
             "n_pairs": int(r.size),
         }
     out["false_accepts_total"] = sum(a["false_accepts"] for a in out["arms"].values())
+    out["paired"] = paired_comparisons(by_arm)
+    out["by_tilt"] = by_tilt(by_arm)
+    return out
+
+
+#: The paired comparisons of the ablation: (arm, against).
+COMPARISONS = (
+    ("adaptive", "position"),
+    ("coupling", "position"),
+    ("adaptive", "coupling"),
+    ("adaptive_paper", "adaptive"),
+)
+
+
+def paired_comparisons(by_arm: dict[str, list[ExecutionLike]]) -> dict[str, Any]:
+    """Placed (ground truth) of two arms at the same indices: counts and exact McNemar p."""
+    out: dict[str, Any] = {}
+    for a, b in COMPARISONS:
+        if a not in by_arm or b not in by_arm:
+            continue
+        pb = {e.index: bool(e.ground_truth.get("placed")) for e in by_arm[b]}
+        pairs = [
+            (bool(e.ground_truth.get("placed")), pb[e.index]) for e in by_arm[a] if e.index in pb
+        ]
+        if not pairs:
+            continue
+        res = paired_counts([x for x, _ in pairs], [y for _, y in pairs])
+        out[f"{a}_vs_{b}"] = {"n_pairs": len(pairs), **res}
+    return out
+
+
+def tilt_deg(e: ExecutionLike) -> float:
+    """The angle [deg] between the execution's joint normal and the world's vertical."""
+    from timbertwin.spatial import Pose
+
+    T = Pose.from_dict(e.request["T_world_joint"])
+    return float(np.degrees(np.arccos(np.clip(T.rotation_matrix[2, 2], -1.0, 1.0))))
+
+
+#: Edges of the tilt bins of :func:`by_tilt` [deg].
+TILT_BINS_DEG = (0.0, 1e-6, 10.0, 15.0, 20.0, 90.0)
+
+
+def by_tilt(by_arm: dict[str, list[ExecutionLike]]) -> dict[str, Any]:
+    """Placed per arm in bins of the joint's tilt from the vertical."""
+    out: dict[str, Any] = {}
+    edges = TILT_BINS_DEG
+    for arm, ex in sorted(by_arm.items()):
+        rows = []
+        for lo, hi in itertools.pairwise(edges):
+            sel = [e for e in ex if e.request.get("T_world_joint") and lo <= tilt_deg(e) < hi]
+            if not sel:
+                continue
+            k = sum(bool(e.ground_truth.get("placed")) for e in sel)
+            rows.append({"tilt_deg": [lo, hi], "n": len(sel), "placed": k})
+        out[arm] = rows
     return out

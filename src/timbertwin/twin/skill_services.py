@@ -22,7 +22,7 @@ from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
 from timbertwin.twin.execution import ExecutionResult, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
-from timbertwin.twin.phases import GRAVITY_M_S2, Payload, Press
+from timbertwin.twin.phases import Payload, Press
 from timbertwin.twin.probe import ProbeConfig, ProbeResult, extraction_probe
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill, joint_of, tcp_goal_for_joint
@@ -56,7 +56,6 @@ class InsertSkillRequest:
         probe: run the extraction probe after the execution, before the gripper opens
             (:func:`~timbertwin.twin.probe.extraction_probe`, along the nominal joint
             normal); None: no probe.
-        part: the held part (its weight is the probe's free pull; default ``handover``).
     """
 
     skill: Skill
@@ -71,7 +70,6 @@ class InsertSkillRequest:
     bias_window_s: float = 0.0
     modulation: Method = "rigid"
     probe: ProbeConfig | None = None
-    part: Payload | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -131,12 +129,10 @@ class InsertSkillService:
         self.last_result = result
         probe = None
         if request.probe is not None and not result.stopped:
-            part = request.part or request.handover
             probe = extraction_probe(
                 robot,
                 result.final_commanded,
                 request.T_world_joint.rotation_matrix[:, 2],
-                part_weight_n=0.0 if part is None else part.mass_kg * GRAVITY_M_S2,
                 config=request.probe,
             )
         thresholds = request.thresholds or thresholds_for(request.skill)

@@ -424,13 +424,19 @@ def pull_test(
     return moved
 
 
-def _withdraw_tool(robot: Any) -> str:
-    """Move the open tool up off the released stud; "" or why it could not."""
+def _withdraw_tool(robot: Any, *, duration_s: float = 0.3) -> str:
+    """Move the open tool ``RETREAT_M`` straight up off the released stud (a smooth
+    servo path over ``duration_s``); "" or why it could not."""
+    from timbertwin.design.joint_path import smoothstep5
     from timbertwin.errors import TimbertwinError
 
     T = robot.get_tcp_pose()
+    n = max(1, round(duration_s / float(robot.control_period_s)))
     try:
-        robot.move_linear(Pose(T.position + np.array([0.0, 0.0, RETREAT_M]), T.quat_wxyz))
+        for k in range(1, n + 1):
+            up = RETREAT_M * float(smoothstep5(k / n))
+            robot.servo_cartesian(Pose(T.position + np.array([0.0, 0.0, up]), T.quat_wxyz))
+        robot.step_idle(0.05)
     except TimbertwinError as e:
         return str(e)
     return ""
