@@ -6,12 +6,13 @@ commanded pose, watching the measured wrench (zeroed with the part held in free 
 a part hanging free in the gripper reads about zero): a part that is interlocked is
 stopped by the receiving stud after the joint's play, and the force holding the tool
 back rises above ``margin_n``; a part that is not locked follows the tool and the force
-stays near zero. The force is read absolutely, not against its value when the probe
-starts: a part pressed down into a jam reads a large negative force there, which relaxes
-as the tool lifts and must not count as being held. The tool then returns to where the
-probe began. On a UR this is a ``moveL`` with a force stop (or ``forceMode``); here it is
-``servo_cartesian`` at the control rate with :meth:`Robot.get_wrench_ext`, nothing the
-real robot lacks.
+stays near zero. The tool then comes back, and on past its start until the part presses
+into its seat as it did when the probe began (a part lifted to the top of its play and
+released there drops and rolls on the neck). The force is read absolutely, not against
+its value when the probe starts: a part pressed down into a jam reads a large negative
+force there, which relaxes as the tool lifts and must not count as being held. On a UR
+this is a ``moveL`` with a force stop (or ``forceMode``); here it is ``servo_cartesian``
+at the control rate with :meth:`Robot.get_wrench_ext`, nothing the real robot lacks.
 
 The constants of :class:`ProbeConfig` are tuned (docs/twin.md, "Tuning protocol"): the
 tuning seeds and what was measured are in BENCHMARKS.md, "Verdict".
@@ -132,8 +133,16 @@ def extraction_probe(
             robot.servo_cartesian(
                 Pose(start.position + (cfg.travel_m * j / steps) * n, start.quat_wxyz)
             )
+        # re-seat: on past the start until the part presses as it did when the probe
+        # began (a lifted part would otherwise be released from the top of its play)
+        end = start
+        for j in range(1, steps + 1):
+            end = Pose(start.position - (cfg.travel_m * j / steps) * n, start.quat_wxyz)
+            robot.servo_cartesian(end)
+            if float(-np.asarray(robot.get_wrench_ext())[:3] @ n) <= f0:
+                break
         for _ in range(round(0.05 / dt)):
-            robot.servo_cartesian(start)
+            robot.servo_cartesian(end)
     except RobotError as e:
         return ProbeResult(False, travel, peak, limit, f0, error=str(e))
     return ProbeResult(blocked, travel, peak, limit, f0)
