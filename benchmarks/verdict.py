@@ -161,7 +161,12 @@ def main() -> int:
     print("\nplaced by tilt of the joint from the vertical:")
     for arm, rows in pooled["by_tilt"].items():
         cells = ", ".join(
-            f"[{r['tilt_deg'][0]:.0f}, {r['tilt_deg'][1]:.0f})° {r['placed']}/{r['n']}"
+            (
+                "level"
+                if r["tilt_deg"][1] <= 1e-3
+                else f"[{r['tilt_deg'][0]:.0f}, {r['tilt_deg'][1]:.0f})°"
+            )
+            + f" {r['placed']}/{r['n']}"
             for r in rows
         )
         print(f"  {arm:<15} {cells}")

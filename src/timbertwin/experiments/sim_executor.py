@@ -27,7 +27,6 @@ from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import (
     EvaluationThresholds,
     ProbeTolerances,
-    evaluate_with_probe,
     judge_by_thresholds,
 )
 from timbertwin.twin.probe import ProbeConfig
@@ -181,18 +180,15 @@ def _request(settings: SimExecutionSettings, spec: ExecutionSpec, skill: Skill, 
         bias_window_s=free_space_window_s(skill, joint) if settings.bias_estimation else 0.0,
         modulation="paper" if arm.modulation == "paper" else "rigid",
         probe=None if settings.probe is None else ProbeConfig(**settings.probe),
+        probe_tolerances=ProbeTolerances(**settings.probe_tolerances),
     )
 
 
 def judge_all(
-    settings: SimExecutionSettings,
-    metrics: dict[str, Any],
-    probe: dict[str, Any] | None,
-    *,
-    stopped: bool,
+    settings: SimExecutionSettings, metrics: dict[str, Any], *, stopped: bool
 ) -> dict[str, dict[str, Any]]:
-    """Every verdict of one execution from its stored numbers: ``floor``, ``paper``
-    (if ``settings.paper_thresholds``) and ``probe`` (if a probe ran or was asked)."""
+    """The threshold verdicts of one execution from its stored numbers: ``floor`` (the
+    settings' thresholds) and ``paper`` (if ``settings.paper_thresholds``)."""
 
     def by_thresholds(th: dict[str, float]) -> dict[str, Any]:
         v = judge_by_thresholds(metrics, EvaluationThresholds(**th), protective_stop=stopped)
@@ -201,14 +197,6 @@ def judge_all(
     out = {"floor": by_thresholds(settings.thresholds)}
     if settings.paper_thresholds is not None:
         out["paper"] = by_thresholds(settings.paper_thresholds)
-    if settings.probe is not None:
-        v = evaluate_with_probe(
-            metrics,
-            probe,
-            ProbeTolerances(**settings.probe_tolerances),
-            protective_stop=stopped,
-        )
-        out["probe"] = {**v.to_dict(), "metrics": {}}
     return out
 
 
@@ -302,14 +290,12 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
     probe = None if response.probe is None else response.probe.to_dict()
     if probe is not None:
         metrics["probe"] = probe
-    verdicts = judge_all(settings, {**verdict.metrics, **metrics}, probe, stopped=result.stopped)
+    verdicts = judge_all(settings, {**verdict.metrics, **metrics}, stopped=result.stopped)
+    method = "probe" if settings.probe is not None else "floor"
+    if method == "probe":
+        verdicts["probe"] = {**verdict.to_dict(), "metrics": {}}
     metrics["verdicts"] = verdicts
-    own = verdicts["probe"] if "probe" in verdicts else verdict.to_dict()
-    own = {
-        **own,
-        "metrics": dict(verdict.metrics),
-        "method": "probe" if "probe" in verdicts else "floor",
-    }
+    own = {**verdict.to_dict(), "method": method}
     dt = float(robot.control_period_s)
     return ExecutionOutcome(own, truth, metrics, _stored_series(settings, result, dt))
 

@@ -19,7 +19,13 @@ from timbertwin.dmp.cartesian import Method
 from timbertwin.errors import ProtectiveStopError, RobotError
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
-from timbertwin.twin.evaluation import EvaluationThresholds, Verdict, evaluate_execution
+from timbertwin.twin.evaluation import (
+    EvaluationThresholds,
+    ProbeTolerances,
+    Verdict,
+    evaluate_execution,
+    evaluate_with_probe,
+)
 from timbertwin.twin.execution import ExecutionResult, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
 from timbertwin.twin.phases import Payload, Press
@@ -55,7 +61,11 @@ class InsertSkillRequest:
             ``"paper"``: eqs. 9-15 as written, started from the robot's measured pose).
         probe: run the extraction probe after the execution, before the gripper opens
             (:func:`~timbertwin.twin.probe.extraction_probe`, along the nominal joint
-            normal); None: no probe.
+            normal), and judge by it (:func:`~timbertwin.twin.evaluation.evaluate_with_probe`
+            with ``probe_tolerances``); None: no probe, the verdict is the threshold
+            check of ``thresholds``.
+        probe_tolerances: the pose checks of the probe verdict (default
+            :class:`~timbertwin.twin.evaluation.ProbeTolerances`).
     """
 
     skill: Skill
@@ -70,6 +80,7 @@ class InsertSkillRequest:
     bias_window_s: float = 0.0
     modulation: Method = "rigid"
     probe: ProbeConfig | None = None
+    probe_tolerances: ProbeTolerances | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -78,6 +89,8 @@ class InsertSkillResponse(ServiceResponse):
     result: ExecutionResult | None = None
     goal_tcp: Pose | None = None
     probe: ProbeResult | None = None
+    #: the threshold check (``thresholds``), also when the verdict is the probe's
+    threshold_verdict: Verdict | None = None
 
 
 def thresholds_for(skill: Skill) -> EvaluationThresholds:
@@ -136,7 +149,7 @@ class InsertSkillService:
                 config=request.probe,
             )
         thresholds = request.thresholds or thresholds_for(request.skill)
-        verdict = evaluate_execution(
+        by_thresholds = evaluate_execution(
             final_tcp=result.final_pose,
             goal_tcp=goal,
             T_world_joint=request.T_world_joint,
@@ -144,6 +157,14 @@ class InsertSkillService:
             thresholds=thresholds,
             protective_stop=result.stopped,
         )
+        verdict = by_thresholds
+        if request.probe is not None:
+            verdict = evaluate_with_probe(
+                by_thresholds.metrics,
+                None if probe is None else probe.to_dict(),
+                request.probe_tolerances or ProbeTolerances(),
+                protective_stop=result.stopped,
+            )
         ctx.emit("verdict", f"insert_skill: {verdict.outcome.value}", verdict.to_dict())
         return InsertSkillResponse(
             ok=verdict.accepted,
@@ -153,6 +174,7 @@ class InsertSkillService:
             result=result,
             goal_tcp=goal,
             probe=probe,
+            threshold_verdict=by_thresholds,
         )
 
 

@@ -42,6 +42,7 @@ from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
 from timbertwin.twin.phases import GRAVITY_M_S2
+from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.services import (
     GripperRequest,
     ScrewRequest,
@@ -315,6 +316,7 @@ class SimAssemblyCell:
                 thresholds=self.thresholds,
                 payload=st.payload,
                 handover=st.stud,
+                probe=ProbeConfig(),
             )
         if service == "back_out":
             return BackOutRequest(result=None)
