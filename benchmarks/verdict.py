@@ -11,6 +11,9 @@ on the same poses and disturbances, into one SQLite store, then pools them and p
   issue) its accept rate, false rejects and false accepts with the one-sided 95 %
   Clopper-Pearson upper bound;
 * paired comparisons of the arms (placed, exact McNemar p) and placed by tilt;
+
+Arms run earlier into the same store for the same seeds, profile and ``--n`` (another
+``--arms``) are pooled too, so the ablation can be run in parts;
 * the peak force of the coupling over position control (paired median).
 
     python benchmarks/verdict.py [--seeds 201,202,203,204,205] [--n 100]
@@ -60,6 +63,24 @@ class _Keyed:
         return getattr(self._e, name)
 
 
+def _pooled(db: str, profile: str, n: int, seeds: tuple[int, ...]) -> list[Any]:
+    """Every arm of every campaign of these seeds in the store (earlier runs with other
+    arms too: same seed, same poses and disturbances), one execution per seed, index and
+    arm (the first stored)."""
+    from timbertwin.store import open_store
+
+    out: dict[tuple[int, int, str], Any] = {}
+    with open_store(db) as store:
+        for seed in seeds:
+            prefix = f"verdict-{profile}-n{n}-seed{seed}-"
+            for c in sorted(store.campaigns(), key=lambda c: c.id):
+                if not c.name.startswith(prefix):
+                    continue
+                for e in store.executions(c.id):
+                    out.setdefault((seed, int(e.index), e.arm), _Keyed(e, seed))
+    return list(out.values())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -77,7 +98,6 @@ def main() -> int:
     from timbertwin.experiments.campaign import REPORTING_SEEDS, TUNING_SEEDS
     from timbertwin.experiments.campaign_run import run_stored_campaign
     from timbertwin.experiments.summary import summarize
-    from timbertwin.store import open_store
     from timbertwin.twin.skill import load_skill
 
     seeds = tuple(int(s) for s in args.seeds.split(",")) if args.seeds else tuple(REPORTING_SEEDS)
@@ -116,19 +136,16 @@ def main() -> int:
         )
         per_seed[seed] = s
     wall = time.perf_counter() - t0
-    with open_store(db) as store:
-        pooled_ex = [
-            _Keyed(e, seed)
-            for seed, nm in zip(seeds, names, strict=True)
-            for e in store.executions(store.find_campaign(nm).id)
-        ]
+    pooled_ex = _pooled(db, args.profile, args.n, seeds)
     pooled = summarize(pooled_ex)
+    arms = tuple(sorted({e.arm for e in pooled_ex}, key=lambda a: (a not in arms, a)))
 
     print(f"\nprofile {args.profile}, seeds {list(seeds)}, n = {args.n} per seed and arm")
     print(f"{'seed':>5} {'arm':<15} {'placed':>9} {'accpt':>5}  {'false rej (of placed)':>14}  FA")
     for seed, s in per_seed.items():
         for arm in arms:
-            print(_row_seed(seed, arm, s["arms"][arm]))
+            if arm in s["arms"]:
+                print(_row_seed(seed, arm, s["arms"][arm]))
     print("\npooled, per arm and verdict:")
     print(
         f"{'arm':<15} {'placed':>10} {'95 % CI':>13}  {'verdict':<6} {'accepted':>9} "

@@ -412,6 +412,48 @@ def _img(path: Path) -> str:
     return f'<img src="data:image/png;base64,{data}" alt="{alt}" style="max-width:100%">'
 
 
+#: What each verdict of a campaign is (docs/twin.md, "Evaluation").
+VERDICT_NOTES = {
+    "twin": "the twin's own (stored verdict)",
+    "probe": "pose + extraction probe",
+    "paper": "section 6.2 as written: pose + 3 × replay average force",
+    "floor": "pose + replay threshold with a 35 N floor (before issue 10)",
+}
+
+
+def _verdicts_table(summary: dict[str, Any]) -> str:
+    """Every verdict of every arm against the ground truth, with the false accepts' bound."""
+    rows = []
+    for arm, s in summary.get("arms", {}).items():
+        for name, v in s.get("verdicts", {}).items():
+            c = v["confusion"]
+            fr = v["false_reject_share_of_placed"]
+            rows.append(
+                f"<tr><td>{html.escape(arm)}</td><td>{html.escape(name)}</td>"
+                f"<td>{html.escape(VERDICT_NOTES.get(name, ''))}</td>"
+                f"<td>{v['accepted']}/{v['n']}</td><td>{c['false_reject']}"
+                f"{'' if fr != fr else f' ({100 * fr:.1f} % of placed)'}</td>"
+                f"<td>{c['false_accept']} (≤ {100 * v['false_accepts_upper95']:.2f} %, "
+                "one-sided 95 %)</td></tr>"
+            )
+    if not rows:
+        return ""
+    paired = "".join(
+        f"<li>{html.escape(k)}: placed by both {p['both']}, only the first {p['only_a']}, "
+        f"only the second {p['only_b']}, neither {p['neither']}; exact McNemar "
+        f"p = {p['p_mcnemar_exact']:.3g}</li>"
+        for k, p in summary.get("paired", {}).items()
+    )
+    return (
+        "<h2>verdicts against the ground truth</h2><table><tr><th>arm</th><th>verdict</th>"
+        "<th>what it checks</th><th>accepted</th><th>false rejects</th>"
+        "<th>false accepts (Clopper–Pearson bound)</th></tr>"
+        + "".join(rows)
+        + "</table>"
+        + (f"<h2>paired comparisons (same poses)</h2><ul>{paired}</ul>" if paired else "")
+    )
+
+
 def write_html(
     summary: dict[str, Any], figures: dict[str, Path], path: Path, *, title: str
 ) -> Path:
@@ -447,6 +489,7 @@ def write_html(
     figs = "".join(
         f"<h2>{html.escape(k.replace('_', ' '))}</h2>{_img(p)}" for k, p in figures.items()
     )
+    verdict_txt = _verdicts_table(summary)
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}td,th{{border:1px solid #ccc;
 padding:4px 8px}}table{{border-collapse:collapse}}</style></head><body>
@@ -455,7 +498,7 @@ padding:4px 8px}}table{{border-collapse:collapse}}</style></head><body>
 <th>accepted by the twin</th><th>false accepts</th><th>false rejects</th>
 <th>peak |F| median / max [N]</th><th>peak |M| median / max [N·m]</th>
 <th>failures by cause</th></tr>
-{"".join(rows)}</table>{ratio_txt}{figs}
+{"".join(rows)}</table>{ratio_txt}{verdict_txt}{figs}
 <h2>summary (JSON)</h2><pre>{html.escape(json.dumps(summary, indent=2))}</pre></body></html>"""
     path.write_text(page, encoding="utf-8")
     return path

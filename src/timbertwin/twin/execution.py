@@ -56,6 +56,9 @@ __all__ = [
     "execute_skill",
 ]
 
+#: ``at_release(robot, commanded T_world_tcp)``: a check made once the skill has settled.
+AtRelease = Callable[[Robot, Pose], Any]
+
 #: ``on_tick(tick_index, t_s, robot) -> stop?``: called after every control period;
 #: return True to end the execution (the result is then not ``stopped``).
 OnTick = Callable[[int, float, Robot], bool | None]
@@ -244,6 +247,7 @@ def execute_skill(
     handover_s: float = 0.0,
     bias_window_s: float = 0.0,
     press: Press | None = None,
+    at_release: AtRelease | None = None,
 ) -> ExecutionResult:
     """Run a (modulated) Cartesian DMP on ``robot`` with force coupling (eqs. 9, 16–17).
 
@@ -276,6 +280,11 @@ def execute_skill(
             afterwards (:class:`~timbertwin.twin.phases.BiasDriftEstimate`). 0: off.
         press: seat the part before the hand-over (:class:`Press`,
             :class:`~timbertwin.twin.phases.PressPhase`; only with a coupling).
+        at_release: called once as ``at_release(robot, commanded)`` when the skill and
+            its settling are done (``tau + settle_s``), before the press and hand-over
+            (or at the end, without them), with the last commanded ``T_world_tcp``: a
+            check that moves the robot and brings it back (the extraction probe,
+            :func:`~timbertwin.twin.probe.extraction_probe`). Not called after a stop.
 
     Returns:
         The executed time series; ``stopped`` tells whether the controller stopped.
@@ -303,8 +312,14 @@ def execute_skill(
     rec = _Recorder(max(1, round(plan.duration_s / dt)))
     failed: Pose | None = None  # the command the robot refused
     stopped, reason = False, ""
+    pending = at_release
+    p, q = cdmp.start.position, cdmp.start.quat_wxyz
     for k in range(rec.t.shape[0]):
         t_k = (k + 1) * dt
+        if pending is not None and t_k > plan.t_release_s + 0.5 * dt:
+            pending(robot, Pose(p, q))
+            pending = None
+            R = robot.get_tcp_matrix()[:3, :3]
         w = forces.measured(robot.get_wrench_ext(), t_k, R)
         term = forces.term(w, t_k, R, state, dt)
         state = cdmp.step(state, dt, coupling=term)
@@ -323,6 +338,8 @@ def execute_skill(
         rec.record(t_k, p, q, T, w, term)
         if on_tick is not None and on_tick(k, t_k, robot):
             break
+    if pending is not None and not stopped:
+        pending(robot, Pose(p, q) if rec.n else cdmp.start)
     forces.restore()
     return rec.result(
         robot.get_tcp_pose(),

@@ -17,6 +17,7 @@ import numpy as np
 
 from timbertwin.dmp.cartesian import Method
 from timbertwin.errors import ProtectiveStopError, RobotError
+from timbertwin.robot.base import Robot
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import (
@@ -59,10 +60,11 @@ class InsertSkillRequest:
             :class:`~timbertwin.twin.phases.BiasDriftEstimate`).
         modulation: how the skill is re-posed to the joint (``"rigid"``, or
             ``"paper"``: eqs. 9-15 as written, started from the robot's measured pose).
-        probe: run the extraction probe after the execution, before the gripper opens
-            (:func:`~timbertwin.twin.probe.extraction_probe`, along the nominal joint
-            normal), and judge by it (:func:`~timbertwin.twin.evaluation.evaluate_with_probe`
-            with ``probe_tolerances``); None: no probe, the verdict is the threshold
+        probe: run the extraction probe once the skill has settled, before the press
+            and hand-over (:func:`~timbertwin.twin.probe.extraction_probe`, along the
+            nominal joint normal; the press then settles the stud again), and judge by it
+            (:func:`~timbertwin.twin.evaluation.evaluate_with_probe` with
+            ``probe_tolerances``); None: no probe, the verdict is the threshold
             check of ``thresholds``.
         probe_tolerances: the pose checks of the probe verdict (default
             :class:`~timbertwin.twin.evaluation.ProbeTolerances`).
@@ -128,6 +130,14 @@ class InsertSkillService:
             if request.press is not None and coupling is not None
             else None
         )
+        probes: list[ProbeResult] = []
+        at_release = None
+        if request.probe is not None:
+            probe_config, normal = request.probe, request.T_world_joint.rotation_matrix[:, 2]
+
+            def at_release(r: Robot, commanded: Pose) -> None:
+                probes.append(extraction_probe(r, commanded, normal, config=probe_config))
+
         result = execute_skill(
             robot,
             moved,
@@ -138,16 +148,10 @@ class InsertSkillService:
             handover_s=request.handover_s,
             bias_window_s=request.bias_window_s,
             press=press,
+            at_release=at_release,
         )
         self.last_result = result
-        probe = None
-        if request.probe is not None and not result.stopped:
-            probe = extraction_probe(
-                robot,
-                result.final_commanded,
-                request.T_world_joint.rotation_matrix[:, 2],
-                config=request.probe,
-            )
+        probe = probes[0] if probes else None
         thresholds = request.thresholds or thresholds_for(request.skill)
         by_thresholds = evaluate_execution(
             final_tcp=result.final_pose,
