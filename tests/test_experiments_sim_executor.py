@@ -165,3 +165,37 @@ def test_the_misplacement_reaches_the_physics_and_jams_position_control(settings
     assert not moved.verdict["accepted"]
     adaptive = run_sim_execution(settings, _spec("adaptive", placement_y_m=1.5e-3))
     assert adaptive.metrics["peak_force_n"] < moved.metrics["peak_force_n"]
+
+
+def test_a_smoke_campaign_in_the_sim_stores_every_verdict_and_keeps_the_summary_keys(
+    settings, tmp_path
+):
+    from timbertwin.experiments.campaign import CampaignConfig, Workspace, run_campaign
+    from timbertwin.experiments.sim_executor import make_sim_executor
+    from timbertwin.experiments.summary import summarize
+    from timbertwin.store import open_store
+
+    ws = Workspace(
+        radius_min_m=0.7,
+        radius_max_m=0.75,
+        angle_min_rad=np.deg2rad(175.0),
+        angle_max_rad=np.deg2rad(185.0),
+        z_m=0.15,
+        tilted_share=0.0,
+    )
+    config = CampaignConfig(name="smoke", n=1, seed=3, workspace=ws, workers=1, profile="paper")
+    with open_store(f"sqlite:///{tmp_path / 'smoke.db'}") as store:
+        cid = run_campaign(config, store, make_sim_executor(settings), progress=False)
+        ex = store.executions(cid)
+        summary = summarize(ex)
+    assert {e.arm for e in ex} == {"adaptive", "position"}
+    for e in ex:
+        # the ground truth was read after release: its deviations and limits are stored
+        assert e.ground_truth["deviation"] and e.ground_truth["seated_limits"]
+        assert set(e.metrics["verdicts"]) >= {"floor", "probe"}
+    a = summary["arms"]["adaptive"]
+    for key in ("n", "placed", "success_rate", "success_ci95", "confusion", "false_accepts"):
+        assert key in a
+    assert set(a["verdicts"]) >= {"twin", "probe", "floor"}
+    assert "false_accepts_total" in summary and "peak_force_ratio_adaptive_over_position" in summary
+    assert "adaptive_vs_position" in summary["paired"]
