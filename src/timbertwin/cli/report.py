@@ -18,6 +18,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (default: timbertwin_out/report-NAME)"
     )
+    p.add_argument(
+        "--demo",
+        type=Path,
+        default=None,
+        help="the demonstration (CSV/NPZ) to draw beside the executions (Figs. 9, 10), when "
+        "the campaign was stored without one",
+    )
     add_json_option(p)
     return p
 
@@ -28,7 +35,13 @@ def run(args: argparse.Namespace) -> int:
 
     out = output_dir(args.out or Path("timbertwin_out") / f"report-{args.campaign}")
     with open_store(args.db) as store:
-        summary, paths = report_campaign(store, args.campaign, out)
+        demo_id = None
+        if args.demo is not None:
+            from timbertwin.demo import load_demonstration
+            from timbertwin.experiments.campaign_run import store_demonstration
+
+            demo_id = store_demonstration(store, args.demo.stem, load_demonstration(args.demo))
+        summary, paths = report_campaign(store, args.campaign, out, demonstration_id=demo_id)
     if args.json:
         print_json({"summary": summary, "files": {k: str(v) for k, v in paths.items()}})
         return 0
