@@ -63,6 +63,14 @@ def print_summary(summary: dict[str, Any]) -> None:
         if s["failures_by_cause"]:
             causes = ", ".join(f"{k} {v}" for k, v in s["failures_by_cause"].items())
             print(f"{'':9s} failures by cause: {causes}")
+        others = [
+            f"{name} accepts {v['accepted']} (false accepts {v['false_accepts']}, "
+            f"false rejects {v['confusion']['false_reject']})"
+            for name, v in s.get("verdicts", {}).items()
+            if name in ("paper", "floor")
+        ]
+        if others:
+            print(f"{'':9s} other verdicts: {'; '.join(others)}")
     r = summary.get("peak_force_ratio_adaptive_over_position")
     if r:
         print(f"peak force adaptive / position (paired median): {r['median']:.2f}")
