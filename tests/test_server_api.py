@@ -78,6 +78,9 @@ def test_every_registered_service_is_an_endpoint_with_its_typed_schema(client):
         assert ref.split("/")[-1] in api["components"]["schemas"]
     insert = api["components"]["schemas"]["InsertSkillRequestBody"]
     assert {"skill_id", "T_world_joint", "adaptation"} <= set(insert["properties"])
+    # the probe and the modulation (a choice of two) cross the wire too
+    assert {"probe", "probe_tolerances", "modulation"} <= set(insert["properties"])
+    assert "paper" in json.dumps(insert["properties"]["modulation"])
     assert insert["required"] == ["skill_id", "T_world_joint"]
     assert "PoseModel" in api["components"]["schemas"]
 

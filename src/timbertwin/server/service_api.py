@@ -113,7 +113,7 @@ def _request_field(name: str, hint: Any, required: bool) -> _Field | None:
     origin = typing.get_origin(t)
     if origin in (dict, Mapping) or t in (dict, object):
         return _Field(name, name, opt(dict[str, Any]), required, lambda v, r: v)
-    if t in (bool, int, float, str):
+    if t in (bool, int, float, str) or origin is typing.Literal:
         return _Field(name, name, opt(t), required, lambda v, r: v)
     if origin is tuple:
         return _Field(name, name, opt(t), required, lambda v, r: None if v is None else tuple(v))
