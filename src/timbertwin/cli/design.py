@@ -25,6 +25,7 @@ from timbertwin.design.cell import (
     MotionCheck,
     ReachCheck,
     cell_from_json,
+    cell_to_json,
     paper_cell,
 )
 from timbertwin.design.joint import CrossLapJoint
@@ -151,6 +152,16 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="where the truss lies: default centred on the tables; auto: the planner "
         "searches its position and yaw on the tables so that every step is reachable, "
         "prints it and records it in plan.json's design section",
+    )
+    p.add_argument(
+        "--propose-cell",
+        action="store_true",
+        help="the planner proposes the robots: keeps the cell's tables and supports (the "
+        "paper's or --cell FILE's) and the truss centred on them, and places as many UR10e "
+        "as needed on or beside the tables' edges (a greedy set cover over candidate base "
+        "poses, each 0.15 m clear of the studs, every step's motion checked by the UR10e "
+        "IK); writes the cell to OUT/cell.json (for --cell) and prints where each robot "
+        "stands and which steps, if any, no robot reaches",
     )
     p.add_argument("--no-robots", action="store_true", help="skip the reachability check")
     p.add_argument("--no-meshes", action="store_true", help="do not write STL meshes")
@@ -321,6 +332,17 @@ def build(args: argparse.Namespace) -> PlannedDesign:
     joint = CrossLapJoint(clearance_m=args.clearance_mm / 1000.0)
     if not math.isfinite(args.support_height_mm) or args.support_height_mm < 0:
         raise ConfigurationError(f"--support-height-mm must be >= 0, got {args.support_height_mm}")
+    propose = bool(getattr(args, "propose_cell", False))
+    if propose and args.no_robots:
+        raise ConfigurationError(
+            "--propose-cell places robots where the UR10e reach check says they reach the "
+            "steps: it cannot be used with --no-robots"
+        )
+    if propose and getattr(args, "place", "default") != "default":
+        raise ConfigurationError(
+            "--propose-cell places the robots around the truss centred on the tables; "
+            "--place auto moves the truss for the cell's own robots: give one of them"
+        )
     cell = _cell(args)
     tool_offset_m = float(cell.extras.get("tool_offset_m", args.tool_offset_m))
     reach = None if args.no_robots else ur10e_reach(tool_offset_m)
@@ -348,6 +370,7 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         options=PlanOptions(strength=args.strength),
         design=design,
         place=getattr(args, "place", "default"),
+        propose_robots=propose,
     )
 
 
@@ -394,7 +417,29 @@ def summarize(pd: PlannedDesign, strength: str) -> dict[str, Any]:
         "layout_adjustments": list(st.adjustments),
         "placement": plan.design.get("placement"),
         "checks": plan.checks,
-    }
+    } | _proposal_summary(pd)
+
+
+def _proposal_summary(pd: PlannedDesign) -> dict[str, Any]:
+    """``{"cell_proposal": ...}`` for a design planned with ``--propose-cell``, else {}."""
+    prop = pd.extras.get("cell_proposal")
+    if prop is None:
+        return {}
+    steps: dict[str, list[str]] = {r.name: [] for r in prop.cell.robots}
+    for s in pd.plan.steps:
+        if s.robot is not None:
+            steps[s.robot].append(s.stud)
+    robots = [
+        {
+            "name": r.name,
+            "x_m": round(float(r.T_world_base.position[0]), 4),
+            "y_m": round(float(r.T_world_base.position[1]), 4),
+            "where": w,
+            "steps": steps[r.name],
+        }
+        for r, w in zip(prop.cell.robots, prop.where, strict=True)
+    ]
+    return {"cell_proposal": dict(pd.plan.design["cell_proposal"]) | {"robots": robots}}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -407,6 +452,10 @@ def run(args: argparse.Namespace) -> int:
     (out / "plan.json").write_text(pd.plan.to_json())
     write_fabrication_table(out / "fabrication.csv", pd)
     summary = summarize(pd, args.strength)
+    if "cell_proposal" in summary:
+        tool = float(pd.plan.design["tool_offset_m"])
+        (out / "cell.json").write_text(cell_to_json(pd.plan.cell, tool))
+        summary["cell_proposal"]["file"] = str(out / "cell.json")
     if not args.no_meshes:
         m = write_meshes(out / "meshes", pd)
         summary["meshes_watertight"] = m["watertight"]
@@ -457,6 +506,8 @@ def run(args: argparse.Namespace) -> int:
             f"tables and the robot bases {BASE_CLEARANCE_M} m clear of the studs; the "
             "default (centred) is kept"
         )
+    if "cell_proposal" in summary:
+        _print_proposal(summary["cell_proposal"])
     n_bad = len(summary["unreachable_steps"])
     if n_bad:
         print(f"  UNREACHABLE: {n_bad} of {summary['studs']} steps")
@@ -466,3 +517,26 @@ def run(args: argparse.Namespace) -> int:
         print(f"  every step reachable ({', '.join(sorted(summary['steps_per_robot']))})")
     print(f"  done in {summary['time_s']:.2f} s")
     return 0
+
+
+def _print_proposal(cp: dict[str, Any]) -> None:
+    """The proposed cell: how many robots, where, and what no robot reaches."""
+    robots = cp["robots"]
+    print(
+        f"  cell proposed by the planner: {len(robots)} UR10e on or beside the tables' edges "
+        f"({cp['candidates']} candidate bases, {cp['candidates_clear']} clear of the studs "
+        f"with a feed; {cp['candidates_checked']} checked by the UR10e motion check) -> "
+        f"{cp['file']}"
+    )
+    for r in robots:
+        print(f"    {r['where']}; assigned {len(r['steps'])}: {', '.join(r['steps'])}")
+    if cp["unreached_steps"]:
+        print(
+            f"  no candidate base reaches {len(cp['unreached_steps'])} steps: "
+            f"{', '.join(cp['unreached_steps'])}"
+        )
+    if cp["supports_off_tables"]:
+        print(
+            f"  note: {', '.join(cp['supports_off_tables'])} of the truss centred on the "
+            "tables lie off them (the proposal keeps the tables and the placement)"
+        )

@@ -238,3 +238,13 @@ def cell_from_json(text: str, source: str = "the cell file") -> ExecutionCellSpe
     if "tool_offset_m" in d:
         cell.extras["tool_offset_m"] = float(d["tool_offset_m"])
     return cell
+
+
+def cell_to_json(cell: ExecutionCellSpec, tool_offset_m: float | None = None) -> str:
+    """The cell as the JSON :func:`cell_from_json` reads (2-space indent), with
+    ``tool_offset_m`` if given (else the one in ``cell.extras``, if any)."""
+    d = cell.to_dict()
+    tool = tool_offset_m if tool_offset_m is not None else cell.extras.get("tool_offset_m")
+    if tool is not None:
+        d["tool_offset_m"] = float(tool)
+    return json.dumps(d, indent=2) + "\n"

@@ -18,7 +18,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, ReachCheck, paper_cell
+from timbertwin.design.cell import (
+    ExecutionCellSpec,
+    MotionCheck,
+    ReachCheck,
+    motion_from_reach,
+    paper_cell,
+)
+from timbertwin.design.cell_proposal import CellProposal, propose_cell
 from timbertwin.design.collision import prepare
 from timbertwin.design.insertion import StudSolids, choose_insertions, rank_studs
 from timbertwin.design.joint import CrossLapJoint
@@ -29,7 +36,7 @@ from timbertwin.design.plan import AssemblyPlan
 from timbertwin.design.precedence import precedence_edges, topological_order
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.records import AssemblyStep, JointRecord, StudRecord
-from timbertwin.design.steps import grasp, make_steps
+from timbertwin.design.steps import grasp, make_steps, step_motions
 from timbertwin.design.structure import stress_check
 from timbertwin.design.stud_geometry import StudGeometry
 from timbertwin.design.table_check import check_supports, check_table, support_blocks
@@ -209,6 +216,32 @@ def _auto_place(
     return Tw, steps, info
 
 
+def _one_motion_check(
+    reach: ReachCheck | Mapping[str, ReachCheck] | None,
+    motion: MotionCheck | Mapping[str, MotionCheck] | None,
+    place: str,
+) -> MotionCheck:
+    """The one motion check every proposed robot is checked by (``propose_robots``)."""
+    if place != "default":
+        raise DesignError(
+            "propose_robots places robots around the truss where it lies, place='auto' "
+            "moves the truss for the cell's robots: ask for one of them"
+        )
+    if isinstance(motion, Mapping) or (motion is None and isinstance(reach, Mapping)):
+        raise DesignError(
+            "propose_robots needs one motion (or reach) check for every robot, not one per "
+            "robot name"
+        )
+    if motion is not None:
+        return motion
+    if reach is None or isinstance(reach, Mapping):
+        raise DesignError(
+            "propose_robots needs a motion or reach check (without one every pose is "
+            "reachable and any robot would do)"
+        )
+    return motion_from_reach(reach)
+
+
 def _decide(
     structure: ReciprocalStructure,
     joint: CrossLapJoint,
@@ -258,6 +291,7 @@ def plan_design(
     options: PlanOptions | None = None,
     design: Mapping[str, Any] | None = None,
     place: Literal["default", "auto"] = "default",
+    propose_robots: bool = False,
 ) -> PlannedDesign:
     """Joints, notched studs, precedence, order and robot steps for a structure.
 
@@ -278,6 +312,13 @@ def plan_design(
             tables, :mod:`timbertwin.design.truss_pose`) so that every step is
             reachable, recorded in the plan's ``design["placement"]``; ``T_world_truss``
             must then be None.
+        propose_robots: replace the cell's robots by the ones the planner proposes
+            (:mod:`timbertwin.design.cell_proposal`: UR10e bases on or beside the
+            tables' edges, chosen so that every step's motion is followed) and plan
+            with them; needs one ``motion`` (or ``reach``) check for all robots and
+            ``place="default"``. The plan's ``cell`` is the proposed one, its
+            ``design["cell_proposal"]`` the search's counts, and
+            ``PlannedDesign.extras["cell_proposal"]`` the :class:`CellProposal`.
 
     Raises:
         DesignError: a stud cannot be inserted without collision, a path comes too
@@ -291,6 +332,8 @@ def plan_design(
         raise DesignError(f"place must be 'default' or 'auto', got {place!r}")
     if place == "auto" and T_world_truss is not None:
         raise DesignError("place='auto' searches T_world_truss: do not give one")
+    if propose_robots:
+        follow = _one_motion_check(reach, motion, place)
     Tw = T_world_truss if T_world_truss is not None else default_T_world_truss(structure, cell)
     d, solids, geoms, checks, gap = _decide(structure, joint, cell, opt, Tw)
     design_record = dict(design or {})
@@ -298,10 +341,19 @@ def plan_design(
     def records_at(T: Pose) -> tuple[StudRecord, ...]:
         return stud_records(structure, T, opt.strength)
 
+    proposal: CellProposal | None = None
     if place == "auto":
         Tw, steps, design_record["placement"] = _auto_place(
             structure, d, records_at, cell, reach, motion, opt
         )
+    elif propose_robots:
+        motions = [m for _, m in step_motions(structure, d.paths, d.order, Tw, opt)]
+        proposal = propose_cell(cell, structure, Tw, motions, grasp(structure.height_m), follow)
+        cell = proposal.cell
+        studs = structure.studs
+        unreached = [studs[d.order[k]].name for k in proposal.unreached]
+        design_record["cell_proposal"] = proposal.info | {"unreached_steps": unreached}
+        steps = _steps(structure, d, records_at(Tw), cell, Tw, None, proposal.motion, opt)
     else:
         steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
     names = [s.name for s in structure.studs]
@@ -325,5 +377,5 @@ def plan_design(
         modes=tuple(d.modes[i] for i in range(n)),
         paths=tuple(d.paths[i] for i in range(n)),
         plan=plan,
-        extras={"table_clearance_m": gap},
+        extras={"table_clearance_m": gap, **({"cell_proposal": proposal} if proposal else {})},
     )

@@ -79,15 +79,17 @@ def step_motion(
     return out
 
 
-def _pick_motion(pick: Pose, lift_m: float) -> list[tuple[str, Pose]]:
+def pick_motion(pick: Pose, lift_m: float) -> list[tuple[str, Pose]]:
     """Down onto the stud at the feed and back up: above pick, pick, above pick."""
     above = Pose((0.0, 0.0, lift_m)) @ pick
     return [("above pick", above), ("pick", pick), ("above pick", above)]
 
 
-def _first_failure(
+def first_failure(
     follow: MotionCheck, motion: list[tuple[str, Pose]], T_base_world: Pose
 ) -> tuple[str, Pose, str] | None:
+    """The first pose of ``motion`` (labelled world poses) that the robot whose base is
+    ``T_base_world.inverse()`` cannot follow: ``(label, T_world_tcp, why)``, or None."""
     k, why = follow([T_base_world @ T for _, T in motion])
     if k < 0:
         return None
@@ -116,10 +118,10 @@ def _assign(
         follow = _motion_for(reach, motion, r.name)
         pick = r.T_world_feed @ T_stud_tcp
         T_base_world = r.T_world_base.inverse()
-        bad = _first_failure(follow, step_poses, T_base_world)
+        bad = first_failure(follow, step_poses, T_base_world)
         if bad is None:
             if r.name not in memo:
-                memo[r.name] = _first_failure(follow, _pick_motion(pick, 0.15), T_base_world)
+                memo[r.name] = first_failure(follow, pick_motion(pick, 0.15), T_base_world)
             bad = memo[r.name]
         if bad is None:
             return r.name, pick, ""
@@ -131,6 +133,25 @@ def _assign(
             f"{float(np.hypot(rel[0], rel[1])):.3f} m from its base axis ({reason})"
         )
     return None, first_pick, "; ".join(why)
+
+
+def step_motions(
+    structure: ReciprocalStructure,
+    paths: Mapping[int, FloatArray],
+    order: list[int],
+    T_world_truss: Pose,
+    opt: PlanOptions,
+) -> list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]]:
+    """Per step (studs in ``order``): its TCP path in the world and the labelled poses a
+    robot follows for it (:func:`step_motion`), as :func:`make_steps` checks them."""
+    T_stud_tcp = grasp(structure.height_m)
+    M_world_truss, M_stud_tcp = T_world_truss.as_matrix(), T_stud_tcp.as_matrix()
+    out = []
+    for i in order:
+        tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
+        poses = step_motion(tcp_path, opt.reach_samples, opt.retreat_m, opt.retreat_samples)
+        out.append((tcp_path, poses))
+    return out
 
 
 def _operations(mode: str, screws: tuple[str, ...]) -> tuple[str, ...]:
@@ -173,15 +194,14 @@ def make_steps(
     """
     studs = structure.studs
     T_stud_tcp = grasp(structure.height_m)
-    M_world_truss, M_stud_tcp = T_world_truss.as_matrix(), T_stud_tcp.as_matrix()
+    motions = step_motions(structure, paths, order, T_world_truss, opt)
     memo: dict[str, tuple[str, Pose, str] | None] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
-        tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
-        poses = step_motion(tcp_path, opt.reach_samples, opt.retreat_m, opt.retreat_samples)
+        tcp_path, poses = motions[k]
         robot, pick, why = _assign(cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo)
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         steps.append(

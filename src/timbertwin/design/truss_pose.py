@@ -80,8 +80,9 @@ def default_placement(structure: ReciprocalStructure, cell: ExecutionCellSpec) -
     return Placement(float(T.position[0] + c[0]), float(T.position[1] + c[1]), 0.0)
 
 
-def _segment_gaps(points: FloatArray, structure: ReciprocalStructure) -> FloatArray:
-    """Plan-view gap (M,) from each point (M, 2) to the nearest stud's side [m]."""
+def stud_gaps(points: FloatArray, structure: ReciprocalStructure) -> FloatArray:
+    """Plan-view gap (M,) from each point (M, 2), truss frame, to the nearest stud's
+    side [m]."""
     a = np.array([s.start_m for s in structure.studs])  # (S, 2)
     d = np.array([s.direction for s in structure.studs])
     L = np.array([s.length_m for s in structure.studs])
@@ -130,7 +131,7 @@ def rank_placements(
         R = np.array([[c, -s], [s, c]])
         # the bases in the truss frame, per candidate: R^T (b - centre) + c0
         Bt = np.einsum("ji,mrj->mri", R, bases[None] - C[:, None]) + c0  # (M, R, 2)
-        clear = _segment_gaps(Bt.reshape(-1, 2), structure).reshape(len(C), -1).min(axis=1)
+        clear = stud_gaps(Bt.reshape(-1, 2), structure).reshape(len(C), -1).min(axis=1)
         S = (sup @ R.T)[None] + C[:, None]  # (M, P, 2) supports in the world
         on = np.zeros(S.shape[:2], dtype=bool)
         for x0, y0, x1, y1 in t:

@@ -1,0 +1,346 @@
+"""A cell proposed for a plan: where to put robots so that every step is reachable.
+
+``plan_design(..., propose_robots=True)`` (``timbertwin design --propose-cell``) keeps
+the cell's tables, table height, supports and tool, and where the truss lies, and
+replaces its robots by UR10e chosen by a greedy set cover over candidate base poses:
+
+1. Candidates: base positions every :data:`PROPOSE_GRID_M` along every table edge,
+   :data:`PROPOSE_OFFSETS_M` outside it (0.05 m: clamped to the edge, as in the paper
+   cell; farther: on a stand beside the table), none on a table, each base axis
+   :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan
+   (the rule the paper cell and the placement search keep). A base faces its table
+   (its y axis along the edge's inward normal, as the paper's robots) and has the
+   paper's stock feed (:data:`FEED_IN_BASE_M`: 0.7 m to one side, 0.45 m outwards, at
+   table height + 0.03 m), on the first side, then turned by :data:`FEED_YAWS_DEG`
+   (base and feed together), whose pick the robot reaches and whose pick point is
+   clear of the studs as well (the gripper comes down from above).
+2. Screening, only to order the candidates: a step counts for a candidate if every TCP
+   position of its motion lies in the annulus
+   :data:`~timbertwin.design.truss_pose.SCREEN_REACH_M` about its base axis.
+3. Greedy: each round the :data:`PROPOSE_TRIES` candidates that screen the most
+   uncovered steps (ties: the larger summed slack, then the earlier candidate) go
+   through the planner's own motion check (:func:`~timbertwin.design.steps.first_failure`
+   over the step's motion, as the assignment does); the one that follows the most
+   uncovered steps is placed, and candidates within :data:`ROBOT_SPACING_M` of a placed
+   base or feed are dropped. It stops when every step is covered or no candidate
+   follows one more. No randomness: the same plan gives the same cell.
+
+The assignment of the steps to the placed robots is then the planner's
+(:func:`~timbertwin.design.steps.make_steps`, nearest base first), on a motion check that
+keeps every answer given during the search (:class:`MemoMotion`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.reciprocal import ReciprocalStructure
+from timbertwin.design.steps import first_failure, pick_motion
+from timbertwin.design.truss_pose import BASE_CLEARANCE_M, SCREEN_REACH_M, stud_gaps
+from timbertwin.errors import DesignError
+from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
+
+BoolArray = npt.NDArray[np.bool_]
+
+#: Spacing of the candidate base positions along the table edges and outwards [m].
+PROPOSE_GRID_M = 0.05
+
+#: Distances of the candidate bases outside a table edge [m]: from 0.05 m (clamped to
+#: the edge, the paper cell's) to 0.85 m (beside the table, still reaching 0.4 m in).
+PROPOSE_OFFSETS_M = tuple(round(0.05 + PROPOSE_GRID_M * k, 6) for k in range(17))
+
+#: The paper cell's stock feed in its robot's base frame [m] (x along the edge, y into
+#: the table): 0.7 m to the side, 0.45 m outwards, 0.03 m up; and mirrored.
+FEED_IN_BASE_M = ((-0.7, -0.45, 0.03), (0.7, -0.45, 0.03))
+
+#: Turns of a base (with its feed) from facing its table [deg], tried in this order
+#: when no feed of the facing base is clear of the studs.
+FEED_YAWS_DEG = (0.0, 45.0, -45.0)
+
+#: Least plan distance between the base or feed of one placed robot and the base or
+#: feed of another [m]: two UR10e (bases 0.19 m across) with their shelves do not stand
+#: in each other's place. Not a collision model (robot links are not checked).
+ROBOT_SPACING_M = 0.6
+
+#: Candidates checked by the motion check per round, best screened first.
+PROPOSE_TRIES = 3
+
+
+class MemoMotion:
+    """A motion check that keeps every answer (keyed by the exact poses asked).
+
+    The search asks for each candidate robot and step; the plan's assignment then asks
+    the placed robots again, with the same poses, and gets the kept answers."""
+
+    def __init__(self, follow: MotionCheck) -> None:
+        self._follow = follow
+        self._memo: dict[bytes, tuple[int, str]] = {}
+        self.calls = 0
+
+    def __call__(self, poses: Sequence[Pose]) -> tuple[int, str]:
+        key = b"".join(p.position.tobytes() + p.quat_wxyz.tobytes() for p in poses)
+        hit = self._memo.get(key)
+        if hit is None:
+            self.calls += 1
+            hit = self._follow(poses)
+            self._memo[key] = hit
+        return hit
+
+
+@dataclass(frozen=True, eq=False)
+class CellProposal:
+    """The proposed cell and how it was found.
+
+    Attributes:
+        cell: the given cell's tables, heights and extras with the proposed robots.
+        motion: the motion check with the search's answers kept (for the assignment).
+        unreached: indices of the steps (in plan order) that no candidate reaches.
+        where: per robot, a sentence saying where it stands.
+        info: counts of the search (recorded in the plan's ``design["cell_proposal"]``).
+    """
+
+    cell: ExecutionCellSpec
+    motion: MemoMotion
+    unreached: tuple[int, ...]
+    where: tuple[str, ...]
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Candidates:
+    """Candidate bases (M,): plan position, yaw facing the table, the edge and offset."""
+
+    xy: FloatArray  # (M, 2) [m]
+    yaw_rad: FloatArray  # (M,)
+    edge: tuple[str, ...]  # "y = 0.000": the table edge's line
+    offset_m: FloatArray  # (M,)
+
+
+def _candidates(tables: FloatArray) -> _Candidates:
+    """Positions along every table edge, outside it and off every table, in a fixed order
+    (table, edge counterclockwise from the lower one, along the edge, outwards)."""
+    xy, yaw, edge, off = [], [], [], []
+    d = np.array(PROPOSE_OFFSETS_M)
+    for x0, y0, x1, y1 in tables:
+        corners = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])  # counterclockwise
+        for e in range(4):
+            a, b = corners[e], corners[(e + 1) % 4]
+            length = float(np.linalg.norm(b - a))
+            u = (b - a) / length
+            n_out = np.array([u[1], -u[0]])
+            facing = math.atan2(-n_out[1], -n_out[0]) - 0.5 * math.pi  # base y axis inwards
+            if facing <= -math.pi + 1e-9:
+                facing += 2.0 * math.pi
+            s = np.arange(0.0, length + 1e-9, PROPOSE_GRID_M)
+            P = a + s[:, None, None] * u + d[None, :, None] * n_out  # (S, D, 2)
+            xy.append(np.round(P.reshape(-1, 2), 6))
+            yaw.append(np.full(len(s) * len(d), facing))
+            line = f"x = {a[0]:.3f}" if abs(u[0]) < 0.5 else f"y = {a[1]:.3f}"
+            edge += [line] * (len(s) * len(d))
+            off.append(np.tile(d, len(s)))
+    P, Y, O = np.concatenate(xy), np.concatenate(yaw), np.concatenate(off)
+    _, first = np.unique(P, axis=0, return_index=True)
+    keep = np.sort(first)
+    keep = keep[~_inside_any(P[keep], tables)]
+    return _Candidates(P[keep], Y[keep], tuple(edge[k] for k in keep), O[keep])
+
+
+def _inside_any(p: FloatArray, tables: FloatArray) -> BoolArray:
+    """(M,) True where a plan point (M, 2) lies on a table (its edges included)."""
+    eps = 1e-9
+    on = np.zeros(len(p), dtype=bool)
+    for x0, y0, x1, y1 in tables:
+        in_x = (p[:, 0] > x0 - eps) & (p[:, 0] < x1 + eps)
+        on |= in_x & (p[:, 1] > y0 - eps) & (p[:, 1] < y1 + eps)
+    return on
+
+
+def _rot(yaw: FloatArray) -> FloatArray:
+    """(M, 2, 2) plan rotations."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _screen_slack(cand_xy: FloatArray, motions: list[list[tuple[str, Pose]]]) -> FloatArray:
+    """(M, K) least slack of step k's TCP positions in the screening annulus of
+    candidate m [m]; >= 0: the step passes the screen."""
+    pts = [np.array([T.position[:2] for _, T in m]) for m in motions]
+    sizes = [len(p) for p in pts]
+    P = np.concatenate(pts)  # (N, 2)
+    r_lo, r_hi = SCREEN_REACH_M
+    d = np.linalg.norm(P[None] - cand_xy[:, None], axis=2)  # (M, N)
+    slack = np.minimum(r_hi - d, d - r_lo)
+    return np.asarray(np.minimum.reduceat(slack, np.cumsum([0, *sizes[:-1]]), axis=1))
+
+
+def propose_cell(
+    cell: ExecutionCellSpec,
+    structure: ReciprocalStructure,
+    T_world_truss: Pose,
+    motions: list[list[tuple[str, Pose]]],
+    T_stud_tcp: Pose,
+    follow: MotionCheck,
+    *,
+    model: str = "UR10e",
+) -> CellProposal:
+    """Robots for ``cell``'s tables so that the steps' motions are followed (module doc).
+
+    Args:
+        cell: the cell whose tables, table and support heights and extras are kept
+            (its robots are not used).
+        structure: the structure (its studs are the obstacles the bases keep clear of).
+        T_world_truss: where the truss lies.
+        motions: per step in plan order, the labelled world poses a robot follows
+            (:func:`~timbertwin.design.steps.step_motions`).
+        T_stud_tcp: the grasp (for the pick at a feed).
+        follow: the motion check of one robot of ``model`` (base frame), e.g. the UR10e's.
+        model: the robots' model name.
+
+    Raises:
+        DesignError: the cell has no tables, or no candidate base follows any step.
+    """
+    tables = np.array(cell.tables_m, dtype=float).reshape(-1, 4)
+    if len(tables) == 0:
+        raise DesignError("proposing robots needs the cell's tables (tables_m is empty)")
+    memo = MemoMotion(follow)
+    K = len(motions)
+    cand = _candidates(tables)
+    T_truss_world = T_world_truss.inverse()
+
+    def gaps(xy: FloatArray) -> FloatArray:
+        p = np.column_stack([xy, np.zeros(len(xy))])
+        return stud_gaps(T_truss_world.transform_points(p)[:, :2], structure)
+
+    n_all = len(cand.xy)
+    clear = gaps(cand.xy) >= BASE_CLEARANCE_M
+    # the pick, in the base frame, is the same for every base with the same feed
+    pick_ok = [
+        first_failure(memo, pick_motion(Pose(f) @ T_stud_tcp, 0.15), Pose()) is None
+        for f in FEED_IN_BASE_M
+    ]
+    options = [(dy, j) for dy in FEED_YAWS_DEG for j, f in enumerate(FEED_IN_BASE_M) if pick_ok[j]]
+    M = n_all
+    yaw = cand.yaw_rad.copy()
+    feed_of = np.full(M, -1)
+    feed_xy = np.zeros((M, 2))
+    for dy, j in options:
+        todo = np.nonzero((feed_of < 0) & clear)[0]
+        y = cand.yaw_rad[todo] + math.radians(dy)
+        f = cand.xy[todo] + np.einsum("mij,j->mi", _rot(y), np.array(FEED_IN_BASE_M[j][:2]))
+        ok = gaps(f) >= BASE_CLEARANCE_M
+        feed_of[todo[ok]], yaw[todo[ok]], feed_xy[todo[ok]] = j, y[ok], f[ok]
+    alive = feed_of >= 0
+    n_clear = int(alive.sum())
+    slack = np.full((M, K), -np.inf)
+    if K:
+        slack[alive] = _screen_slack(cand.xy[alive], motions)
+    screened = slack >= 0.0
+    known = np.zeros((M, K), dtype=np.int8)  # 1 follows, -1 does not, 0 not asked
+    specs: dict[int, RobotSpec] = {}
+    z = cell.table_height_m
+
+    def spec(c: int) -> RobotSpec:
+        if c not in specs:
+            q = quat_wxyz_from_axis_angle(np.array([0.0, 0.0, 1.0]), float(yaw[c]))
+            T_world_base = Pose((float(cand.xy[c, 0]), float(cand.xy[c, 1]), z), q)
+            feed = T_world_base @ Pose(FEED_IN_BASE_M[int(feed_of[c])])
+            feed = Pose(np.round(feed.position, 6), feed.quat_wxyz)  # readable in the file
+            specs[c] = RobotSpec(f"candidate_{c}", T_world_base, feed, model)
+        return specs[c]
+
+    def cover(c: int, open_c: BoolArray, need: int) -> list[int]:
+        """The open steps candidate c follows, marginal ones first; stops once fewer
+        than ``need`` can be found."""
+        steps = np.nonzero(open_c)[0]
+        steps = steps[np.argsort(slack[c, steps], kind="stable")]
+        T_base_world = spec(c).T_world_base.inverse()
+        found: list[int] = []
+        for j, k in enumerate(steps):
+            if known[c, k] == 0:
+                ok = first_failure(memo, motions[k], T_base_world) is None
+                known[c, k] = 1 if ok else -1
+            if known[c, k] > 0:
+                found.append(int(k))
+            elif len(found) + len(steps) - j - 1 < need:
+                break
+        return found
+
+    uncovered = np.ones(K, dtype=bool)
+    chosen: list[tuple[int, list[int]]] = []
+    checked: set[int] = set()
+    while uncovered.any():
+        open_ = screened & uncovered[None] & (known >= 0) & alive[:, None]
+        count = open_.sum(axis=1)
+        if M == 0 or count.max() == 0:
+            break
+        total = np.where(open_, slack, 0.0).sum(axis=1)
+        order = np.lexsort((np.arange(M), -total, -count))
+        best, best_cov = -1, list[int]()
+        for c in order[:PROPOSE_TRIES]:
+            if count[c] <= len(best_cov):
+                break
+            checked.add(int(c))
+            cov = cover(int(c), open_[c], len(best_cov) + 1)
+            if len(cov) > len(best_cov):
+                best, best_cov = int(c), cov
+        if best < 0:
+            continue  # the tried candidates follow none of their open steps: now known
+        chosen.append((best, best_cov))
+        uncovered[best_cov] = False
+        for p in (cand.xy[best], feed_xy[best]):
+            near_base = np.linalg.norm(cand.xy - p, axis=1) < ROBOT_SPACING_M
+            near_feed = np.linalg.norm(feed_xy - p, axis=1) < ROBOT_SPACING_M
+            alive &= ~(near_base | near_feed)
+    robots = []
+    where = []
+    name_of = model.lower().replace("-", "_")
+    for n, (c, cov) in enumerate(chosen, start=1):
+        s = spec(c)
+        robots.append(RobotSpec(f"{name_of}_{n}", s.T_world_base, s.T_world_feed, model))
+        d = float(cand.offset_m[c])
+        side = "clamped to" if d <= PROPOSE_OFFSETS_M[0] + 1e-9 else "on a stand beside"
+        where.append(
+            f"{robots[-1].name} at ({cand.xy[c, 0]:.2f}, {cand.xy[c, 1]:.2f}) m, yaw "
+            f"{math.degrees(math.remainder(float(yaw[c]), 2.0 * math.pi)):.0f} deg, {side} "
+            f"the table edge {cand.edge[c]} "
+            f"({d:.2f} m outside it), feed at ({feed_xy[c, 0]:.2f}, {feed_xy[c, 1]:.2f}) m; "
+            f"{len(cov)} steps first covered"
+        )
+    if not robots:
+        raise DesignError(
+            f"no robot base proposed: of {n_all} candidate bases along the table edges, "
+            f"{n_clear} stand {BASE_CLEARANCE_M} m clear of the studs with a feed, and none "
+            "follows the motion of any step (are the tables under the truss?)"
+        )
+    new_cell = ExecutionCellSpec(
+        robots=tuple(robots),
+        tables_m=cell.tables_m,
+        table_height_m=cell.table_height_m,
+        support_height_m=cell.support_height_m,
+        extras=dict(cell.extras),
+    )
+    unreached = tuple(int(k) for k in np.nonzero(uncovered)[0])
+    net = structure.net
+    sup = T_world_truss.transform_points(
+        np.column_stack([net.nodes_m[net.supports], np.zeros(len(net.supports))])
+    )[:, :2]
+    on = _inside_any(sup, tables)
+    off_tables = [f"support {net.labels[k]}" for j, k in enumerate(net.supports) if not on[j]]
+    info: dict[str, Any] = {
+        "method": "greedy set cover over candidate base poses",
+        "robots": len(robots),
+        "candidates": int(n_all),
+        "candidates_clear": n_clear,
+        "candidates_checked": len(checked),
+        "screened_steps": int(screened.any(axis=0).sum()),
+        "motion_checks": memo.calls,
+        "supports_off_tables": off_tables,
+    }
+    return CellProposal(new_cell, memo, unreached, tuple(where), info)
