@@ -18,9 +18,11 @@ from timbertwin.spatial import (
     quat_wxyz_from_axis_angle,
     quat_wxyz_from_rotvec,
 )
-from timbertwin.store import open_store
 
-pytest.importorskip("matplotlib")
+pytest.importorskip("matplotlib", reason="the report's figures need matplotlib (extra 'plot')")
+pytest.importorskip("sqlalchemy", reason="the stored campaign needs the store (extra 'store')")
+
+from timbertwin.store import open_store
 
 TITLE = "deviation from the re-posed demonstration, joint frame (cf. Fig. 9)"
 DEMO_DURATION_S = 2.0
