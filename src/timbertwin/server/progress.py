@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from timbertwin.experiments.campaign import DEFAULT_ARMS
 from timbertwin.server.jsonio import to_jsonable
 
-#: the campaign's arms when the request names none
-DEFAULT_ARMS = ("adaptive", "position")
+__all__ = ["DEFAULT_ARMS", "CampaignProgress"]
 
 
 class CampaignProgress:

@@ -250,7 +250,8 @@ class ProbeTolerances:
     Only what the TCP measures of the part's seat: the depth along the joint normal
     and the turn and tilt (the grasp offset and the receiving stud's misplacement are
     in the layer plane and about the normal, so the in-plane and yaw errors say little
-    and are checked loosely). Tuned on the tuning seeds (docs/twin.md, "Tuning protocol").
+    and are checked loosely). The earlier verdict's tolerances, kept, not re-chosen; checked
+    on the tuning seeds 100 and 101 (docs/twin.md, "Tuning protocol").
 
     Attributes:
         depth_m: largest |depth error| along the joint normal [m].
