@@ -6,7 +6,8 @@ on the same poses and disturbances, into one SQLite store, then pools them and p
 * per seed and arm: placed (ground truth), accepted by the twin, false rejects (share of
   placed), false accepts;
 * pooled per arm: placed with its Wilson 95 % interval, and for every verdict (``twin``:
-  the twin's own, with the extraction probe; ``paper``: section 6.2 as written;
+  the twin's own, the extraction probe then the localization after the release;
+  ``probe``: the probe verdict alone; ``paper``: section 6.2 as written;
   ``floor``: the replay threshold with a 35 N floor, the twin's verdict before this
   issue) its accept rate, false rejects and false accepts with the one-sided 95 %
   Clopper-Pearson upper bound;
@@ -35,7 +36,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-VERDICTS = ("twin", "paper", "floor")
+VERDICTS = ("twin", "probe", "paper", "floor")
 
 
 def _pct(k: float, n: float) -> str:
@@ -95,7 +96,11 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None, help="write the pooled summary here")
     args = ap.parse_args()
 
-    from timbertwin.experiments.campaign import REPORTING_SEEDS, TUNING_SEEDS
+    from timbertwin.experiments.campaign import (
+        REPORTING_SEEDS,
+        SEEN_REPORTING_SEEDS,
+        TUNING_SEEDS,
+    )
     from timbertwin.experiments.campaign_run import run_stored_campaign
     from timbertwin.experiments.summary import summarize
     from timbertwin.twin.skill import load_skill
@@ -105,6 +110,13 @@ def main() -> int:
     if tuned:
         print(
             f"WARNING: seeds {tuned} are tuning seeds: do not report these numbers", file=sys.stderr
+        )
+    seen = sorted(set(seeds) & set(SEEN_REPORTING_SEEDS))
+    if seen:
+        print(
+            f"WARNING: seeds {seen} were seen before the localization was added "
+            "(SEEN_REPORTING_SEEDS): their numbers are for the record, not fresh",
+            file=sys.stderr,
         )
     arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
     skill_path = args.skill

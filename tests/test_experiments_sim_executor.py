@@ -30,6 +30,7 @@ T_TEACH = Pose([-0.75, 0.0, 0.15])
 T_JOINT = Pose([-0.2, -0.7, 0.15], quat_wxyz_from_axis_angle([0, 0, 1], 1.9))
 
 TRUTH_KEYS = {
+    "poses_at_rest",
     "seated",
     "locked",
     "placed",
@@ -85,10 +86,14 @@ def test_an_undisturbed_adaptive_execution_is_placed_accepted_and_recorded(setti
     play_mm = 2 * CrossLapJoint().clearance_m * 1e3 + 1.0
     assert set(out.ground_truth["pull_move_mm"]) == {"normal", "channel"}
     assert all(0 < v < play_mm for v in out.ground_truth["pull_move_mm"].values())
-    # every verdict is stored; the twin's own is the probe's, and the probe was held back
-    assert set(out.metrics["verdicts"]) == {"floor", "probe"}
-    assert out.verdict["method"] == "probe"
+    # every verdict is stored; the twin's own is the probe's followed by the localization
+    # after the release, and the probe was held back
+    assert set(out.metrics["verdicts"]) == {"floor", "probe", "probe_vision"}
+    assert out.verdict["method"] == "probe_vision"
     assert out.metrics["probe"]["blocked"] and out.metrics["probe"]["travel_mm"] < 3.0
+    # the localization measured the released pair near its design pose (stated noise)
+    loc = out.metrics["localization"]
+    assert loc["ok"] and abs(loc["deviation"]["turn_deg"]) < 1.0, loc
 
 
 def test_every_arm_of_the_ablation_runs_what_it_says(settings):

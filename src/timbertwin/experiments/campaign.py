@@ -37,7 +37,13 @@ DEFAULT_ARMS = ("adaptive", "position")
 #: (BENCHMARKS.md, "Verdict") come from :data:`REPORTING_SEEDS`, never used to choose
 #: anything. Seed 0 is the demo's default, on which the earlier constants were chosen.
 TUNING_SEEDS = (0, 100, 101)
-REPORTING_SEEDS = (201, 202, 203, 204, 205)
+REPORTING_SEEDS = (301, 302, 303, 304, 305)
+#: Reporting seeds that have been *seen*: run once on the verdict before the vision
+#: localization (:mod:`timbertwin.twin.localization`), whose one stress false accept (a
+#: stud turned on release) is why the localization was added. They chose nothing, but
+#: the verdict's design now knows them, so its numbers come from the fresh
+#: :data:`REPORTING_SEEDS`; these are kept for the record (BENCHMARKS.md, "Verdict").
+SEEN_REPORTING_SEEDS = (201, 202, 203, 204, 205)
 
 #: What identifies a campaign when it is resumed (the number of workers may change).
 RESUME_KEYS = ("n", "profile", "seed", "arms", "workspace", "executor_sha256")

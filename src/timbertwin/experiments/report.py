@@ -415,6 +415,7 @@ def _img(path: Path) -> str:
 #: What each verdict of a campaign is (docs/twin.md, "Evaluation").
 VERDICT_NOTES = {
     "twin": "the twin's own (stored verdict)",
+    "probe_vision": "pose + extraction probe + localization after the release",
     "probe": "pose + extraction probe",
     "paper": "section 6.2 as written: pose + 3 × replay average force",
     "floor": "pose + replay threshold with a 35 N floor (before issue 10)",

@@ -28,7 +28,9 @@ from timbertwin.twin.evaluation import (
     EvaluationThresholds,
     ProbeTolerances,
     judge_by_thresholds,
+    with_localization,
 )
+from timbertwin.twin.localization import LocalizationConfig, check_localized, measure_pose
 from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.skill import Skill, tcp_goal_for_joint
 
@@ -66,11 +68,15 @@ class SimExecutionSettings:
         probe_tolerances: :meth:`ProbeTolerances.to_dict` of the twin's verdict.
         paper_thresholds: :meth:`EvaluationThresholds.to_dict` of the paper's verdict
             (:func:`~timbertwin.twin.evaluation.paper_thresholds`); None: not judged.
+        localization: :meth:`LocalizationConfig.to_dict` of the vision localization
+            after the release (with a probe, the twin's verdict is then ``probe_vision``:
+            the probe verdict, then the localized turn and tilt,
+            :mod:`timbertwin.twin.localization`); None: no localization.
 
     ``thresholds`` give the verdict ``floor`` (the replay threshold with the 35 N floor,
     the twin's verdict before the probe); every execution is judged by every verdict
-    (``metrics["verdicts"]``), the twin's own (``probe``, or ``floor`` without a probe)
-    is the stored ``verdict``.
+    (``metrics["verdicts"]``), the twin's own (``probe_vision``; ``probe`` without a
+    localization; ``floor`` without a probe) is the stored ``verdict``.
     """
 
     skill: dict[str, Any]
@@ -90,6 +96,9 @@ class SimExecutionSettings:
     probe: dict[str, float] | None = field(default_factory=lambda: ProbeConfig().to_dict())
     probe_tolerances: dict[str, float] = field(default_factory=lambda: ProbeTolerances().to_dict())
     paper_thresholds: dict[str, float] | None = None
+    localization: dict[str, float] | None = field(
+        default_factory=lambda: LocalizationConfig().to_dict()
+    )
 
 
 @dataclass(frozen=True)
@@ -294,10 +303,41 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
     method = "probe" if settings.probe is not None else "floor"
     if method == "probe":
         verdicts["probe"] = {**verdict.to_dict(), "metrics": {}}
+        if settings.localization is not None and "poses_at_rest" in truth:
+            check = localize_released(settings, spec, truth, joint_from_params(skill.joint))
+            metrics["localization"] = check.to_dict()
+            verdict = with_localization(verdict, check)
+            method = "probe_vision"
+            verdicts[method] = {**verdict.to_dict(), "metrics": {}}
     metrics["verdicts"] = verdicts
     own = {**verdict.to_dict(), "method": method}
     dt = float(robot.control_period_s)
     return ExecutionOutcome(own, truth, metrics, _stored_series(settings, result, dt))
+
+
+def localize_released(
+    settings: SimExecutionSettings,
+    spec: ExecutionSpec,
+    truth: dict[str, Any],
+    design_joint: CrossLapJoint,
+) -> Any:
+    """The vision localization of the released pair (:mod:`timbertwin.twin.localization`):
+    both studs' poses at rest measured with the stated noise (a generator of its own,
+    from the execution's seed, so the physics' draws are untouched), judged against the
+    design joint."""
+    from timbertwin.twin.sim.joint_cell import INSERTED_STUD, RECEIVING_STUD
+
+    assert settings.localization is not None
+    config = LocalizationConfig(**settings.localization)
+    rng = np.random.default_rng([int(spec.seed), LOCALIZATION_STREAM])
+    poses = truth["poses_at_rest"]
+    T_r = measure_pose(Pose.from_dict(poses[RECEIVING_STUD]), config, rng)
+    T_i = measure_pose(Pose.from_dict(poses[INSERTED_STUD]), config, rng)
+    return check_localized(T_r, T_i, design_joint, config)
+
+
+#: the localization noise's generator stream, beside the execution's seed
+LOCALIZATION_STREAM = 0x10CA1
 
 
 def _stored_series(settings: SimExecutionSettings, result: Any, dt: float) -> dict[str, FloatArray]:

@@ -29,6 +29,7 @@ class Outcome(enum.StrEnum):
     FORCE_EXCEEDED = "force_exceeded"  # wrench above the replay-derived threshold
     PROTECTIVE_STOP = "protective_stop"  # the controller stopped the arm
     NOT_LOCKED = "not_locked"  # the extraction probe was not held back
+    MOVED_ON_RELEASE = "moved_on_release"  # localized after the release: no longer seated
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -330,6 +331,28 @@ def evaluate_with_probe(
         out["probe_peak_force_n"] = float(probe.get("peak_force_n", float("nan")))
         out["probe_travel_mm"] = float(probe.get("travel_mm", float("nan")))
     return Verdict(first or Outcome.SUCCESS, out, tuple(reasons))
+
+
+def with_localization(verdict: Verdict, check: Any) -> Verdict:
+    """The verdict after the release: ``verdict`` (made before it), then the localization.
+
+    ``check`` is a :class:`~timbertwin.twin.localization.LocalizationCheck` of the
+    released stud (or its ``to_dict()``). A rejection before the release stands; an
+    accepted stud whose measured turn or tilt left the guarded limits becomes
+    :attr:`Outcome.MOVED_ON_RELEASE`.
+    """
+    c = check if isinstance(check, dict) else check.to_dict()
+    dev = c.get("deviation", {})
+    metrics = {
+        **verdict.metrics,
+        "localized_turn_deg": float(dev.get("turn_deg", float("nan"))),
+        "localized_tilt_deg": float(
+            np.hypot(dev.get("tilt_y_deg", float("nan")), dev.get("tilt_z_deg", float("nan")))
+        ),
+    }
+    if not verdict.accepted or c.get("ok"):
+        return Verdict(verdict.outcome, metrics, verdict.reasons)
+    return Verdict(Outcome.MOVED_ON_RELEASE, metrics, tuple(c.get("reasons", ())))
 
 
 @dataclass(frozen=True)

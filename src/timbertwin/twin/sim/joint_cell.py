@@ -31,7 +31,14 @@ from timbertwin.design.joint import CrossLapJoint
 from timbertwin.errors import ConfigurationError
 from timbertwin.robot.sim.cell import SceneStud, SimSceneSpec
 from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics
-from timbertwin.spatial import FloatArray, Pose, quat_error
+from timbertwin.spatial import FloatArray, Pose
+from timbertwin.twin.localization import (
+    SEATED_MARGIN_M,
+    SEATED_TURN_SHARE,
+    SeatedLimits,
+    is_seated,
+    relative_deviation,
+)
 from timbertwin.twin.phases import GRAVITY_M_S2, Payload
 from timbertwin.twin.skill import tcp_goal_for_joint, tcp_start_for_joint
 
@@ -41,6 +48,8 @@ if TYPE_CHECKING:
 __all__ = [
     "INSERTED_STUD",
     "RECEIVING_STUD",
+    "SEATED_MARGIN_M",
+    "SEATED_TURN_SHARE",
     "JointCellSpec",
     "SeatedLimits",
     "extraction_directions",
@@ -59,19 +68,8 @@ RECEIVING_STUD = "receiving"
 INSERTED_STUD = "inserted"
 
 #: Ground truth (docs/twin.md, "Ground truth"), fixed before any constant of the twin was
-#: tuned. *Seated*: I's pose relative to R is within the play the joint's clearance ``c``
-#: allows, plus a margin: the hole centre within ``c + SEATED_MARGIN_M`` of the neck axis
-#: and of the crossing centre along it (the hole is ``c`` wider than the neck, the
-#: shoulders ``c`` from I's sides); I's axis tilted from the design by at most ``2c / w``
-#: (the hole is ``w`` long) plus ``atan(lead_in / 2 / lever)``, the tilt that moves I's far
-#: end (``lever`` from the crossing, where the next joint or a support is) by half the
-#: lead-in that guides the next joint in; the interlocking turn complete within
-#: ``SEATED_TURN_SHARE`` of the lock angle (the channel turned at least 90 % of the way from
-#: the flats; the round hole itself does not hold the turn: in the structure the supports
-#: and the screw do). The margin 0.5 mm is the paper's CNC tolerance, with which the next
-#: joint's parts are made.
-SEATED_MARGIN_M = 0.5e-3
-SEATED_TURN_SHARE = 0.1
+#: tuned. *Seated*: :class:`~timbertwin.twin.localization.SeatedLimits` (the definition
+#: lives with the twin, which judges the localized pose against it).
 #: *Interlocked*: after the release, with the tool withdrawn, a pull of ``PULL_FORCE_N`` at
 #: the crossing along each extraction direction (straight out along the joint normal, and
 #: out along I's channel) for ``PULL_S`` moves the hole centre (relative to R) by less than
@@ -85,73 +83,11 @@ PULL_ESCAPE_M = 0.010
 RETREAT_M = 0.06
 
 
-@dataclass(frozen=True)
-class SeatedLimits:
-    """The tolerances of *seated* for one joint as built (see ``SEATED_MARGIN_M``).
-
-    Attributes:
-        offset_m: largest distance of I's hole centre from the design's, per axis of J [m].
-        tilt_rad: largest tilt of I's axes about J's y and z [rad].
-        turn_rad: largest error of the interlocking turn, about J's x (the neck) [rad].
-    """
-
-    offset_m: float
-    tilt_rad: float
-    turn_rad: float
-
-    @classmethod
-    def for_joint(cls, joint: CrossLapJoint) -> SeatedLimits:
-        c = joint.clearance_m
-        lever = 0.5 * joint.inserted_length_m + abs(joint.inserted_offset_m)
-        return cls(
-            offset_m=c + SEATED_MARGIN_M,
-            tilt_rad=2.0 * c / joint.width_m + math.atan(0.5 * joint.lead_in_m / lever),
-            turn_rad=SEATED_TURN_SHARE * joint.lock_angle_rad,
-        )
-
-    def to_dict(self) -> dict[str, float]:
-        return {
-            "offset_mm": self.offset_m * 1e3,
-            "tilt_deg": math.degrees(self.tilt_rad),
-            "turn_deg": math.degrees(self.turn_rad),
-        }
-
-
 def joint_deviation(robot: Any, joint: CrossLapJoint) -> dict[str, float]:
-    """I's deviation from its design pose relative to R, in the joint frame (continuous).
-
-    ``dx_mm, dy_mm, dz_mm``: the hole centre's offset from the design's (x along R's
-    neck axis); ``radial_mm``: its distance from the neck axis; ``turn_deg``: the rotation
-    about the neck axis (the interlocking turn's error), ``tilt_y_deg``, ``tilt_z_deg``:
-    about J's y and z; ``position_error_mm``, ``angle_error_deg``: the whole relative
-    pose's distance from the design (I's origin).
-    """
+    """I's deviation from its design pose relative to R, in the joint frame (continuous):
+    :func:`~timbertwin.twin.localization.relative_deviation` of the physics' poses."""
     T_r_i = robot.stud_pose(RECEIVING_STUD).inverse() @ robot.stud_pose(INSERTED_STUD)
-    T_j_i = joint.T_joint_receiving @ T_r_i
-    hole = (T_j_i @ Pose((0.0, joint.inserted_offset_m, 0.0))).position
-    rot = quat_error(T_j_i.quat_wxyz, joint.T_joint_inserted_final.quat_wxyz)
-    d_m, d_rad = T_r_i.distance(joint.T_joint_receiving.inverse() @ joint.T_joint_inserted_final)
-    return {
-        "dx_mm": float(hole[0] * 1e3),
-        "dy_mm": float(hole[1] * 1e3),
-        "dz_mm": float(hole[2] * 1e3),
-        "radial_mm": float(np.hypot(hole[1], hole[2]) * 1e3),
-        "turn_deg": float(math.degrees(rot[0])),
-        "tilt_y_deg": float(math.degrees(rot[1])),
-        "tilt_z_deg": float(math.degrees(rot[2])),
-        "position_error_mm": float(d_m * 1e3),
-        "angle_error_deg": float(math.degrees(d_rad)),
-    }
-
-
-def is_seated(dev: dict[str, float], limits: SeatedLimits) -> bool:
-    """*Seated* from :func:`joint_deviation` and the joint's :class:`SeatedLimits`."""
-    off = limits.offset_m * 1e3
-    return (
-        max(abs(dev["dx_mm"]), abs(dev["dy_mm"]), abs(dev["dz_mm"])) <= off
-        and math.hypot(dev["tilt_y_deg"], dev["tilt_z_deg"]) <= math.degrees(limits.tilt_rad)
-        and abs(dev["turn_deg"]) <= math.degrees(limits.turn_rad)
-    )
+    return relative_deviation(T_r_i, joint)
 
 
 @dataclass(frozen=True, eq=False)
@@ -468,7 +404,8 @@ def release_and_read_ground_truth(
         ``locked_geometric``, the deviations at rest (``deviation``) and while held
         (``deviation_while_held``), the limits (``seated_limits``), each pull's move
         (``pull_move_mm``), ``position_error_mm``, ``angle_error_deg`` (at rest; and
-        ``..._while_held``), ``roll_after_release_deg`` (the turn on release), and
+        ``..._while_held``), ``roll_after_release_deg`` (the turn on release),
+        ``poses_at_rest`` (both studs' poses after the withdraw, before the pulls), and
         ``withdraw_error`` when the tool could not withdraw (then no pull was made).
     """
     limits = SeatedLimits.for_joint(built)
@@ -481,6 +418,10 @@ def release_and_read_ground_truth(
     robot.step_idle(settle_s)
     withdraw_error = _withdraw_tool(robot) if pull else "no pull test asked"
     rest = joint_deviation(robot, built)
+    poses_at_rest = {
+        RECEIVING_STUD: robot.stud_pose(RECEIVING_STUD).to_dict(),
+        INSERTED_STUD: robot.stud_pose(INSERTED_STUD).to_dict(),
+    }
     seated = is_seated(rest, limits)
     _, locked_geometric = joint_state(robot, built)
     pulls: dict[str, float] = {}
@@ -508,6 +449,8 @@ def release_and_read_ground_truth(
         "position_error_while_held_mm": held["position_error_mm"],
         "angle_error_while_held_deg": held["angle_error_deg"],
         "roll_after_release_deg": rest["turn_deg"] - held["turn_deg"],
+        # both studs' poses at rest, before the pulls (what a vision localization sees)
+        "poses_at_rest": poses_at_rest,
     }
     if withdraw_error:
         out["withdraw_error"] = withdraw_error
