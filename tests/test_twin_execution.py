@@ -144,6 +144,27 @@ def test_refuses_a_robot_far_from_the_start(insertion: CartesianDMP) -> None:
         execute_skill(robot, insertion, None)
 
 
+def test_insert_skill_reports_a_skill_that_cannot_start_as_a_failed_execution(
+    insertion: CartesianDMP,
+) -> None:
+    from timbertwin.design.joint import CrossLapJoint
+    from timbertwin.twin.evaluation import Outcome
+    from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.skill import Skill, joint_params
+    from timbertwin.twin.skill_services import InsertSkillRequest, InsertSkillService
+
+    skill = Skill(insertion, joint_params(CrossLapJoint()), Pose())
+    service = InsertSkillService()
+    with FakeRobot(Pose([3.0, 3.0, 3.0])) as robot:
+        t0 = robot.get_time()
+        resp = service(ServiceContext(robot), InsertSkillRequest(skill=skill, T_world_joint=Pose()))
+        assert robot.get_time() == t0  # nothing was commanded
+    assert not resp.ok and resp.verdict is not None
+    assert resp.verdict.outcome is Outcome.NOT_STARTED
+    assert resp.message.startswith("cannot start:") and resp.result is None
+    assert service.last_result is None  # back_out has nothing to reverse
+
+
 def test_on_tick_and_max_duration(insertion: CartesianDMP) -> None:
     seen: list[float] = []
 

@@ -166,3 +166,56 @@ def test_configuration_errors():
         RetryPolicy(max_retries=-1)
     with pytest.raises(ConfigurationError, match="no service named 'screw'"):
         Sequencer(cell, human=Human(cell)).run([Step(0, ("screw",))])
+
+
+class StartFailingCell(ScriptedCell):
+    """``begin_step`` raises for the first ``n_fail`` tries of step 1 (the stud cannot be
+    picked or the robot cannot reach the start), then the step runs."""
+
+    def __init__(self, script: dict[int, list[bool]], n_fail: int) -> None:
+        super().__init__(script)
+        self.n_fail = n_fail
+        self.begun: list[int] = []
+
+    def begin_step(self, step: Step) -> ServiceContext:
+        self.begun.append(step.index)
+        if step.index == 1 and self.n_fail > 0:
+            self.n_fail -= 1
+            from timbertwin.errors import SkillError
+
+            raise SkillError("the robot's TCP is 11.7 mm from the skill's start")
+        return super().begin_step(step)
+
+
+def test_a_step_that_cannot_start_is_retried_like_any_failure():
+    cell = StartFailingCell({0: [True], 1: [True]}, n_fail=1)
+    (_, r1) = Sequencer(cell, human=Human(cell), policy=RetryPolicy(max_retries=1)).run(
+        [Step(0), Step(1)]
+    )
+    assert r1.status is StepStatus.DONE
+    assert [(a.service, a.mode, a.ok) for a in r1.attempts][:1] == [("begin", "first", False)]
+    assert "cannot start" in r1.attempts[0].message and cell.begun.count(1) == 2
+
+
+def test_a_step_that_never_starts_goes_to_the_human_then_fails_and_the_assembly_goes_on():
+    cell = StartFailingCell({0: [True], 1: [True], 2: [True]}, n_fail=10)
+    human = Human(cell)
+    store = MemoryStore()
+    policy = RetryPolicy(max_retries=1, stop_on_failure=False)
+    results = Sequencer(cell, human=human, policy=policy, store=store, assembly_id=1).run(
+        [Step(0), Step(1), Step(2)]
+    )
+    assert [r.status for r in results] == [StepStatus.DONE, StepStatus.FAILED, StepStatus.DONE]
+    assert [a.mode for a in results[1].attempts] == ["first", "retry", "collaboration"]
+    assert human.asked == [1] and results[1].message.startswith("cannot start:")
+    assert store.steps[1]["status"] == "failed" and store.steps[2]["status"] == "done"
+    # by default the assembly stops there, recorded, without an exception
+    cell2 = StartFailingCell({0: [True]}, n_fail=10)
+    out = Sequencer(cell2, human=Human(cell2)).run([Step(0), Step(1), Step(2)])
+    assert [r.status for r in out] == [StepStatus.DONE, StepStatus.FAILED]
+
+
+def test_a_step_that_cannot_start_fails_when_the_human_does_not_confirm():
+    cell = StartFailingCell({1: [True]}, n_fail=10)
+    (r,) = Sequencer(cell, human=Human(cell, confirm=False)).run([Step(1)])
+    assert r.status is StepStatus.FAILED and "human did not confirm" in r.message

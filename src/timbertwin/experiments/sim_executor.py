@@ -270,6 +270,8 @@ def run_sim_execution(settings: SimExecutionSettings, spec: ExecutionSpec) -> Ex
         response = InsertSkillService()(ServiceContext(robot), request)
         truth = release_and_read_ground_truth(robot, cell.joint, settle_s=settings.release_s)
     result, verdict, goal = response.result, response.verdict, response.goal_tcp
+    if result is None and goal is not None:  # the skill could not start: nothing commanded
+        return _setup_error(response.message, goal)
     if result is None or verdict is None or goal is None:  # the service always sets them
         raise TimbertwinError(f"insert_skill gave no execution: {response.message}")
     skill_w = result.skill_wrench_ext

@@ -30,6 +30,7 @@ class Outcome(enum.StrEnum):
     PROTECTIVE_STOP = "protective_stop"  # the controller stopped the arm
     NOT_LOCKED = "not_locked"  # the extraction probe was not held back
     MOVED_ON_RELEASE = "moved_on_release"  # localized after the release: no longer seated
+    NOT_STARTED = "not_started"  # the robot could not start the skill (nothing was commanded)
 
 
 @dataclass(frozen=True, kw_only=True)

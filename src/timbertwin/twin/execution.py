@@ -290,7 +290,8 @@ def execute_skill(
         The executed time series; ``stopped`` tells whether the controller stopped.
 
     Raises:
-        SkillError: the robot is too far from the skill's start.
+        StartPoseError: the robot is too far from the skill's start (a
+            :class:`~timbertwin.errors.SkillError`; nothing was commanded).
         ConfigurationError: a duration is not valid.
     """
     # --- everything is validated before anything is commanded ---------------------
@@ -466,10 +467,15 @@ class _ForceTerm:
             self.coupling.dead_band_force_n = self.band_f
 
 
+class StartPoseError(SkillError):
+    """The robot is too far from the skill's start: nothing was commanded (a step that
+    cannot start, which the twin treats like any failed execution)."""
+
+
 def _check_start(robot: Robot, start: Pose, tol_m: float, tol_rad: float) -> None:
     d_m, d_rad = robot.get_tcp_pose().distance(start)
     if d_m > tol_m or d_rad > tol_rad:
-        raise SkillError(
+        raise StartPoseError(
             f"the robot's TCP is {d_m * 1e3:.1f} mm / {math.degrees(d_rad):.1f}° from the "
             f"skill's start; at most {tol_m * 1e3:.1f} mm / "
             f"{math.degrees(tol_rad):.1f}° is allowed: move to cdmp.start first"

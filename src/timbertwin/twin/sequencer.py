@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from timbertwin.design.plan import step_label
-from timbertwin.errors import ConfigurationError
+from timbertwin.errors import ConfigurationError, TimbertwinError
 from timbertwin.twin.evaluation import GroundTruth, classify
 from timbertwin.twin.services import ServiceContext, ServiceRegistry
 
@@ -224,11 +224,48 @@ class Sequencer:
                 break
         return results
 
+    def _begin(self, step: Any, attempts: list[Attempt]) -> tuple[ServiceContext | None, bool]:
+        """Open the step in the cell (pick the stud, reach the start). A step that cannot
+        start is a failed attempt like any other: tried again (a new pick) up to
+        ``max_retries`` times, then the human is asked, then it fails.
+        Returns the context (None: it could not start) and whether the human helped."""
+        modes = ["first"] + ["retry"] * self.policy.max_retries
+        if self.policy.collaboration:
+            modes.append("collaboration")
+        for mode in modes:
+            if mode == "collaboration":
+                assert self.human is not None
+                reason = attempts[-1].message
+                self._emit(
+                    "collaboration",
+                    f"{step_label(step.index, step.stud)}: asking the human",
+                    {"reason": reason},
+                )
+                ctx0 = ServiceContext(robot=None)
+                ctx0.emit = self._emit
+                if not self.human.assist(ctx0, step, reason):
+                    attempts.append(
+                        Attempt("begin", mode, False, message=f"human did not confirm: {reason}")
+                    )
+                    return None, False
+            try:
+                ctx = self.cell.begin_step(step)
+            except TimbertwinError as e:
+                msg = f"cannot start: {e}"
+                attempts.append(Attempt("begin", mode, False, message=msg))
+                self._emit("step", f"{step_label(step.index, step.stud)}: {msg}", {"mode": mode})
+                continue
+            return ctx, mode == "collaboration"
+        return None, False
+
     def run_step(self, step: Any) -> StepResult:
-        ctx = self.cell.begin_step(step)
-        ctx.emit = self._emit
         attempts: list[Attempt] = []
-        assisted = False
+        ctx, assisted = self._begin(step, attempts)
+        if ctx is None:
+            return StepResult(
+                step.index, StepStatus.FAILED, tuple(attempts), attempts[-1].message, step.stud
+            )
+        ctx.emit = self._emit
         try:
             for name in step.services:
                 ok, msg = self._call(ctx, step, name, "first", attempts)

@@ -22,12 +22,13 @@ from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import (
     EvaluationThresholds,
+    Outcome,
     ProbeTolerances,
     Verdict,
     evaluate_execution,
     evaluate_with_probe,
 )
-from timbertwin.twin.execution import ExecutionResult, execute_skill
+from timbertwin.twin.execution import ExecutionResult, StartPoseError, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
 from timbertwin.twin.phases import Payload, Press
 from timbertwin.twin.probe import ProbeConfig, ProbeResult, extraction_probe
@@ -138,18 +139,31 @@ class InsertSkillService:
             def at_release(r: Robot, commanded: Pose) -> None:
                 probes.append(extraction_probe(r, commanded, normal, config=probe_config))
 
-        result = execute_skill(
-            robot,
-            moved,
-            coupling,
-            settle_s=request.settle_s,
-            payload=request.payload,
-            handover=request.handover,
-            handover_s=request.handover_s,
-            bias_window_s=request.bias_window_s,
-            press=press,
-            at_release=at_release,
-        )
+        try:
+            result = execute_skill(
+                robot,
+                moved,
+                coupling,
+                settle_s=request.settle_s,
+                payload=request.payload,
+                handover=request.handover,
+                handover_s=request.handover_s,
+                bias_window_s=request.bias_window_s,
+                press=press,
+                at_release=at_release,
+            )
+        except StartPoseError as e:
+            # a step that cannot start is a failed execution (retry, then the human)
+            self.last_result = None
+            verdict = Verdict(Outcome.NOT_STARTED, {}, (f"cannot start: {e}",))
+            ctx.emit("verdict", "insert_skill: not_started", verdict.to_dict())
+            return InsertSkillResponse(
+                ok=False,
+                message=verdict.reasons[0],
+                duration_s=robot.get_time() - t0,
+                verdict=verdict,
+                goal_tcp=goal,
+            )
         self.last_result = result
         probe = probes[0] if probes else None
         thresholds = request.thresholds or thresholds_for(request.skill)
