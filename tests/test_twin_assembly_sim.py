@@ -41,6 +41,7 @@ class Stud_:
     name: str
     width_m: float = 0.06
     height_m: float = 0.06
+    T_world_stud: Pose = field(default_factory=Pose)
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class Step_:
     services: tuple[str, ...]
     robot: str | None = "r1"
     joints: tuple[str, ...] = ()
+    receiving: tuple[str, ...] = ()
     primary_joint: str | None = None
     T_world_joints: tuple[Pose, ...] = ()
     T_world_tcp_pick: Pose = field(default_factory=Pose)
@@ -100,6 +102,7 @@ def _plan_and_steps(T_joint: Pose) -> tuple[Plan_, list[Step_]]:
         "insert_skill",
         ("pick", "approach", "insert_skill", "release", "screw"),
         joints=("J0",),
+        receiving=("S0",),
         primary_joint="J0",
         T_world_joints=(T_joint,),
     )

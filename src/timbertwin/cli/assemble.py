@@ -46,6 +46,21 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-collaboration", action="store_true", help="never ask the human")
     p.add_argument("--no-adaptation", action="store_true", help="pure position control")
     p.add_argument("--continue-on-failure", action="store_true", help="go on after a failed step")
+    p.add_argument(
+        "--targets",
+        choices=("as_built", "nominal"),
+        default="as_built",
+        help="aim each interlocking step at the receiving stud as localized after it was "
+        "built (as_built, default) or at the design (nominal: the ablation)",
+    )
+    p.add_argument(
+        "--as-built",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="where to write the structure as built, in the plan's schema "
+        "(default: as_built-NAME.json beside the plan)",
+    )
     add_json_option(p)
     return p
 
@@ -88,8 +103,13 @@ def run_assembly(
     adaptation: bool = True,
     stop_on_failure: bool = True,
     progress: Any = None,
+    targets: str = "as_built",
+    as_built: Path | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
+
+    The structure as built goes to ``as_built`` (default: ``as_built-<name>.json``
+    beside the plan; :mod:`timbertwin.twin.as_built`).
 
     The assembly is stored under ``name`` (default: the plan's folder, the profile and
     the seed); :func:`timbertwin.twin.sim.assembly_run.run_plan_assembly` runs it (the
@@ -101,11 +121,16 @@ def run_assembly(
 
     plan = load_plan(plan_path)
     skill = load_skill(skill_path)
+    name = name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}"
+    if targets != "as_built":
+        name = name if name.endswith(f"-{targets}") else f"{name}-{targets}"
     return run_plan_assembly(
         plan,
         skill,
         db=db,
-        name=name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}",
+        name=name,
+        targets=targets,
+        as_built_path=str(as_built or plan_path.parent / f"as_built-{name}.json"),
         plan_source=str(plan_path),
         skill_source=str(skill_path),
         steps=steps,
@@ -142,6 +167,8 @@ def run(args: argparse.Namespace) -> int:
         adaptation=not args.no_adaptation,
         stop_on_failure=not args.continue_on_failure,
         progress=None if args.json else _print_step,
+        targets=args.targets,
+        as_built=args.as_built,
     )
     failure = summary.get("failure")
     if args.json:
@@ -151,6 +178,12 @@ def run(args: argparse.Namespace) -> int:
             f"assembly {summary['assembly']}: "
             f"{summary['steps_completed']}/{summary['steps_requested']} "
             f"steps completed ({summary['status']}), database {summary['database']}"
+        )
+        print(
+            f"studs placed (the simulation's account): {summary['studs_placed']}/"
+            f"{summary['studs_total']} ({summary['studs_placed_physics']} of "
+            f"{summary['studs_physics']} interlocking ones in physics); as built: "
+            f"{summary.get('as_built')}"
         )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")

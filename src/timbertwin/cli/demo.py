@@ -6,8 +6,9 @@
 3. learn the Cartesian DMP skill (eqs. 3–8);
 4. run the randomized campaign (default 100 executions at random poses, with force
    adaptation and, as the ablation, without) under the ``paper`` disturbance profile;
-5. assemble the design's first steps in the simulated cell through the twin's
-   sequencer (evaluation, retry, collaboration mode);
+5. assemble the whole truss in the simulated cell through the twin's sequencer
+   (evaluation, retry, collaboration mode; each stud localized and the later steps
+   aimed at the structure as built);
 6. write the report (figures + HTML) and keep everything in the database.
 
 Everything goes to ``--out`` (default ``timbertwin_out``) and the SQLite database
@@ -43,8 +44,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--assemble-steps",
         type=int,
-        default=8,
-        help="how many of the plan's first steps to assemble (a count)",
+        default=None,
+        help="how many of the plan's first steps to assemble (a count; default: all, the "
+        "whole truss)",
     )
     add_json_option(p)
     return p
@@ -144,9 +146,8 @@ def run(args: argparse.Namespace) -> int:
     if k == 0:
         _say(quiet, "[5/6] assemble: skipped, the plan's first step is unreachable in the cell")
     else:
-        _say(
-            quiet, f"[5/6] assemble: the plan's first {k} steps (steps 1-{k}) in the simulated cell"
-        )
+        what = "the whole truss" if k == len(plan.steps) else f"the plan's first {k} steps"
+        _say(quiet, f"[5/6] assemble: {what} (steps 1-{k}) in the simulated cell")
         t0 = time.perf_counter()
         assembly = run_assembly(
             out / "design" / "plan.json",
@@ -171,7 +172,16 @@ def run(args: argparse.Namespace) -> int:
         },
         "false_accepts_total": summary.get("false_accepts_total", 0),
         "assembly": {
-            k2: assembly.get(k2) for k2 in ("steps_requested", "steps_completed", "status")
+            k2: assembly.get(k2)
+            for k2 in (
+                "steps_requested",
+                "steps_completed",
+                "status",
+                "studs_total",
+                "studs_placed",
+                "false_accepts",
+                "as_built",
+            )
         },
         "timings_s": timings,
     }
@@ -182,8 +192,11 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(
         f"\nassembly: {assembly.get('steps_completed', 0)}/{assembly.get('steps_requested', 0)} "
-        f"steps ({assembly.get('status')})"
+        f"steps ({assembly.get('status')}), studs placed {assembly.get('studs_placed', 0)}/"
+        f"{assembly.get('studs_total', 0)}"
     )
+    if assembly.get("as_built"):
+        files["as_built"] = str(assembly["as_built"])
     print("outputs:")
     for key, path in files.items():
         print(f"  {key:14s} {path}")

@@ -340,15 +340,11 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
     @app.get("/api/assemblies/{assembly_id}/as_built", tags=["assembly"])
     def as_built(assembly_id: int) -> dict[str, Any]:
         """The structure as built, in the plan's JSON schema (docs/server.md, "As built")."""
-        from timbertwin.server.as_built import as_built_plan
+        from timbertwin.twin.as_built import as_built_plan
 
         rec = st.store.get_assembly(assembly_id)
         design_rec = st.store.get_design(rec.design_id)
-        return as_built_plan(
-            design_rec.plan,
-            st.store.steps(assembly_id),
-            st.store.events(assembly_id=assembly_id, kind="as_built"),
-        )
+        return as_built_plan(design_rec.plan, st.store.steps(assembly_id))
 
 
 def _add_service_route(app: FastAPI, st: ServerState, spec: ServiceSpec) -> None:

@@ -19,7 +19,6 @@ import threading
 import traceback
 from typing import Any, Protocol
 
-from timbertwin.design.exchange import frame_dict
 from timbertwin.design.plan import step_label
 from timbertwin.errors import ConfigurationError
 from timbertwin.server.jsonio import to_jsonable
@@ -91,22 +90,14 @@ class LiveCell(SimAssemblyCell):
         return ctx
 
     def _release(self, ctx: ServiceContext, request: Any) -> Any:
-        """Release, and record the stud as built: measured (the twin) and physics (truth)."""
+        """Release (the cell localizes the stud and records it as built), then publish
+        the stud as measured (the twin) and the physics' ground truth."""
         step = self._step
-        robot: Any = ctx.robot
-        measured = None
-        if robot is not None and step is not None and self._state.T_world_joint is not None:
-            T_world_base = self._bases[step.robot]
-            measured = T_world_base @ robot.get_tcp_pose() @ self._T_tcp_stud
         resp = super()._release(ctx, request)
         if step is not None:
             truth = self.released.get(int(step.index))
-            data: dict[str, Any] = {"index": int(step.index), "stud": str(step.stud)}
-            if measured is not None:
-                data["T_world_stud_measured"] = frame_dict(measured)
-            if truth is not None:
-                data["ground_truth"] = truth
-            ctx.emit("as_built", f"{step_label(step.index, step.stud)} released", data)
+            built = self.built.get(str(step.stud))
+            measured = None if built is None else built.T_world_measured
             self.run.on_built(step, measured, truth)
         return resp
 

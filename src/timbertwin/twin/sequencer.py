@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from timbertwin.design.plan import step_label
@@ -102,6 +102,9 @@ class StepResult:
     attempts: tuple[Attempt, ...] = ()
     message: str = ""
     stud: str = ""
+    #: what the cell reports of the step when it ends (``Cell.end_step``), e.g. the
+    #: as-built pose of the placed stud; stored with the step
+    record: dict[str, Any] = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -115,6 +118,7 @@ class StepResult:
             "status": self.status.value,
             "attempts": [a.to_dict() for a in self.attempts],
             "message": self.message,
+            **({"record": self.record} if self.record else {}),
         }
 
 
@@ -129,7 +133,9 @@ class Cell(Protocol):
 
     def ground_truth(self, step: Any) -> GroundTruth | None: ...
 
-    def end_step(self, step: Any) -> None: ...
+    def end_step(self, step: Any) -> dict[str, Any] | None:
+        """Close the step; what it returns is stored with the step (or None)."""
+        ...
 
 
 class Human(Protocol):
@@ -267,39 +273,46 @@ class Sequencer:
             )
         ctx.emit = self._emit
         try:
-            for name in step.services:
-                ok, msg = self._call(ctx, step, name, "first", attempts)
-                if ok:
-                    continue
-                if name not in self.policy.recoverable:
-                    return StepResult(
-                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
-                    )
-                for _ in range(self.policy.max_retries):
-                    self._recover(ctx, step)
-                    ok, msg = self._call(ctx, step, name, "retry", attempts)
-                    if ok:
-                        break
-                if not ok and self.policy.collaboration:
-                    assert self.human is not None
-                    self._emit(
-                        "collaboration",
-                        f"{step_label(step.index, step.stud)}: asking the human",
-                        {"reason": msg},
-                    )
-                    self._back_out(ctx, step)
-                    if self.human.assist(ctx, step, msg):
-                        self._regrasp(ctx, step)
-                        ok, msg = self._call(ctx, step, name, "collaboration", attempts)
-                        assisted = ok
-                    else:
-                        msg = f"human did not confirm: {msg}"
-                if not ok:
-                    return StepResult(
-                        step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
-                    )
+            result = self._run_services(ctx, step, attempts, assisted)
         finally:
-            self.cell.end_step(step)
+            record = self.cell.end_step(step) or {}
+        return replace(result, record=record)
+
+    def _run_services(
+        self, ctx: ServiceContext, step: Any, attempts: list[Attempt], assisted: bool
+    ) -> StepResult:
+        """The step's services in order, a failed recoverable one through recovery."""
+        for name in step.services:
+            ok, msg = self._call(ctx, step, name, "first", attempts)
+            if ok:
+                continue
+            if name not in self.policy.recoverable:
+                return StepResult(
+                    step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
+                )
+            for _ in range(self.policy.max_retries):
+                self._recover(ctx, step)
+                ok, msg = self._call(ctx, step, name, "retry", attempts)
+                if ok:
+                    break
+            if not ok and self.policy.collaboration:
+                assert self.human is not None
+                self._emit(
+                    "collaboration",
+                    f"{step_label(step.index, step.stud)}: asking the human",
+                    {"reason": msg},
+                )
+                self._back_out(ctx, step)
+                if self.human.assist(ctx, step, msg):
+                    self._regrasp(ctx, step)
+                    ok, msg = self._call(ctx, step, name, "collaboration", attempts)
+                    assisted = ok
+                else:
+                    msg = f"human did not confirm: {msg}"
+            if not ok:
+                return StepResult(
+                    step.index, StepStatus.FAILED, tuple(attempts), f"{name}: {msg}", step.stud
+                )
         status = StepStatus.ASSISTED if assisted else StepStatus.DONE
         return StepResult(step.index, status, tuple(attempts), stud=step.stud)
 

@@ -23,9 +23,10 @@ the receiving stud to its design pose, as the paper's operator did.
 
 from __future__ import annotations
 
+import math
 import queue
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -41,6 +42,7 @@ from timbertwin.errors import (
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
+from timbertwin.twin.localization import LocalizationConfig, check_localized, measure_pose
 from timbertwin.twin.phases import GRAVITY_M_S2
 from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.services import (
@@ -193,6 +195,83 @@ class WebHuman:
         self._answers.put(False)
 
 
+@dataclass(frozen=True)
+class BuiltStud:
+    """A stud as built: where it truly lies (the simulation's account) and where the
+    cell's vision localization measured it (what the twin knows), world frame, in the
+    plan's stud frame.
+
+    ``source`` is ``"physics"`` (an interlocking step: the released stud at rest in the
+    joint cell) or ``"drawn"`` (a place step, checked kinematically: the design pose
+    with one draw of the profile's placement error, in the stud's frame).
+    """
+
+    stud: str
+    step: int
+    source: str
+    T_world_true: Pose
+    T_world_measured: Pose
+    localization: dict[str, Any] = field(default_factory=dict)
+    #: the physics' ground truth after the release (``seated``, ``locked``, ``placed``);
+    #: empty for a drawn stud
+    truth: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        from timbertwin.design.frames import frame_dict
+
+        return {
+            "stud": self.stud,
+            "step": self.step,
+            "source": self.source,
+            "T_world_stud_true": frame_dict(self.T_world_true),
+            "T_world_stud_measured": frame_dict(self.T_world_measured),
+            "localization": dict(self.localization),
+            "truth": dict(self.truth),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> BuiltStud:
+        from timbertwin.design.frames import frame_from_dict
+
+        return cls(
+            str(d["stud"]),
+            int(d["step"]),
+            str(d["source"]),
+            frame_from_dict(d["T_world_stud_true"]),
+            frame_from_dict(d["T_world_stud_measured"]),
+            dict(d.get("localization", {})),
+            dict(d.get("truth", {})),
+        )
+
+
+def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
+    """The in-plane part of a localized stud's deviation, as a world-frame correction.
+
+    A stud lies on its supports (or the layer below) at its design height; what the
+    vision localization adds is where it lies in the layer: its position along x, y and
+    its yaw. The correction ``C`` (``C @ T_design`` keeps the design's height, roll and
+    pitch, and takes the measured x, y and yaw) moves a design frame on the stud, e.g.
+    a joint's, to the stud as built. Its measured height, roll and pitch are not used:
+    their noise (0.1° over a 0.5 m lever is 0.9 mm) would be larger than the seat's
+    depth tolerance.
+    """
+    from timbertwin.spatial import quat_wxyz_from_axis_angle
+
+    d = T_measured.position - T_design.position
+    x_d, x_m = T_design.rotation_matrix[:, 0], T_measured.rotation_matrix[:, 0]
+    yaw = math.atan2(
+        x_d[0] * x_m[1] - x_d[1] * x_m[0], x_d[0] * x_m[0] + x_d[1] * x_m[1]
+    )  # the stud axis' turn about world z
+    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
+    about = Pose(T_design.position) @ R @ Pose(-T_design.position)
+    return Pose((float(d[0]), float(d[1]), 0.0)) @ about
+
+
+#: What an interlocking step targets: the design's joint frame (``"nominal"``) or the
+#: joint frame on the receiving stud as localized after it was built (``"as_built"``).
+TARGETS = ("as_built", "nominal")
+
+
 @dataclass
 class _StepState:
     robot: Any = None
@@ -201,6 +280,9 @@ class _StepState:
     step: int = -1
     payload: Any = None  # tool + stud, as the twin knows them
     stud: Any = None  # the stud alone (the hand-over's load)
+    T_world_base: Pose | None = None  # the step's robot base
+    T_Igen_Iplan: Pose | None = None  # the cell's (taught) inserted stud -> the plan's stud
+    receiving: str = ""  # the plan's receiving stud of the primary joint
 
 
 def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
@@ -242,7 +324,17 @@ class SimAssemblyCell:
         rng: np.random.Generator,
         adaptation: AdaptationConfig | None = DEFAULT_ADAPTATION,
         thresholds: EvaluationThresholds | None = None,
+        targets: str = "as_built",
+        localization: LocalizationConfig | None = None,
     ) -> None:
+        if targets not in TARGETS:
+            raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
+        self.targets = targets
+        self.localization = localization or LocalizationConfig()
+        #: the localization's noise, a generator of its own (the physics' draws untouched)
+        self.localization_rng = rng.spawn(1)[0]
+        #: stud name -> how it was built (this run, or restored on resume)
+        self.built: dict[str, BuiltStud] = {}
         self.plan = plan
         self.skill = skill
         self.joint = joint_of(skill)
@@ -252,6 +344,7 @@ class SimAssemblyCell:
         self.thresholds = thresholds or thresholds_for(skill)
         self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
         self._state = _StepState()
+        self._current: Any = None
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
@@ -261,7 +354,8 @@ class SimAssemblyCell:
         self.registry.register(self._regrasp, "regrasp")
         self.registry.register(HandOverService("pick"))
         self.registry.register(HandOverService("approach"))
-        self.registry.register(KinematicCheckService(), "place")
+        self._kinematic = KinematicCheckService()
+        self.registry.register(self._place, "place")
         self.registry.register(self._release, "release", replace=True)
         self.registry.register(TeachService())
         self.registry.register(LearnService())
@@ -269,6 +363,7 @@ class SimAssemblyCell:
 
     # --- cell protocol --------------------------------------------------------------
     def begin_step(self, step: Any) -> ServiceContext:
+        self._current = step
         if step.robot is None:
             raise UnreachableError(f"{step_label(step.index, step.stud)}: {step.unreachable}")
         T_base_world = self._bases[step.robot].inverse()
@@ -283,12 +378,14 @@ class SimAssemblyCell:
         )
 
         k = step.joints.index(step.primary_joint)
-        T_world_joint = T_base_world @ step.T_world_joints[k]
         d = self.profile.draw(self.rng)
+        T_target_joint, placement_error, receiving = self._joint_target(step, k, d)
+        T_world_joint = T_base_world @ T_target_joint
+        T_j_i = step.T_world_joints[k].inverse() @ step.T_world_stud_target
         spec = joint_cell_spec(
             self.joint,
             T_world_joint,
-            placement_error=d.placement_error,
+            placement_error=placement_error,
             grasp_offset=d.grasp_offset,
             clearance_m=d.clearance_m,
             friction=d.friction,
@@ -302,8 +399,42 @@ class SimAssemblyCell:
         )
         robot = open_joint_cell(spec, rng=self.rng, sensor=sensor)
         payload, stud = payloads_for_cell(spec)
-        self._state = _StepState(robot, spec.joint, T_world_joint, int(step.index), payload, stud)
+        self._state = _StepState(
+            robot,
+            spec.joint,
+            T_world_joint,
+            int(step.index),
+            payload,
+            stud,
+            T_world_base=self._bases[step.robot],
+            T_Igen_Iplan=self.joint.T_joint_inserted_final.inverse() @ T_j_i,
+            receiving=receiving,
+        )
         return ServiceContext(robot=robot)
+
+    def _joint_target(self, step: Any, k: int, d: Any) -> tuple[Pose, Pose, str]:
+        """Where the robot aims the step's primary joint (world), where the receiving
+        stud really is relative to that (the cell's placement error, joint frame), and
+        the receiving stud's name.
+
+        The receiving stud lies as it was built (:attr:`built`); the twin aims at the
+        joint frame on it as localized (``targets="as_built"``) or as designed
+        (``"nominal"``). A receiving stud not built in this run lies at its design pose
+        with the profile's drawn placement error ``d`` (the joint cell's own model).
+        """
+        T_world_joint = step.T_world_joints[k]
+        # aligned with step.joints
+        receiving = str(step.receiving[k]) if k < len(step.receiving) else ""
+        built = self.built.get(receiving)
+        if built is None:
+            return T_world_joint, d.placement_error, receiving
+        T_design_r = {st.name: st for st in self.plan.studs}[receiving].T_world_stud
+        T_r_j = T_design_r.inverse() @ T_world_joint
+        T_true_joint = built.T_world_true @ T_r_j
+        target = T_world_joint
+        if self.targets == "as_built":
+            target = planar_correction(T_design_r, built.T_world_measured) @ T_world_joint
+        return target, target.inverse() @ T_true_joint, receiving
 
     def request(self, service: str, step: Any, attempt: int) -> Any:
         st = self._state
@@ -343,10 +474,38 @@ class SimAssemblyCell:
         seated, locked = joint_state(st.robot, st.built)
         return GroundTruth(seated=seated, locked=locked)
 
-    def end_step(self, step: Any) -> None:
+    def end_step(self, step: Any) -> dict[str, Any] | None:
         if self._state.robot is not None:
             self._state.robot.disconnect()
         self._state = _StepState()
+        built = self.built.get(str(step.stud))
+        if built is None or built.step != int(step.index):
+            return None
+        return {"as_built": built.to_dict()}
+
+    def restore_built(self, records: list[dict[str, Any]]) -> None:
+        """Studs built by an earlier run of this assembly (resume): their
+        :meth:`BuiltStud.to_dict` as stored with their steps."""
+        for r in records:
+            b = BuiltStud.from_dict(r)
+            self.built[b.stud] = b
+
+    def _place(self, ctx: ServiceContext, request: KinematicCheckRequest) -> ServiceResponse:
+        """``place`` of a layered step: the IK check, then the stud as built: its design
+        pose with one draw of the profile's placement error (no stud physics), measured
+        by the localization."""
+        resp = self._kinematic(ctx, request)
+        step = self._current
+        if not resp.ok or step is None:
+            return resp
+        d = self.profile.draw(self.rng)
+        e = d.placement_error  # in the stud's frame: along, across, about the vertical
+        T_true = step.T_world_stud_target @ e
+        T_meas = measure_pose(T_true, self.localization, self.localization_rng)
+        built = BuiltStud(str(step.stud), int(step.index), "drawn", T_true, T_meas)
+        self.built[built.stud] = built
+        ctx.emit("as_built", f"{step_label(step.index, step.stud)} placed", built.to_dict())
+        return resp
 
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
@@ -383,6 +542,36 @@ class SimAssemblyCell:
             return ServiceResponse(ok=False, message=str(e))
         self.released[self._state.step] = truth
         ctx.emit("ground_truth", "after release", truth)
+        return self._localize_released(ctx, truth)
+
+    def _localize_released(self, ctx: ServiceContext, truth: dict[str, Any]) -> ServiceResponse:
+        """The vision localization of the released pair: the twin's check of the seat
+        (:func:`~timbertwin.twin.localization.check_localized`) and the stud as built."""
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, RECEIVING_STUD
+
+        st, step = self._state, self._current
+        if step is None or st.T_world_base is None or st.T_Igen_Iplan is None:
+            return ServiceResponse(ok=True)
+        poses = truth["poses_at_rest"]
+        T_r = Pose.from_dict(poses[RECEIVING_STUD])
+        T_i = Pose.from_dict(poses[INSERTED_STUD])
+        m_r = measure_pose(T_r, self.localization, self.localization_rng)
+        m_i = measure_pose(T_i, self.localization, self.localization_rng)
+        check = check_localized(m_r, m_i, self.joint, self.localization)
+        built = BuiltStud(
+            str(step.stud),
+            int(step.index),
+            "physics",
+            st.T_world_base @ T_i @ st.T_Igen_Iplan,
+            st.T_world_base @ m_i @ st.T_Igen_Iplan,
+            check.to_dict(),
+            {k: bool(truth[k]) for k in ("seated", "locked", "placed")},
+        )
+        self.built[built.stud] = built
+        data = {**built.to_dict(), "ground_truth": truth}
+        ctx.emit("as_built", f"{step_label(step.index, step.stud)} released", data)
+        if not check.ok:
+            return ServiceResponse(ok=False, message="localized: " + "; ".join(check.reasons))
         return ServiceResponse(ok=True)
 
     def realign_receiving(self, ctx: ServiceContext) -> bool:

@@ -29,6 +29,7 @@ RESUME_KEYS: tuple[str, ...] = (
     "max_retries",
     "collaboration",
     "adaptation",
+    "targets",
 )
 RESUME_LABELS = {
     "plan_sha256": "plan (the content of the plan file)",
@@ -38,6 +39,7 @@ RESUME_LABELS = {
     "max_retries": "--max-retries",
     "collaboration": "collaboration (--no-collaboration)",
     "adaptation": "adaptation (--no-adaptation)",
+    "targets": "--targets",
 }
 
 
@@ -89,6 +91,8 @@ def run_plan_assembly(
     make_cell: Callable[..., Any] | None = None,
     before_step: Callable[[Any], None] | None = None,
     on_start: Callable[[int, list[Any]], None] | None = None,
+    targets: str = "as_built",
+    as_built_path: str | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly ``name`` of ``plan`` with ``skill``; returns its summary.
 
@@ -114,6 +118,11 @@ def run_plan_assembly(
         before_step: called with each step before it runs (may block, or raise
             :class:`AssemblyAborted`).
         on_start: called with the assembly's id and the steps to run, once it is open.
+        targets: ``"as_built"`` (aim each interlocking step at the receiving stud as
+            localized) or ``"nominal"`` (at the design), :data:`~timbertwin.twin.sim.
+            assembly.TARGETS`.
+        as_built_path: write the structure as built there
+            (:func:`~timbertwin.twin.as_built.as_built_plan`; ``summary["as_built"]``).
     """
     import numpy as np
 
@@ -131,6 +140,7 @@ def run_plan_assembly(
         profile=prof,
         rng=np.random.default_rng(seed),
         adaptation=AdaptationConfig() if adaptation else None,
+        targets=targets,
     )
     if any(s.robot is None for s in todo):
         raise unreachable_error(plan, todo)
@@ -146,11 +156,16 @@ def run_plan_assembly(
         "max_retries": max_retries,
         "collaboration": collaboration,
         "adaptation": adaptation,
+        "targets": targets,
         "stop_on_failure": stop_on_failure,
     }
     t0 = time.perf_counter()
     with open_store(db) as store:
         assembly_id = _open_assembly(store, name, plan, plan_dict, config)
+        from timbertwin.twin.as_built import as_built_plan, built_records, deviations
+
+        if hasattr(cell, "restore_built"):  # studs built by an earlier run of this assembly
+            cell.restore_built(built_records(store.steps(assembly_id)))
         helper: Any = None
         if collaboration:
             helper = human(cell) if human is not None else SimulatedHuman(cell)
@@ -169,12 +184,47 @@ def run_plan_assembly(
             on_start=on_start,
         )
         summary = _summary(store, name, assembly_id, todo, results, failure, cell.released, t0)
+        built = as_built_plan(plan_dict, store.steps(assembly_id))
+        summary.update(_built_counts(built))
+        summary["deviations"] = deviations(built)
+        if as_built_path is not None:
+            from pathlib import Path
+
+            out = Path(as_built_path)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(built, indent=1, allow_nan=False))
+            summary["as_built"] = str(out)
         store.finish_assembly(
             assembly_id,
             {k: v for k, v in summary.items() if k != "ran_now"},
             status=summary["status"],
         )
     return summary
+
+
+def _built_counts(built: dict[str, Any]) -> dict[str, Any]:
+    """``studs_total``, ``studs_placed`` (in the structure after the last step, by the
+    simulation's account: a physics stud seated and locked, a drawn one placed) and
+    ``studs_placed_physics`` (the interlocking ones, of ``studs_physics``)."""
+    studs = built.get("studs", [])
+    placed = physics = physics_placed = 0
+    for st in studs:
+        a = st.get("as_built", {})
+        if not a.get("measured") or a.get("status") == "failed":
+            continue
+        if a.get("source") == "physics":
+            physics += 1
+            ok = bool(a.get("truth", {}).get("placed"))
+            physics_placed += ok
+            placed += ok
+        else:
+            placed += 1
+    return {
+        "studs_total": len(studs),
+        "studs_placed": placed,
+        "studs_physics": physics,
+        "studs_placed_physics": physics_placed,
+    }
 
 
 def _run_steps(
