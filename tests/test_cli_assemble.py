@@ -92,6 +92,32 @@ def test_resuming_the_same_run_skips_its_completed_steps_and_runs_more(files, tm
     assert summary["steps_completed"] == 3 and summary["status"] == "finished"
 
 
+def test_the_structure_as_built_is_written_in_the_plans_schema_and_survives_a_resume(
+    files, tmp_path, capsys
+):
+    db = tmp_path / "b.db"
+    out = tmp_path / "as_built-x.json"
+    assert _assemble(files, db, "--steps", "2", "--json", "--as-built", str(out)) == 0
+    first = _json_out(capsys)
+    assert first["as_built"] == str(out) and first["studs_total"] == 18
+    assert first["studs_placed"] == 2 and first["studs_physics"] == 0  # two place steps
+    built = json.loads(out.read_text())
+    plan = json.loads((files / "design" / "plan.json").read_text())
+    assert built["schema"] == plan["schema"] and built["as_built"]["studs_built"] == 2
+    by_name = {s["name"]: s for s in built["studs"]}
+    for st in plan["studs"]:  # the design frames stay; the as-built ones stand beside them
+        assert by_name[st["name"]]["T_world_stud"] == st["T_world_stud"]
+    s0 = by_name[plan["steps"][0]["stud"]]["as_built"]
+    assert s0["measured"] and s0["source"] == "drawn" and s0["status"] == "done"
+    assert 0 < s0["true_deviation_mm"] < 5 and set(s0["T_world_stud"]) >= {"origin", "x_axis"}
+    # resumed: the studs built before are read back from the store, not built again
+    assert _assemble(files, db, "--steps", "3", "--json", "--as-built", str(out)) == 0
+    again = json.loads(out.read_text())
+    s0b = {s["name"]: s for s in again["studs"]}[plan["steps"][0]["stud"]]["as_built"]
+    assert s0b["T_world_stud_true"] == s0["T_world_stud_true"]
+    assert again["as_built"]["studs_built"] == 3 and _json_out(capsys)["studs_placed"] == 3
+
+
 def test_a_new_plan_in_the_same_folder_is_not_resumed_as_the_old_one(files, tmp_path, capsys):
     db = tmp_path / "p.db"
     folder = tmp_path / "design"  # the default name comes from this folder
