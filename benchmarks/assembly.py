@@ -1,0 +1,153 @@
+"""Benchmark: the whole default truss built in the simulated cell (issue 12).
+
+For each seed and arm, :func:`~timbertwin.twin.sim.assembly_run.run_plan_assembly` runs
+every step of the default design's plan (``timbertwin design``'s defaults) with the
+skill taught and learned at seed 0, at the ``paper`` profile, going on past a failed
+step (``--continue-on-failure``) so that every stud is counted. Arms:
+
+* ``as_built``: each stud localized after it is placed, later steps aimed at the
+  structure as built, collaboration mode on (the twin's default);
+* ``as_built_alone``: the same without the human (no collaboration mode);
+* ``nominal``: the ablation, steps aimed at the design, collaboration mode on.
+
+Prints per seed and arm: steps completed, studs placed by the simulation's account
+(interlocking studs in physics: seated and locked after the release), false accepts,
+the failed steps and why, wall time; then per arm: complete builds, median wall time,
+and the as-built deviation from the design per stud source (median and max, measured
+and true) in assembly order.
+
+    python benchmarks/assembly.py [--seeds 11,12,...,20] [--arms as_built,as_built_alone,nominal]
+        [--db assembly.db] [--skill skill.json] [--plan plan.json] [--json out.json]
+
+The default seeds 11-20 chose nothing: no constant of the assembly was tuned on any
+build. One core per build (the builds run one after the other).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ARMS = {
+    "as_built": {"targets": "as_built", "collaboration": True},
+    "as_built_alone": {"targets": "as_built", "collaboration": False},
+    "nominal": {"targets": "nominal", "collaboration": True},
+}
+DEFAULT_SEEDS = tuple(range(11, 21))
+
+
+def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
+    from timbertwin.cli import main as cli
+
+    if plan is None:
+        cli(["design", "--out", str(tmp / "design"), "--no-meshes", "--no-drawing", "--json"])
+        plan = tmp / "design" / "plan.json"
+    if skill is None:
+        cli(["teach", "--out", str(tmp / "demo.npz"), "--seed", "0", "--json"])
+        cli(["learn", str(tmp / "demo.npz"), "--out", str(tmp / "skill.json"), "--json"])
+        skill = tmp / "skill.json"
+    return plan, skill
+
+
+def _failed(summary: dict[str, Any]) -> str:
+    out = []
+    for r in summary.get("ran_now", []):
+        if r["status"] == "failed":
+            msg = r["message"].split(";")[0][:70]
+            out.append(f"{r['index'] + 1}:{msg}")
+    return "; ".join(out)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--seeds", default=None, help="comma-separated (default 11-20)")
+    ap.add_argument("--arms", default=",".join(ARMS))
+    ap.add_argument("--profile", default="paper")
+    ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
+    ap.add_argument("--plan", type=Path, default=None, help="plan.json (default: design one)")
+    ap.add_argument("--skill", type=Path, default=None, help="skill file (default: teach one)")
+    ap.add_argument("--json", type=Path, default=None, help="write every summary here")
+    args = ap.parse_args()
+
+    from timbertwin.cli.assemble import load_plan
+    from timbertwin.twin.sim.assembly_run import run_plan_assembly
+    from timbertwin.twin.skill import load_skill
+
+    seeds = tuple(int(s) for s in args.seeds.split(",")) if args.seeds else DEFAULT_SEEDS
+    arms = [a.strip() for a in args.arms.split(",") if a.strip()]
+    unknown = [a for a in arms if a not in ARMS]
+    if unknown:
+        ap.error(f"unknown arms {unknown}; choose from {list(ARMS)}")
+    tmp = Path(tempfile.mkdtemp(prefix="tt-bench-assembly-"))
+    plan_path, skill_path = _files(tmp, args.plan, args.skill)
+    plan, skill = load_plan(plan_path), load_skill(skill_path)
+    results: dict[str, dict[int, dict[str, Any]]] = {a: {} for a in arms}
+    print(
+        f"{'seed':>4} {'arm':<15} {'steps':>6} {'studs placed':>12} {'physics':>8} {'FA':>3} "
+        f"{'wall s':>7}  failed steps"
+    )
+    for seed in seeds:
+        for arm in arms:
+            opt = ARMS[arm]
+            t0 = time.perf_counter()
+            s = run_plan_assembly(
+                plan,
+                skill,
+                db=str(args.db),
+                name=f"bench-{args.profile}-{arm}-seed{seed}",
+                plan_source=str(plan_path),
+                skill_source=str(skill_path),
+                profile=args.profile,
+                seed=seed,
+                collaboration=bool(opt["collaboration"]),
+                targets=str(opt["targets"]),
+                stop_on_failure=False,
+                as_built_path=str(tmp / f"as_built-{arm}-{seed}.json"),
+            )
+            s["bench_wall_s"] = time.perf_counter() - t0
+            results[arm][seed] = s
+            print(
+                f"{seed:>4} {arm:<15} {s['steps_completed']:>3}/{s['steps_requested']:<2} "
+                f"{s['studs_placed']:>6}/{s['studs_total']:<5} "
+                f"{s['studs_placed_physics']:>3}/{s['studs_physics']:<4} {s['false_accepts']:>3} "
+                f"{s['bench_wall_s']:>7.0f}  {_failed(s)}",
+                flush=True,
+            )
+    print("\nper arm:")
+    for arm in arms:
+        rs = list(results[arm].values())
+        complete = sum(r["studs_placed"] == r["studs_total"] for r in rs)
+        fa = sum(r["false_accepts"] for r in rs)
+        wall = statistics.median(r["bench_wall_s"] for r in rs)
+        print(
+            f"  {arm:<15} complete builds {complete}/{len(rs)}, false accepts {fa}, "
+            f"median wall {wall:.0f} s per build"
+        )
+        for source in ("physics", "drawn"):
+            rows = [d for r in rs for d in r["deviations"] if d["source"] == source]
+            if not rows:
+                continue
+            tm = [d["true_deviation_mm"] for d in rows]
+            td = [d["true_deviation_deg"] for d in rows]
+            mm = [d["deviation_mm"] for d in rows]
+            print(
+                f"    {source:<8} {len(rows):>3} studs: true deviation from the design median "
+                f"{statistics.median(tm):.2f} mm / {statistics.median(td):.2f}° (max "
+                f"{max(tm):.2f} mm / {max(td):.2f}°); measured median "
+                f"{statistics.median(mm):.2f} mm"
+            )
+    if args.json is not None:
+        args.json.write_text(json.dumps(results, indent=1, default=float))
+    print(f"plan {plan_path}, skill {skill_path}, store {args.db}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
