@@ -124,7 +124,7 @@ def run_assembly(
     name = name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}"
     if targets != "as_built":
         name = name if name.endswith(f"-{targets}") else f"{name}-{targets}"
-    return run_plan_assembly(
+    summary = run_plan_assembly(
         plan,
         skill,
         db=db,
@@ -142,6 +142,24 @@ def run_assembly(
         stop_on_failure=stop_on_failure,
         progress=progress,
     )
+    summary["report"] = str(write_report(summary, plan_path.parent))
+    return summary
+
+
+def write_report(summary: dict[str, Any], folder: Path) -> Path:
+    """The assembly report (:mod:`timbertwin.experiments.assembly_report`) in
+    ``folder/assembly-NAME/``, from the store and the as-built file; its HTML path."""
+    from timbertwin.experiments.assembly_report import write_assembly_report
+    from timbertwin.store import open_store
+
+    as_built = json.loads(Path(summary["as_built"]).read_text(encoding="utf-8"))
+    with open_store(summary["database"]) as store:
+        # the last record of each step (a step failed, then resumed, has several)
+        records = sorted(store.steps(int(summary["assembly_id"])), key=lambda r: r.id)
+        last = {int(r.step_index): dict(r.data) for r in records}
+    steps = list(last.values())
+    out = folder / f"assembly-{summary['assembly']}"
+    return write_assembly_report(summary, as_built, steps, out)["report"]
 
 
 def _print_step(r: Any) -> None:
@@ -183,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
             f"studs placed (the simulation's account): {summary['studs_placed']}/"
             f"{summary['studs_total']} ({summary['studs_placed_physics']} of "
             f"{summary['studs_physics']} interlocking ones in physics); as built: "
-            f"{summary.get('as_built')}"
+            f"{summary.get('as_built')}; report: {summary.get('report')}"
         )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")

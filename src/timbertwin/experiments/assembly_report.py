@@ -1,0 +1,151 @@
+"""The assembly report: per step what ran and how it was judged, and the structure as built.
+
+Written beside the as-built file by ``timbertwin assemble`` (and the demo): a figure of
+each stud's deviation from the design in assembly order, the measured one (what the
+twin knows) and the true one (the simulation's account), and a self-contained HTML page
+with, per step, the robot, the services' attempts and their verdicts, the peak force and
+torque of each insertion, the localization's check and the physics' ground truth.
+
+What is not here yet: the force and torque time series of each insertion (the assembly
+stores each attempt's verdict and peaks, not its series; a campaign's report draws them,
+``timbertwin report``). matplotlib is imported lazily with the Agg backend.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from timbertwin.design.plan import step_label
+from timbertwin.twin.as_built import deviations
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -> Path:
+    """Each built stud's deviation from its design frame, in assembly order (PNG)."""
+    plt = _plt()
+    rows = deviations(as_built)
+    fig, (ax_p, ax_a) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    styles = {"physics": ("o", "tab:blue"), "drawn": ("s", "tab:gray")}
+    for source, (marker, color) in styles.items():
+        sel = [r for r in rows if r["source"] == source]
+        if not sel:
+            continue
+        x = [r["step"] + 1 for r in sel]
+        label = "interlocking (physics)" if source == "physics" else "place (drawn error)"
+        ax_p.plot(x, [r["true_deviation_mm"] for r in sel], marker, color=color, label=label)
+        ax_p.plot(x, [r["deviation_mm"] for r in sel], marker, mfc="none", color=color, ms=10)
+        ax_a.plot(x, [r["true_deviation_deg"] for r in sel], marker, color=color)
+        ax_a.plot(x, [r["deviation_deg"] for r in sel], marker, mfc="none", color=color, ms=10)
+        for r in sel:
+            ax_p.annotate(r["stud"], (r["step"] + 1, r["true_deviation_mm"]), fontsize=7,
+                          xytext=(3, 3), textcoords="offset points")  # fmt: skip
+    ax_p.set_ylabel("position deviation [mm]\n(stud centre, world frame)")
+    ax_a.set_ylabel("angle deviation [°]")
+    ax_a.set_xlabel("assembly step (numbered from 1)")
+    ax_p.plot([], [], "o", mfc="none", color="k", ms=10, label="as measured (localization)")
+    ax_p.plot([], [], "o", color="k", label="true (simulation)")
+    ax_p.legend(fontsize=8, loc="upper left")
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in (ax_p, ax_a):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.grid(alpha=0.3)
+        ax.set_ylim(bottom=0)
+    ax_p.set_title(title or "the structure as built: deviation from the design per stud")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _attempts(step: Mapping[str, Any]) -> str:
+    parts = []
+    for a in step.get("attempts", []):
+        outcome = a.get("verdict", {}).get("outcome") or ("ok" if a.get("ok") else "failed")
+        m = a.get("verdict", {}).get("metrics", {})
+        peak = ""
+        if "peak_force_n" in m:
+            peak = f" ({m['peak_force_n']:.0f} N, {m.get('peak_torque_nm', float('nan')):.1f} N·m)"
+        fa = " <b>FALSE ACCEPT</b>" if a.get("classification") == "false_accept" else ""
+        parts.append(f"{html.escape(a['mode'])}: {html.escape(str(outcome))}{peak}{fa}")
+    return "<br>".join(parts)
+
+
+def write_assembly_report(
+    summary: Mapping[str, Any],
+    as_built: Mapping[str, Any],
+    steps: Sequence[Mapping[str, Any]],
+    out: Path,
+) -> dict[str, Path]:
+    """The deviation figure and ``assembly.html`` in ``out``.
+
+    Args:
+        summary: the assembly's summary (``run_plan_assembly``).
+        as_built: the structure as built (:func:`~timbertwin.twin.as_built.as_built_plan`).
+        steps: the stored steps' data (``StepResult.to_dict()``), any order.
+    """
+    import base64
+
+    out.mkdir(parents=True, exist_ok=True)
+    fig = deviation_figure(as_built, out / "as_built_deviation.png")
+    plan_steps = {int(s["index"]): s for s in as_built.get("steps", [])}
+    studs = {s["name"]: s for s in as_built.get("studs", [])}
+    rows = []
+    for d in sorted(steps, key=lambda d: int(d["index"])):
+        i = int(d["index"])
+        ps = plan_steps.get(i, {})
+        a = studs.get(d.get("stud", ""), {}).get("as_built", {})
+        truth = a.get("truth") or {}
+        loc = a.get("localization") or {}
+        dev = (
+            f"{a['true_deviation_mm']:.2f} mm / {a['true_deviation_deg']:.2f}° "
+            f"(measured {a['deviation_mm']:.2f} mm)"
+            if a.get("measured")
+            else ""
+        )
+        rows.append(
+            "<tr>"
+            f"<td>{html.escape(step_label(i, d.get('stud')))}</td>"
+            f"<td>{html.escape(str(ps.get('robot', '')))}</td>"
+            f"<td>{html.escape(str(ps.get('mode', '')))}</td>"
+            f"<td>{html.escape(d['status'])}</td>"
+            f"<td>{_attempts(d)}</td>"
+            f"<td>{html.escape(d.get('message', ''))}</td>"
+            f"<td>{'' if not loc else ('ok' if loc.get('ok') else 'rejected')}</td>"
+            f"<td>{'' if not truth else ('placed' if truth.get('placed') else 'NOT placed')}</td>"
+            f"<td>{dev}</td>"
+            "</tr>"
+        )
+    img = base64.b64encode(fig.read_bytes()).decode("ascii")
+    keys = ("steps_completed", "steps_requested", "status", "studs_placed", "studs_total")
+    head = ", ".join(f"{k} {summary.get(k)}" for k in keys)
+    fa = int(summary.get("false_accepts", 0))
+    page = f"""<!doctype html><html><head><meta charset="utf-8">
+<title>assembly {html.escape(str(summary.get("assembly", "")))}</title>
+<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;vertical-align:top}}</style>
+</head><body>
+<h1>assembly {html.escape(str(summary.get("assembly", "")))}</h1>
+<p>{html.escape(head)}; false accepts <b>{fa}</b>. Steps are numbered from 1; positions
+are in the world frame. "placed" is the simulation's ground truth (seated and locked
+after the release); the localization is the twin's check after the release.</p>
+<img src="data:image/png;base64,{img}" alt="as-built deviation" style="max-width:100%">
+<table><tr><th>step</th><th>robot</th><th>mode</th><th>status</th>
+<th>attempts (verdict, peak force, torque)</th><th>message</th><th>localization</th>
+<th>ground truth</th><th>deviation from design (true)</th></tr>
+{"".join(rows)}
+</table></body></html>"""
+    (out / "assembly.html").write_text(page, encoding="utf-8")
+    return {"figure": fig, "report": out / "assembly.html"}
