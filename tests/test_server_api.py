@@ -276,8 +276,9 @@ def test_pause_resume_and_abort(client, files, monkeypatch):
 
 @pytest.mark.sim
 def test_a_campaign_is_started_and_its_progress_and_records_read(client, files):
-    # the synthetic skill cannot execute: the run ends in an error that says why, and
-    # the campaign's record (created first) and its executions are read back
+    # the synthetic skill cannot start at the campaign's pose: the execution is recorded
+    # as failed with the reason (a skill that cannot start is a failed execution, not the
+    # end of the run), and the campaign's record and its executions are read back
     _, sid = _post_plan_and_skill(client, files)
     body = {"skill_id": sid, "name": "c1", "n": 1, "arms": ["position"], "workers": 1}
     r = client.post("/api/campaigns", json=body)
@@ -287,11 +288,13 @@ def test_a_campaign_is_started_and_its_progress_and_records_read(client, files):
         assert time.time() < t_end
         time.sleep(0.2)
     run = client.get("/api/campaign_runs/c1").json()
-    assert run["status"] == "error" and "SkillError" in run["error"], run
+    assert run["status"] == "finished", run
     c = client.get("/api/campaigns").json()[0]
     assert c["name"] == "c1"
-    assert client.get(f"/api/campaigns/{c['id']}").json()["run"]["status"] == "error"
-    assert client.get(f"/api/campaigns/{c['id']}/executions").json() == []
+    assert client.get(f"/api/campaigns/{c['id']}").json()["run"]["status"] == "finished"
+    (e,) = client.get(f"/api/campaigns/{c['id']}/executions").json()
+    assert e["verdict"]["outcome"] == "setup_error" and not e["ground_truth"]["placed"]
+    assert "cannot start" in e["verdict"]["reasons"][0], e["verdict"]
     assert client.post("/api/campaigns", json={**body, "skill_id": 99}).status_code == 404
 
 

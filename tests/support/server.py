@@ -56,6 +56,13 @@ def fail_first_insertions(monkeypatch: Any, n_failures: int = 1, delay_s: float 
 
     fake_insert.__annotations__ = dict(InsertSkillService.__call__.__annotations__)
     monkeypatch.setattr(InsertSkillService, "__call__", fake_insert)
+    # the faked insertion leaves the stud at the skill's start: the localization after
+    # the release would (rightly) reject it; it is not what these tests are about
+    from timbertwin.twin.sim.assembly import SimAssemblyCell
+
+    monkeypatch.setattr(
+        SimAssemblyCell, "_localize_released", lambda self, ctx, truth: ServiceResponse(ok=True)
+    )
     return calls
 
 
