@@ -114,6 +114,15 @@ class SceneMixin:
         a = ids.stud_qpos[name]
         return Pose(d.qpos[a : a + 3], d.qpos[a + 3 : a + 7])
 
+    def stud_center_of_mass(self, name: str) -> FloatArray:
+        """Ground-truth centre of mass (3,) [m] of a stud, world frame, from the physics.
+
+        Not the stud's origin: a notch off the stud's centre (a crossing away from its
+        middle) moves it along the stud, the channel cut from the bottom moves it up.
+        """
+        d = self._need()
+        return np.asarray(d.xipos[self._stud_id(name)], dtype=np.float64).copy()
+
     def set_stud_pose(self, name: str, T_world_stud: Pose) -> None:
         """Teleport a stud (a human realigning it); refused while it is grasped.
 

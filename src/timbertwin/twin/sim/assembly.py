@@ -43,7 +43,6 @@ from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
 from timbertwin.twin.localization import LocalizationConfig, check_localized, measure_pose
-from timbertwin.twin.phases import GRAVITY_M_S2
 from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.services import (
     GripperRequest,
@@ -510,18 +509,20 @@ class SimAssemblyCell:
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
         """Put the stud in the fixture and take it again: a new grasp offset is drawn."""
-        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, weight_support_wrench
 
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True)
         d = self.profile.draw(self.rng)
+        robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
+        robot.set_gripper(False)
+        # the grasp from where the TCP is now: relieved of the stud, the arm springs back
+        # (1.2 mm / 0.17 deg with a 2.2 kg stud), and the drawn offset is what is applied
         T_tcp = robot.get_tcp_pose()
         T_stud = T_tcp @ self.joint.T_inserted_tcp.inverse() @ d.grasp_offset
-        mass = robot.cell.stud(INSERTED_STUD).mass_kg
-        robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, mass * GRAVITY_M_S2, 0.0, 0.0, 0.0])
-        robot.set_gripper(False)
         robot.set_stud_pose(INSERTED_STUD, T_stud)
+        robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
         robot.set_gripper(True)
         robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
         robot.zero_ft_sensor()

@@ -61,6 +61,7 @@ __all__ = [
     "payloads_for_cell",
     "pull_test",
     "release_and_read_ground_truth",
+    "weight_support_wrench",
 ]
 
 #: Stud names in a joint cell.
@@ -238,6 +239,24 @@ def make_joint_cell(
     ).cell
 
 
+def weight_support_wrench(robot: SimRobot, name: str) -> FloatArray:
+    """The wrench (6,) at a free stud's origin, world frame, that carries its weight.
+
+    What the stock feed (or a hand) does while the fingers close: the weight's opposite,
+    ``m g`` up, *at the centre of mass*, given to ``apply_stud_wrench`` (which applies at
+    the origin) with the moment of the offset. A force at the origin alone turns a stud
+    whose notch is off its centre: the notch moves the centre of mass along the stud
+    (5.8 mm on a 1.22 m stud crossed 0.39 m off its centre), and in the 0.2 s the fingers
+    take to close that moment turned the stud by 0.49° before the weld froze it, so the
+    crossing, 0.39 m from the grasp, sat 3.4 mm off in the gripper (6.8 times the
+    clearance) and the insertion jammed. Valid for the stud's current pose.
+    """
+    c = robot.stud_center_of_mass(name)
+    o = robot.stud_pose(name).position
+    f = np.array([0.0, 0.0, robot.cell.stud(name).mass_kg * GRAVITY_M_S2])
+    return np.concatenate([f, np.cross(c - o, f)])
+
+
 def open_joint_cell(
     cell: SimSceneSpec | JointCellSpec,
     *,
@@ -248,9 +267,9 @@ def open_joint_cell(
 ) -> SimRobot:
     """Connect a :class:`SimRobot` on a joint cell and grasp I where it lies.
 
-    The stud is held up against gravity (``apply_stud_wrench``) while the fingers
-    close, so it is welded to the tool exactly at its (offset) grasp pose; then the F/T
-    sensor is zeroed. The caller closes the robot (use it as a context manager).
+    The stud is held up against gravity (:func:`weight_support_wrench`) while the
+    fingers close, so it is welded to the tool exactly at its (offset) grasp pose; then
+    the F/T sensor is zeroed. The caller closes the robot (use it as a context manager).
     """
     from timbertwin.robot.sim import SimRobot
     from timbertwin.robot.sim.robot import WrenchLimit as _WrenchLimit
@@ -266,8 +285,8 @@ def open_joint_cell(
     robot.connect()
     stud = spec.stud(INSERTED_STUD)
     T0 = stud.pose
-    robot.apply_stud_wrench(INSERTED_STUD, [0.0, 0.0, stud.mass_kg * GRAVITY_M_S2, 0.0, 0.0, 0.0])
     robot.set_stud_pose(INSERTED_STUD, T0)
+    robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
     robot.set_gripper(True)
     robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
     if robot.grasped_stud() != INSERTED_STUD:
