@@ -54,6 +54,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "built (as_built, default) or at the design (nominal: the ablation)",
     )
     p.add_argument(
+        "--render",
+        action="store_true",
+        help="also render the build, step by step, in two views (PNG frames and GIFs in "
+        "assembly-NAME/build/; about 1 s per step)",
+    )
+    p.add_argument(
         "--as-built",
         type=Path,
         default=None,
@@ -105,8 +111,12 @@ def run_assembly(
     progress: Any = None,
     targets: str = "as_built",
     as_built: Path | None = None,
+    render: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
+
+    ``render``: also render the build step by step
+    (:func:`timbertwin.experiments.build_render.render_build`; ``summary["render"]``).
 
     The structure as built goes to ``as_built`` (default: ``as_built-<name>.json``
     beside the plan; :mod:`timbertwin.twin.as_built`).
@@ -143,6 +153,14 @@ def run_assembly(
         progress=progress,
     )
     summary["report"] = str(write_report(summary, plan_path.parent))
+    if render:
+        from timbertwin.experiments.build_render import render_build
+
+        built = json.loads(Path(summary["as_built"]).read_text(encoding="utf-8"))
+        out = plan_path.parent / f"assembly-{summary['assembly']}" / "build"
+        paths = render_build(built, out)
+        keep = ("build", "final")
+        summary["render"] = {k: str(v) for k, v in paths.items() if k.startswith(keep)}
     return summary
 
 
@@ -187,6 +205,7 @@ def run(args: argparse.Namespace) -> int:
         progress=None if args.json else _print_step,
         targets=args.targets,
         as_built=args.as_built,
+        render=args.render,
     )
     failure = summary.get("failure")
     if args.json:

@@ -158,9 +158,15 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             stop_on_failure=False,
             progress=None if quiet else _print_step,
+            render=True,
         )
         timings["assemble"] = time.perf_counter() - t0
 
+    if assembly.get("as_built"):
+        files["as_built"] = str(assembly["as_built"])
+        files["assembly_report"] = str(assembly["report"])
+    if assembly.get("render"):
+        files["build_animation"] = str(assembly["render"]["build_overview"])
     _say(quiet, "[6/6] report")
     timings["total"] = time.perf_counter() - t_start
     result = {
@@ -195,8 +201,7 @@ def run(args: argparse.Namespace) -> int:
         f"steps ({assembly.get('status')}), studs placed {assembly.get('studs_placed', 0)}/"
         f"{assembly.get('studs_total', 0)}"
     )
-    if assembly.get("as_built"):
-        files["as_built"] = str(assembly["as_built"])
+
     print("outputs:")
     for key, path in files.items():
         print(f"  {key:14s} {path}")
