@@ -93,15 +93,27 @@ def main() -> int:
         f"{'seed':>4} {'arm':<15} {'steps':>6} {'studs placed':>12} {'physics':>8} {'FA':>3} "
         f"{'wall s':>7}  failed steps"
     )
+    from timbertwin.store import open_store
+
     for seed in seeds:
         for arm in arms:
             opt = ARMS[arm]
+            name = f"bench-{args.profile}-{arm}-seed{seed}"
+            with open_store(str(args.db)) as store:
+                done = store.find_assembly(name)
+            if done is not None and done.status != "running" and done.summary:
+                # one build per seed and arm: a stored one is reported, not resumed (a
+                # resume would give its failed steps a second chance)
+                s = {**done.summary, "ran_now": [], "bench_wall_s": done.summary["wall_time_s"]}
+                results[arm][seed] = s
+                print(f"{seed:>4} {arm:<15} (stored) {s['studs_placed']}/{s['studs_total']}")
+                continue
             t0 = time.perf_counter()
             s = run_plan_assembly(
                 plan,
                 skill,
                 db=str(args.db),
-                name=f"bench-{args.profile}-{arm}-seed{seed}",
+                name=name,
                 plan_source=str(plan_path),
                 skill_source=str(skill_path),
                 profile=args.profile,
