@@ -198,27 +198,60 @@ def _wrap_pi(x: float) -> float:
 
 
 def wrap_near(
-    solution: list[float], q_near: FloatArray, lower: FloatArray, upper: FloatArray
+    solution: list[float],
+    q_near: FloatArray | list[float],
+    lower: FloatArray | list[float],
+    upper: FloatArray | list[float],
 ) -> list[float] | None:
     """Shift each angle by multiples of 2 pi to be nearest ``q_near`` inside [lower, upper].
 
-    Returns None when some joint has no representative inside its limits.
+    ``q_near``, ``lower`` and ``upper`` (6,) may be arrays or lists of floats (the same
+    arithmetic; lists are faster). Returns None when some joint has no representative
+    inside its limits.
     """
+    qs = q_near.tolist() if isinstance(q_near, np.ndarray) else q_near
+    lo = lower.tolist() if isinstance(lower, np.ndarray) else lower
+    hi = upper.tolist() if isinstance(upper, np.ndarray) else upper
     out: list[float] = []
     for j, t in enumerate(solution):
-        qn = float(q_near[j])
+        qn = float(qs[j])
+        lo_j, hi_j = float(lo[j]), float(hi[j])
+        a, b = lo_j - 1e-12, hi_j + 1e-12
         k = round((qn - t) / _TWO_PI)
-        best: float | None = None
-        for kk in (k - 1, k, k + 1):
-            v = t + kk * _TWO_PI
-            if lower[j] - 1e-12 <= v <= upper[j] + 1e-12 and (
-                best is None or abs(v - qn) < abs(best - qn)
-            ):
-                best = v
-        if best is None:
+        # the shifts k - 1, k, k + 1 in this order; a later one only if strictly nearer
+        best = t + (k - 1) * _TWO_PI
+        if not a <= best <= b:
+            best = math.nan
+        v = t + k * _TWO_PI
+        if a <= v <= b and (best != best or abs(v - qn) < abs(best - qn)):
+            best = v
+        v = t + (k + 1) * _TWO_PI
+        if a <= v <= b and (best != best or abs(v - qn) < abs(best - qn)):
+            best = v
+        if best != best:
             return None
-        out.append(min(max(best, float(lower[j])), float(upper[j])))
+        out.append(min(max(best, lo_j), hi_j))
     return out
+
+
+def pose_error_frame12(f: tuple[float, ...], T_b: list[list[float]]) -> tuple[float, float]:
+    """:func:`pose_error` of a 12-tuple frame ``f`` (:func:`flange_fast`) and the first
+    three rows of a 4x4 matrix ``T_b`` (Python floats), on floats.
+
+    The same quantities summed in another order: equal to :func:`pose_error` of the
+    matrices to rounding (about 1e-15), not bit for bit.
+    """
+    (bxx, byx, bzx, bpx), (bxy, byy, bzy, bpy), (bxz, byz, bzz, bpz) = T_b[:3]
+    dx, dy, dz = f[9] - bpx, f[10] - bpy, f[11] - bpz
+    # R = R_a^T R_b: R_ij = (column i of R_a) . (column j of R_b)
+    r_xx = f[0] * bxx + f[1] * bxy + f[2] * bxz
+    r_yy = f[3] * byx + f[4] * byy + f[5] * byz
+    r_zz = f[6] * bzx + f[7] * bzy + f[8] * bzz
+    v0 = (f[6] * byx + f[7] * byy + f[8] * byz) - (f[3] * bzx + f[4] * bzy + f[5] * bzz)
+    v1 = (f[0] * bzx + f[1] * bzy + f[2] * bzz) - (f[6] * bxx + f[7] * bxy + f[8] * bxz)
+    v2 = (f[3] * bxx + f[4] * bxy + f[5] * bxz) - (f[0] * byx + f[1] * byy + f[2] * byz)
+    c = 0.5 * (r_xx + r_yy + r_zz - 1.0)
+    return math.sqrt(dx * dx + dy * dy + dz * dz), math.atan2(0.5 * math.hypot(v0, v1, v2), c)
 
 
 def pose_error(T_a: FloatArray, T_b: FloatArray) -> tuple[float, float]:

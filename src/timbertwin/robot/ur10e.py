@@ -109,6 +109,31 @@ for _a in (
 
 _LOWER = np.ascontiguousarray(JOINT_LIMITS_RAD[:, 0])
 _UPPER = np.ascontiguousarray(JOINT_LIMITS_RAD[:, 1])
+_LOWER_L: list[float] = _LOWER.tolist()
+_UPPER_L: list[float] = _UPPER.tolist()
+
+#: The FK check's tolerances: position [m], rotation [rad].
+_FK_TOL_M, _FK_TOL_RAD = 1e-7, 1e-6
+#: Half-width of the band about each tolerance in which the float FK check
+#: (:func:`~timbertwin.robot.ik.flange_fast`, differing from the matrix product by
+#: about 1e-15) defers to the matrix one, so that both decide alike.
+_FK_BAND = 1e-10
+
+
+def _fk_matches(w: list[float], rows: list[list[float]], T: FloatArray) -> bool:
+    """Does the FK of joints ``w`` match ``T`` to 1e-7 m and 1e-6 rad (matrix FK)?
+
+    Decided on floats, unless an error lies within :data:`_FK_BAND` of its tolerance:
+    then by :func:`~timbertwin.robot.ik.fk_matrix` and
+    :func:`~timbertwin.robot.ik.pose_error`, the reference, as before the fast path.
+    """
+    dp, da = _ik.pose_error_frame12(_ik.flange_fast(UR10E_GEOMETRY, w), rows)
+    if dp < _FK_TOL_M - _FK_BAND and da < _FK_TOL_RAD - _FK_BAND:
+        return True
+    if dp >= _FK_TOL_M + _FK_BAND or da >= _FK_TOL_RAD + _FK_BAND:
+        return False
+    dp, da = _ik.pose_error(_ik.fk_matrix(UR10E_GEOMETRY, np.array(w)), T)
+    return dp < _FK_TOL_M and da < _FK_TOL_RAD
 
 
 def check_joints(joints: ArrayLike, name: str = "joints", limits: bool = True) -> FloatArray:
@@ -173,17 +198,23 @@ def inverse_kinematics_all(T_base_flange: Pose, q_near: ArrayLike | None = None)
     """
     qn = HOME_JOINTS_RAD if q_near is None else check_joints(q_near, "q_near", limits=False)
     T = T_base_flange.as_matrix()
-    sols = _ik.ik_all(UR10E_GEOMETRY, T, q6_if_singular=float(qn[5]), singular_eps=1e-7)
+    rows = T.tolist()
+    sols = _ik.ik_all(UR10E_GEOMETRY, rows, q6_if_singular=float(qn[5]), singular_eps=1e-7)
+    qn_l = qn.tolist()
     out: list[list[float]] = []
     for s in sols:
-        w = _ik.wrap_near(s, qn, _LOWER, _UPPER)
-        if w is None:
-            continue
-        dp, da = _ik.pose_error(_ik.fk_matrix(UR10E_GEOMETRY, np.array(w)), T)
-        if dp < 1e-7 and da < 1e-6:
+        w = _ik.wrap_near(s, qn_l, _LOWER_L, _UPPER_L)
+        if w is not None and _fk_matches(w, rows, T):
             out.append(w)
-    out.sort(key=lambda w: float(np.sum((np.array(w) - qn) ** 2)))
+    out.sort(key=lambda w: _squared_distance(w, qn_l))
     return np.array(out, dtype=np.float64).reshape(-1, 6)
+
+
+def _squared_distance(w: list[float], q: list[float]) -> float:
+    """``sum((w - q) ** 2)`` over 6 joints, summed in order as ``numpy.sum`` does them."""
+    d0, d1, d2 = w[0] - q[0], w[1] - q[1], w[2] - q[2]
+    d3, d4, d5 = w[3] - q[3], w[4] - q[4], w[5] - q[5]
+    return d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3 + d4 * d4 + d5 * d5
 
 
 def inverse_kinematics(
