@@ -216,6 +216,19 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     """Rotate vector(s) ``v`` (..., 3) by unit quaternion(s) ``q`` (..., 4)."""
     a = _as_array(q, 4, "q")
     b = _as_array(v, 3, "v")
+    if a.ndim == 1 and b.ndim == 1:  # scalar fast path (poses), the same operations
+        w0, x, y, z = a.tolist()
+        b0, b1, b2 = b.tolist()
+        t0 = 2.0 * (y * b2 - z * b1)
+        t1 = 2.0 * (z * b0 - x * b2)
+        t2 = 2.0 * (x * b1 - y * b0)
+        return np.array(
+            [
+                b0 + w0 * t0 + (y * t2 - z * t1),
+                b1 + w0 * t1 + (z * t0 - x * t2),
+                b2 + w0 * t2 + (x * t1 - y * t0),
+            ]
+        )
     w = a[..., :1]
     u = a[..., 1:]
     t = 2.0 * np.cross(u, b)
@@ -274,7 +287,21 @@ def quat_wxyz_from_rotvec(r: ArrayLike) -> FloatArray:
 
 def matrix_from_quat_wxyz(q: ArrayLike) -> FloatArray:
     """Rotation matrix ``(..., 3, 3)`` from ``quat_wxyz`` ``(..., 4)`` (normalised first)."""
-    a = quat_normalize(q)
+    a = _as_array(q, 4, "q")
+    if a.ndim == 1:  # scalar fast path (poses), the same operations in the same order
+        w, x, y, z = a.tolist()
+        n = math.sqrt(w * w + x * x + y * y + z * z)
+        if n < _SMALL:
+            raise ConfigurationError("cannot normalise a zero quaternion")
+        w, x, y, z = w / n, x / n, y / n, z / n
+        return np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+    a = quat_normalize(a)
     w, x, y, z = np.moveaxis(a, -1, 0)
     m = np.empty((*a.shape[:-1], 3, 3))
     m[..., 0, 0] = 1 - 2 * (y * y + z * z)
