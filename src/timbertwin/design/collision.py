@@ -11,7 +11,7 @@ GJK calls small.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,6 +22,10 @@ from timbertwin.spatial import FloatArray, Pose, matrix_from_quat_wxyz
 _EPS = 1e-12
 #: Geometric tolerance [m] of GJK's degenerate cases (origin on a segment or triangle).
 _TAU = 1e-9
+#: Added to a piece's bounding-sphere radius in the broad phase [m]: far more than the
+#: rounding of the transformed vertices, so that the sphere test never drops a piece
+#: the box test keeps.
+_SPHERE_MARGIN_M = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +41,24 @@ class PreparedSolid:
     vertices: tuple[FloatArray, ...]
     tags: tuple[str, ...]
     tolerance_m: float
+    #: Per piece, the least and greatest vertex coordinates (P, 3) [m], the centroid
+    #: of its vertices (P, 3) [m] and the largest vertex distance from it (P,) [m].
+    lo: FloatArray = field(init=False, repr=False)
+    hi: FloatArray = field(init=False, repr=False)
+    centres: FloatArray = field(init=False, repr=False)
+    radii: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v = self.vertices
+        c = [p.mean(axis=0) for p in v]
+        r = [float(np.sqrt(((p - cp) ** 2).sum(axis=1)).max()) for p, cp in zip(v, c, strict=True)]
+        for name, value in (
+            ("lo", np.array([p.min(axis=0) for p in v]).reshape(-1, 3)),
+            ("hi", np.array([p.max(axis=0) for p in v]).reshape(-1, 3)),
+            ("centres", np.array(c).reshape(-1, 3)),
+            ("radii", np.array(r)),
+        ):
+            object.__setattr__(self, name, value)
 
 
 _BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
@@ -268,12 +290,18 @@ def swept_collision(
     Ml[:, :3, 3] = (M[:, :3, 3] - ts) @ Rs
     R, t = Ml[:, :3, :3], Ml[:, :3, 3]
     st_v = static.vertices
-    st_lo = np.array([v.min(axis=0) for v in st_v])
-    st_hi = np.array([v.max(axis=0) for v in st_v])
+    st_lo, st_hi = static.lo, static.hi
     all_lo, all_hi = st_lo.min(axis=0), st_hi.max(axis=0)
+    # a piece whose bounding sphere stays clear of the static solid's box at every
+    # sample is not near it (the test below would say so too): not moved at all
+    c = np.einsum("kij,pj->kpi", R, moving.centres) + t[:, None, :]  # (K, P, 3)
+    r = moving.radii[None, :, None] + _SPHERE_MARGIN_M
+    maybe = np.any(np.all((c - r <= all_hi) & (c + r >= all_lo), axis=2), axis=0).tolist()
     hits: list[tuple[int, int, int]] = []
     moved: dict[int, FloatArray] = {}
     for i, v in enumerate(moving.vertices):
+        if not maybe[i]:
+            continue
         w = np.einsum("kij,nj->kni", R, v) + t[:, None, :]  # (K, n, 3) in the static frame
         lo, hi = w.min(axis=1), w.max(axis=1)
         near = np.all((lo <= all_hi) & (hi >= all_lo), axis=1)
