@@ -87,11 +87,32 @@ def _inradius(v: FloatArray, c: FloatArray) -> float:
     return float(np.min(-(eq[:, :3] @ c + eq[:, 3])))
 
 
+def _erode(
+    p: ConvexPiece, tolerance_m: float, memo: dict[tuple[str, int, float], float] | None
+) -> FloatArray:
+    """A piece's vertices eroded by ``tolerance_m`` (see :func:`prepare`)."""
+    if isinstance(p, Box):
+        return piece_vertices(p, np.maximum(p.half_extents_m - tolerance_m, 1e-6))
+    v = p.vertices()
+    c = v.mean(axis=0)
+    key = (p.name, v.shape[0], round(float(np.sum((v - c) ** 2)), 12))
+    if memo is not None and key in memo:
+        r = memo[key]
+    else:
+        r = _inradius(v, c)
+        if memo is not None:
+            memo[key] = r
+    s = max(1.0 - tolerance_m / r, 0.05) if r > 0 else 1.0
+    return np.asarray(c + (v - c) * s)
+
+
 def prepare(
     pieces: Sequence[ConvexPiece],
     tags: Sequence[str] | None = None,
     tolerance_m: float = 1e-4,
     memo: dict[tuple[str, int, float], float] | None = None,
+    *,
+    piece_memo: dict[int, tuple[ConvexPiece, FloatArray]] | None = None,
 ) -> PreparedSolid:
     """Erode each piece by ``tolerance_m`` [m] for collision tests.
 
@@ -102,23 +123,21 @@ def prepare(
         memo: optional cache of hull inradii, keyed by a rigid-motion invariant of
             the vertex set (name, count, sum of squared centroid distances), so that
             the same joint piece placed at many crossings is measured once.
+        piece_memo: optional cache of the eroded vertices of each piece object (by
+            ``id``, the piece kept with them), for calls with the same ``tolerance_m``
+            and ``memo``: a piece shared by several solids is eroded once.
     """
     out: list[FloatArray] = []
     for p in pieces:
-        if isinstance(p, Box):
-            out.append(piece_vertices(p, np.maximum(p.half_extents_m - tolerance_m, 1e-6)))
+        if piece_memo is None:
+            out.append(_erode(p, tolerance_m, memo))
             continue
-        v = p.vertices()
-        c = v.mean(axis=0)
-        key = (p.name, v.shape[0], round(float(np.sum((v - c) ** 2)), 12))
-        if memo is not None and key in memo:
-            r = memo[key]
-        else:
-            r = _inradius(v, c)
-            if memo is not None:
-                memo[key] = r
-        s = max(1.0 - tolerance_m / r, 0.05) if r > 0 else 1.0
-        out.append(np.asarray(c + (v - c) * s))
+        kept = piece_memo.get(id(p))
+        if kept is None or kept[0] is not p:
+            v = _erode(p, tolerance_m, memo)
+            v.setflags(write=False)  # shared by every solid the piece is part of
+            kept = piece_memo[id(p)] = (p, v)
+        out.append(kept[1])
     tg = tuple(tags) if tags is not None else tuple(p.name for p in pieces)
     if len(tg) != len(out):
         raise DesignError("prepare: one tag per piece is needed")

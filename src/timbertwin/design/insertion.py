@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from timbertwin.design.collision import PreparedSolid, poses_as_matrices, prepare, swept_collision
+from timbertwin.design.geometry import ConvexPiece
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.options import PlanOptions
 from timbertwin.design.paths import drop_path, skill_path, skip_own_neck
@@ -24,7 +25,7 @@ from timbertwin.design.placement import (
     skew_rad,
 )
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.stud_geometry import StudGeometry, stud_geometry
+from timbertwin.design.stud_geometry import NotchMemo, StudGeometry, stud_geometry
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose
 
@@ -79,6 +80,17 @@ class StudSolids:
         self._geoms: dict[tuple[int, frozenset[tuple[int, str, int]]], StudGeometry] = {}
         self._prepared: dict[int, PreparedSolid] = {}
         self._memo: dict[tuple[str, int, float], float] = {}
+        self._notches: NotchMemo = {}
+        self._placements: dict[tuple[int, int, str], JointPlacement] = {}
+        self._pieces: dict[int, tuple[ConvexPiece, FloatArray]] = {}
+
+    def placement(self, crossing: int, receiving: int, kind: JointKind) -> JointPlacement:
+        """:func:`~timbertwin.design.placement.place_joint` of a crossing, memoised."""
+        key = (crossing, receiving, kind)
+        if key not in self._placements:
+            cr = self.structure.crossings[crossing]
+            self._placements[key] = place_joint(self.structure, cr, receiving, kind)
+        return self._placements[key]
 
     def geometry(self, i: int, extra: dict[int, JointPlacement] | None = None) -> StudGeometry:
         """Stud ``i`` notched by the decided placements on it, ``extra`` overriding them."""
@@ -97,6 +109,7 @@ class StudSolids:
                 layered_clearance_m=self.opt.layered_clearance_m,
                 local_pieces=self.local_pieces,
                 local=self.loc,
+                notch_memo=self._notches,
             )
         return self._geoms[key]
 
@@ -104,7 +117,11 @@ class StudSolids:
         """The eroded collision solid of a geometry (``opt.tolerance_m``)."""
         if id(g) not in self._prepared:
             self._prepared[id(g)] = prepare(
-                g.collision_pieces, g.collision_tags, self.opt.tolerance_m, self._memo
+                g.collision_pieces,
+                g.collision_tags,
+                self.opt.tolerance_m,
+                self._memo,
+                piece_memo=self._pieces,
             )
         return self._prepared[id(g)]
 
@@ -137,15 +154,14 @@ def _earlier_crossings(solids: StudSolids, s: int, rank: dict[int, int]) -> list
 
 
 def _trial(
-    structure: ReciprocalStructure, s: int, earlier: list[int], prim: int | None
+    solids: StudSolids, s: int, earlier: list[int], prim: int | None
 ) -> dict[int, JointPlacement]:
     """The placements if stud ``s`` interlocks at crossing ``prim`` (None: drops)."""
     trial: dict[int, JointPlacement] = {}
     for c in earlier:
-        cr = structure.crossings[c]
-        recv = next(x for x in cr.studs if x != s)
+        recv = next(x for x in solids.structure.crossings[c].studs if x != s)
         kind: JointKind = "interlocking" if c == prim else "layered"
-        trial[c] = place_joint(structure, cr, recv, kind)
+        trial[c] = solids.placement(c, recv, kind)
     return trial
 
 
@@ -196,7 +212,7 @@ def _choose(
     sweeps = 0
     trial: dict[int, JointPlacement] = {}
     for prim in [*cands, None]:
-        trial = _trial(structure, s, earlier, prim)
+        trial = _trial(solids, s, earlier, prim)
         if prim is None:
             T = structure.studs[s].T_truss_stud
             path = drop_path(T, opt.drop_height_m, opt.drop_samples)

@@ -147,6 +147,7 @@ def _steps(
     reach: ReachCheck | Mapping[str, ReachCheck] | None,
     motion: MotionCheck | Mapping[str, MotionCheck] | None,
     opt: PlanOptions,
+    motions: list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]] | None = None,
 ) -> tuple[AssemblyStep, ...]:
     return make_steps(
         structure,
@@ -161,6 +162,7 @@ def _steps(
         reach,
         opt,
         motion,
+        motions=motions,
     )
 
 
@@ -347,13 +349,14 @@ def plan_design(
             structure, d, records_at, cell, reach, motion, opt
         )
     elif propose_robots:
-        motions = [m for _, m in step_motions(structure, d.paths, d.order, Tw, opt)]
+        made = step_motions(structure, d.paths, d.order, Tw, opt)
+        motions = [m for _, m in made]
         proposal = propose_cell(cell, structure, Tw, motions, grasp(structure.height_m), follow)
         cell = proposal.cell
         studs = structure.studs
         unreached = [studs[d.order[k]].name for k in proposal.unreached]
         design_record["cell_proposal"] = proposal.info | {"unreached_steps": unreached}
-        steps = _steps(structure, d, records_at(Tw), cell, Tw, None, proposal.motion, opt)
+        steps = _steps(structure, d, records_at(Tw), cell, Tw, None, proposal.motion, opt, made)
     else:
         steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
     names = [s.name for s in structure.studs]

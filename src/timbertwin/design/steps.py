@@ -176,6 +176,8 @@ def make_steps(
     reach: Reach,
     opt: PlanOptions,
     motion: Motion = None,
+    *,
+    motions: list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]] | None = None,
 ) -> tuple[AssemblyStep, ...]:
     """One step per stud in ``order``: its world poses, operations and robot.
 
@@ -191,10 +193,12 @@ def make_steps(
         opt: path samples, retreat height and samples of the reach check.
         motion: ``follow(T_base_tcp_seq) -> (k, why)``, one for all robots or per robot
             name; where given it checks the step's motion instead of ``reach``.
+        motions: :func:`step_motions` of these arguments, if already made.
     """
     studs = structure.studs
     T_stud_tcp = grasp(structure.height_m)
-    motions = step_motions(structure, paths, order, T_world_truss, opt)
+    if motions is None:
+        motions = step_motions(structure, paths, order, T_world_truss, opt)
     memo: dict[str, tuple[str, Pose, str] | None] = {}
     steps = []
     for k, i in enumerate(order):

@@ -102,6 +102,10 @@ class _Notch:
     clips: list[Box | None]
 
 
+#: Notches made, by (stud, crossing, kind, receiving stud) (see :func:`stud_geometry`).
+NotchMemo = dict[tuple[int, int, str, int], _Notch]
+
+
 @dataclass(frozen=True, eq=False)
 class _Context:
     """What every notch of one stud needs: the stud, the local joint and its pieces."""
@@ -242,6 +246,7 @@ def stud_geometry(
     layered_clearance_m: float = 0.002,
     local_pieces: tuple[list[ConvexPiece], list[ConvexPiece]] | None = None,
     local: CrossLapJoint | None = None,
+    notch_memo: NotchMemo | None = None,
 ) -> StudGeometry:
     """The notched stud as convex pieces, from the placed joints on it.
 
@@ -253,6 +258,10 @@ def stud_geometry(
         layered_clearance_m: play on each side of a layered half-lap slot [m].
         local_pieces: the local joint's (receiving, inserted) pieces if already made.
         local: ``local_joint(joint)`` if already made.
+        notch_memo: optional cache of the notches made, keyed by (stud, crossing, kind,
+            receiving stud), which fix a placement (:func:`.placement.place_joint`), for
+            the same joint, section and clearance: a stud whose placements change is
+            rebuilt from the notches it already had.
 
     Raises:
         DesignError: two notches overlap on the stud, or one runs past its end.
@@ -261,5 +270,14 @@ def stud_geometry(
     loc = local or local_joint(joint)
     recv, ins = local_pieces or (loc.receiving_pieces(), loc.inserted_pieces())
     ctx = _Context(structure, stud, st.T_truss_stud.inverse(), loc, recv, ins, layered_clearance_m)
-    notches = sorted((_notch(ctx, jp) for jp in placements), key=lambda nt: nt.feature.x0_m)
+
+    def notch(jp: JointPlacement) -> _Notch:
+        if notch_memo is None:
+            return _notch(ctx, jp)
+        key = (stud, jp.crossing, jp.kind, jp.receiving)
+        if key not in notch_memo:
+            notch_memo[key] = _notch(ctx, jp)
+        return notch_memo[key]
+
+    notches = sorted((notch(jp) for jp in placements), key=lambda nt: nt.feature.x0_m)
     return _assemble(st.name, stud, st.length_m, st.width_m, st.height_m, notches)
