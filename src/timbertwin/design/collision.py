@@ -11,7 +11,7 @@ GJK calls small.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,6 +22,10 @@ from timbertwin.spatial import FloatArray, Pose, matrix_from_quat_wxyz
 _EPS = 1e-12
 #: Geometric tolerance [m] of GJK's degenerate cases (origin on a segment or triangle).
 _TAU = 1e-9
+#: Added to a piece's bounding-sphere radius in the broad phase [m]: far more than the
+#: rounding of the transformed vertices, so that the sphere test never drops a piece
+#: the box test keeps.
+_SPHERE_MARGIN_M = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +41,24 @@ class PreparedSolid:
     vertices: tuple[FloatArray, ...]
     tags: tuple[str, ...]
     tolerance_m: float
+    #: Per piece, the least and greatest vertex coordinates (P, 3) [m], the centroid
+    #: of its vertices (P, 3) [m] and the largest vertex distance from it (P,) [m].
+    lo: FloatArray = field(init=False, repr=False)
+    hi: FloatArray = field(init=False, repr=False)
+    centres: FloatArray = field(init=False, repr=False)
+    radii: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v = self.vertices
+        c = [p.mean(axis=0) for p in v]
+        r = [float(np.sqrt(((p - cp) ** 2).sum(axis=1)).max()) for p, cp in zip(v, c, strict=True)]
+        for name, value in (
+            ("lo", np.array([p.min(axis=0) for p in v]).reshape(-1, 3)),
+            ("hi", np.array([p.max(axis=0) for p in v]).reshape(-1, 3)),
+            ("centres", np.array(c).reshape(-1, 3)),
+            ("radii", np.array(r)),
+        ):
+            object.__setattr__(self, name, value)
 
 
 _BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
@@ -65,11 +87,32 @@ def _inradius(v: FloatArray, c: FloatArray) -> float:
     return float(np.min(-(eq[:, :3] @ c + eq[:, 3])))
 
 
+def _erode(
+    p: ConvexPiece, tolerance_m: float, memo: dict[tuple[str, int, float], float] | None
+) -> FloatArray:
+    """A piece's vertices eroded by ``tolerance_m`` (see :func:`prepare`)."""
+    if isinstance(p, Box):
+        return piece_vertices(p, np.maximum(p.half_extents_m - tolerance_m, 1e-6))
+    v = p.vertices()
+    c = v.mean(axis=0)
+    key = (p.name, v.shape[0], round(float(np.sum((v - c) ** 2)), 12))
+    if memo is not None and key in memo:
+        r = memo[key]
+    else:
+        r = _inradius(v, c)
+        if memo is not None:
+            memo[key] = r
+    s = max(1.0 - tolerance_m / r, 0.05) if r > 0 else 1.0
+    return np.asarray(c + (v - c) * s)
+
+
 def prepare(
     pieces: Sequence[ConvexPiece],
     tags: Sequence[str] | None = None,
     tolerance_m: float = 1e-4,
     memo: dict[tuple[str, int, float], float] | None = None,
+    *,
+    piece_memo: dict[int, tuple[ConvexPiece, FloatArray]] | None = None,
 ) -> PreparedSolid:
     """Erode each piece by ``tolerance_m`` [m] for collision tests.
 
@@ -80,23 +123,21 @@ def prepare(
         memo: optional cache of hull inradii, keyed by a rigid-motion invariant of
             the vertex set (name, count, sum of squared centroid distances), so that
             the same joint piece placed at many crossings is measured once.
+        piece_memo: optional cache of the eroded vertices of each piece object (by
+            ``id``, the piece kept with them), for calls with the same ``tolerance_m``
+            and ``memo``: a piece shared by several solids is eroded once.
     """
     out: list[FloatArray] = []
     for p in pieces:
-        if isinstance(p, Box):
-            out.append(piece_vertices(p, np.maximum(p.half_extents_m - tolerance_m, 1e-6)))
+        if piece_memo is None:
+            out.append(_erode(p, tolerance_m, memo))
             continue
-        v = p.vertices()
-        c = v.mean(axis=0)
-        key = (p.name, v.shape[0], round(float(np.sum((v - c) ** 2)), 12))
-        if memo is not None and key in memo:
-            r = memo[key]
-        else:
-            r = _inradius(v, c)
-            if memo is not None:
-                memo[key] = r
-        s = max(1.0 - tolerance_m / r, 0.05) if r > 0 else 1.0
-        out.append(np.asarray(c + (v - c) * s))
+        kept = piece_memo.get(id(p))
+        if kept is None or kept[0] is not p:
+            v = _erode(p, tolerance_m, memo)
+            v.setflags(write=False)  # shared by every solid the piece is part of
+            kept = piece_memo[id(p)] = (p, v)
+        out.append(kept[1])
     tg = tuple(tags) if tags is not None else tuple(p.name for p in pieces)
     if len(tg) != len(out):
         raise DesignError("prepare: one tag per piece is needed")
@@ -268,12 +309,18 @@ def swept_collision(
     Ml[:, :3, 3] = (M[:, :3, 3] - ts) @ Rs
     R, t = Ml[:, :3, :3], Ml[:, :3, 3]
     st_v = static.vertices
-    st_lo = np.array([v.min(axis=0) for v in st_v])
-    st_hi = np.array([v.max(axis=0) for v in st_v])
+    st_lo, st_hi = static.lo, static.hi
     all_lo, all_hi = st_lo.min(axis=0), st_hi.max(axis=0)
+    # a piece whose bounding sphere stays clear of the static solid's box at every
+    # sample is not near it (the test below would say so too): not moved at all
+    c = np.einsum("kij,pj->kpi", R, moving.centres) + t[:, None, :]  # (K, P, 3)
+    r = moving.radii[None, :, None] + _SPHERE_MARGIN_M
+    maybe = np.any(np.all((c - r <= all_hi) & (c + r >= all_lo), axis=2), axis=0).tolist()
     hits: list[tuple[int, int, int]] = []
     moved: dict[int, FloatArray] = {}
     for i, v in enumerate(moving.vertices):
+        if not maybe[i]:
+            continue
         w = np.einsum("kij,nj->kni", R, v) + t[:, None, :]  # (K, n, 3) in the static frame
         lo, hi = w.min(axis=1), w.max(axis=1)
         near = np.all((lo <= all_hi) & (hi >= all_lo), axis=1)
