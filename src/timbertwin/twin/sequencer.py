@@ -343,7 +343,10 @@ class Sequencer:
 
     def _back_out(self, ctx: ServiceContext, step: Any) -> None:
         if "back_out" in self.cell.registry:
-            self.cell.registry.call("back_out", ctx, self.cell.request("back_out", step, 0))
+            resp = self.cell.registry.call("back_out", ctx, self.cell.request("back_out", step, 0))
+            if not bool(getattr(resp, "ok", True)):
+                msg = str(getattr(resp, "message", ""))
+                self._emit("back_out", f"{step_label(step.index, step.stud)}: {msg}", {})
 
     def _regrasp(self, ctx: ServiceContext, step: Any) -> None:
         if "regrasp" in self.cell.registry:
