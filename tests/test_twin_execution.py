@@ -165,44 +165,6 @@ def test_insert_skill_reports_a_skill_that_cannot_start_as_a_failed_execution(
     assert service.last_result is None  # back_out has nothing to reverse
 
 
-def test_a_retry_returns_to_the_skills_start_when_the_back_out_stopped_short(
-    insertion: CartesianDMP,
-) -> None:
-    from timbertwin.design.joint import CrossLapJoint
-    from timbertwin.twin.evaluation import Outcome
-    from timbertwin.twin.services import ServiceContext
-    from timbertwin.twin.skill import Skill, joint_params, tcp_goal_for_joint
-    from timbertwin.twin.skill_services import InsertSkillRequest, InsertSkillService
-
-    joint = CrossLapJoint()
-    skill = Skill(insertion, joint_params(joint), Pose())
-    T_joint = insertion.goal @ tcp_goal_for_joint(joint, Pose()).inverse()  # the taught pose
-    start = insertion.modulated(goal=tcp_goal_for_joint(joint, T_joint), method="rigid").start
-    away = start @ Pose([0.0, 0.08, 0.0])  # 80 mm off: where a back-out stopped
-    req = InsertSkillRequest(skill=skill, T_world_joint=T_joint, adaptation=None, press=None)
-    with FakeRobot(away) as robot:
-        resp = InsertSkillService()(ServiceContext(robot), req)
-    assert resp.verdict is not None and resp.verdict.outcome is Outcome.NOT_STARTED
-    with FakeRobot(away) as robot:
-        resp = InsertSkillService()(
-            ServiceContext(robot),
-            InsertSkillRequest(
-                skill=skill, T_world_joint=T_joint, adaptation=None, press=None,
-                return_to_start_m=0.3,
-            ),
-        )  # fmt: skip
-    assert resp.result is not None and resp.result.n_samples > 0  # it ran
-    with FakeRobot(start @ Pose([0.0, 0.5, 0.0])) as robot:  # too far: refused
-        resp = InsertSkillService()(
-            ServiceContext(robot),
-            InsertSkillRequest(
-                skill=skill, T_world_joint=T_joint, adaptation=None, press=None,
-                return_to_start_m=0.3,
-            ),
-        )  # fmt: skip
-    assert resp.verdict is not None and resp.verdict.outcome is Outcome.NOT_STARTED
-
-
 def test_on_tick_and_max_duration(insertion: CartesianDMP) -> None:
     seen: list[float] = []
 

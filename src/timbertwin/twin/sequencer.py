@@ -343,10 +343,7 @@ class Sequencer:
 
     def _back_out(self, ctx: ServiceContext, step: Any) -> None:
         if "back_out" in self.cell.registry:
-            resp = self.cell.registry.call("back_out", ctx, self.cell.request("back_out", step, 0))
-            if not bool(getattr(resp, "ok", True)):
-                msg = str(getattr(resp, "message", ""))
-                self._emit("back_out", f"{step_label(step.index, step.stud)}: {msg}", {})
+            self.cell.registry.call("back_out", ctx, self.cell.request("back_out", step, 0))
 
     def _regrasp(self, ctx: ServiceContext, step: Any) -> None:
         if "regrasp" in self.cell.registry:

@@ -69,10 +69,6 @@ class InsertSkillRequest:
             check of ``thresholds``.
         probe_tolerances: the pose checks of the probe verdict (default
             :class:`~timbertwin.twin.evaluation.ProbeTolerances`).
-        return_to_start_m: if the TCP is farther than the start tolerance from the
-            re-posed skill's start but within this distance, move there first: straight
-            up by ``RETURN_LIFT_M``, then straight to the start (``moveL``; a retry after a
-            back-out that stopped short). 0: never (the robot must be at the start).
     """
 
     skill: Skill
@@ -88,36 +84,6 @@ class InsertSkillRequest:
     modulation: Method = "rigid"
     probe: ProbeConfig | None = None
     probe_tolerances: ProbeTolerances | None = None
-    return_to_start_m: float = 0.0
-
-
-#: How far a return to the skill's start first lifts the TCP (world +z) [m].
-RETURN_LIFT_M = 0.05
-
-
-def _return_to_start(robot: Robot, start: Pose, within_m: float) -> str:
-    """Move to ``start`` (lift, then straight) if it is farther than the execution's start
-    tolerance and within ``within_m``; ``""`` or why not."""
-    from timbertwin.errors import TimbertwinError
-
-    d_m, d_rad = robot.get_tcp_pose().distance(start)
-    if d_m <= 0.005 and d_rad <= np.deg2rad(2.0):
-        return ""
-    if d_m > within_m:
-        return (
-            f"the TCP is {d_m * 1e3:.0f} mm from the skill's start, beyond {within_m * 1e3:.0f} mm"
-        )
-    try:
-        if robot.get_safety_status().protective_stop:
-            robot.reset_protective_stop()
-        up = np.array([0.0, 0.0, RETURN_LIFT_M])
-        here = robot.get_tcp_pose()
-        robot.move_linear(Pose(here.position + up, here.quat_wxyz))
-        robot.move_linear(Pose(start.position + up, start.quat_wxyz))
-        robot.move_linear(start)
-    except TimbertwinError as e:
-        return f"the return to the skill's start failed: {e}"
-    return ""
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -159,10 +125,6 @@ class InsertSkillService:
             )
         else:
             moved = request.skill.dmp.modulated(goal=goal, method=request.modulation)
-        if request.return_to_start_m > 0:
-            why = _return_to_start(robot, moved.start, request.return_to_start_m)
-            if why:
-                ctx.emit("insert_skill", why, {})
         coupling = None if request.adaptation is None else request.adaptation.make_coupling(moved)
         press = (
             Press.for_joint_frame(request.T_world_joint.rotation_matrix, **request.press)

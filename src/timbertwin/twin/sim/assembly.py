@@ -266,11 +266,6 @@ def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
     return Pose((float(d[0]), float(d[1]), 0.0)) @ about
 
 
-#: A retry's return to the skill's start: at most this far [m] (a back-out that stopped
-#: short leaves the TCP on the way up; farther means something else went wrong).
-RETURN_TO_START_M = 0.30
-
-
 #: What an interlocking step targets: the design's joint frame (``"nominal"``) or the
 #: joint frame on the receiving stud as localized after it was built (``"as_built"``).
 TARGETS = ("as_built", "nominal")
@@ -452,8 +447,6 @@ class SimAssemblyCell:
                 payload=st.payload,
                 handover=st.stud,
                 probe=ProbeConfig(),
-                # a retry starts wherever the back-out left the robot
-                return_to_start_m=RETURN_TO_START_M if attempt > 0 else 0.0,
             )
         if service == "back_out":
             return BackOutRequest(result=None)
