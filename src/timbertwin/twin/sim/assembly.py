@@ -1,24 +1,30 @@
 """Running a design's assembly plan in the simulated cell, step by step.
 
-What is simulated, and what is not (honest scope):
+What is simulated, and what is not (honest scope; docs/twin.md, "What `timbertwin
+assemble` simulates"):
 
 * an **interlocking** step (``insert_skill``) is simulated in full physics: a fresh
-  simulated cell for the robot the plan assigned, in that robot's base frame, holding
-  the receiving stud of the step's primary joint at its design pose, disturbed by one
-  draw of the disturbance profile (misplacement, grasp offset, clearance, friction,
-  sensor noise and drift); the stud to insert is handed into the gripper by the stock
-  feed at the re-posed skill's start (``pick`` and ``approach`` are that hand-over); the
-  skill runs with force adaptation, is judged, and the ground truth is read; ``release``
-  opens the gripper and the released stud must stay seated and locked;
-* the studs placed in earlier steps are not carried into later steps' physics (each
-  interlocking step sees only its own receiving stud);
+  simulated cell for the robot the plan assigned, in that robot's base frame, with the
+  taught stud pair (not the plan's own studs) and the receiving stud where it was built
+  (:attr:`SimAssemblyCell.built`; the profile's drawn misplacement if it was not built in
+  this run), disturbed by one draw of the disturbance profile (grasp offset, clearance,
+  friction, sensor noise and drift); the stud to insert is handed into the gripper by the
+  stock feed at the re-posed skill's start (``pick`` and ``approach`` are that hand-over);
+  the skill, aimed at the receiving stud as localized (``targets="as_built"``) or as
+  designed (``"nominal"``), runs with force adaptation, is judged, and the ground truth
+  is read; ``release`` opens the gripper, the physics says whether the stud stays seated
+  and locked, and the vision localization measures it (the twin's check of the seat, and
+  the stud as built);
+* the earlier studs other than the receiving one, and the other robot, are not in the
+  step's physics;
 * a **place** step (layered joints, first studs) is checked kinematically: every pose
-  of the step must have an IK solution for the assigned robot (no stud physics);
+  of the step must have an IK solution for the assigned robot (no stud physics); its
+  stud as built is the design pose with one draw of the profile's placement error;
 * ``screw`` is the simulated screwdriver (no screw physics).
 
 Retries re-grasp the stud with a new grasp offset from the profile (the stud put back
 into the fixture and taken again); the simulated human of collaboration mode realigns
-the receiving stud to its design pose, as the paper's operator did.
+the receiving stud to where the step aims, as the paper's operator did.
 """
 
 from __future__ import annotations
