@@ -30,7 +30,7 @@ from timbertwin.twin.evaluation import (
     judge_by_thresholds,
     with_localization,
 )
-from timbertwin.twin.localization import LocalizationConfig, check_localized, measure_pose
+from timbertwin.twin.localization import LocalizationConfig
 from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.skill import Skill, tcp_goal_for_joint
 
@@ -327,15 +327,12 @@ def localize_released(
     both studs' poses at rest measured with the stated noise (a generator of its own,
     from the execution's seed, so the physics' draws are untouched), judged against the
     design joint."""
-    from timbertwin.twin.sim.joint_cell import INSERTED_STUD, RECEIVING_STUD
+    from timbertwin.twin.sim.joint_cell import localize_released_pair
 
     assert settings.localization is not None
     config = LocalizationConfig(**settings.localization)
     rng = np.random.default_rng([int(spec.seed), LOCALIZATION_STREAM])
-    poses = truth["poses_at_rest"]
-    T_r = measure_pose(Pose.from_dict(poses[RECEIVING_STUD]), config, rng)
-    T_i = measure_pose(Pose.from_dict(poses[INSERTED_STUD]), config, rng)
-    return check_localized(T_r, T_i, design_joint, config)
+    return localize_released_pair(truth, design_joint, config, rng)[1]
 
 
 #: the localization noise's generator stream, beside the execution's seed

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.design.frames import frame_dict, frame_from_dict
 from timbertwin.design.plan import step_label
 from timbertwin.errors import (
     ConfigurationError,
@@ -48,7 +49,7 @@ from timbertwin.errors import (
 from timbertwin.spatial import Pose
 from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
-from timbertwin.twin.localization import LocalizationConfig, check_localized, measure_pose
+from timbertwin.twin.localization import LocalizationConfig, measure_pose
 from timbertwin.twin.probe import ProbeConfig
 from timbertwin.twin.services import (
     GripperRequest,
@@ -222,8 +223,6 @@ class BuiltStud:
     truth: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        from timbertwin.design.frames import frame_dict
-
         return {
             "stud": self.stud,
             "step": self.step,
@@ -236,8 +235,6 @@ class BuiltStud:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> BuiltStud:
-        from timbertwin.design.frames import frame_from_dict
-
         return cls(
             str(d["stud"]),
             int(d["step"]),
@@ -523,8 +520,8 @@ class SimAssemblyCell:
         d = self.profile.draw(self.rng)
         robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
         robot.set_gripper(False)
-        # the grasp from where the TCP is now: relieved of the stud, the arm springs back
-        # (1.2 mm / 0.17 deg with a 2.2 kg stud), and the drawn offset is what is applied
+        # the grasp from where the TCP is now: relieved of the stud, the arm springs back,
+        # and the drawn offset is what is applied
         T_tcp = robot.get_tcp_pose()
         T_stud = T_tcp @ self.joint.T_inserted_tcp.inverse() @ d.grasp_offset
         robot.set_stud_pose(INSERTED_STUD, T_stud)
@@ -554,17 +551,15 @@ class SimAssemblyCell:
     def _localize_released(self, ctx: ServiceContext, truth: dict[str, Any]) -> ServiceResponse:
         """The vision localization of the released pair: the twin's check of the seat
         (:func:`~timbertwin.twin.localization.check_localized`) and the stud as built."""
-        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, RECEIVING_STUD
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, localize_released_pair
 
         st, step = self._state, self._current
         if step is None or st.T_world_base is None or st.T_Igen_Iplan is None:
             return ServiceResponse(ok=True)
-        poses = truth["poses_at_rest"]
-        T_r = Pose.from_dict(poses[RECEIVING_STUD])
-        T_i = Pose.from_dict(poses[INSERTED_STUD])
-        m_r = measure_pose(T_r, self.localization, self.localization_rng)
-        m_i = measure_pose(T_i, self.localization, self.localization_rng)
-        check = check_localized(m_r, m_i, self.joint, self.localization)
+        T_i = Pose.from_dict(truth["poses_at_rest"][INSERTED_STUD])
+        m_i, check = localize_released_pair(
+            truth, self.joint, self.localization, self.localization_rng
+        )
         built = BuiltStud(
             str(step.stud),
             int(step.index),

@@ -35,8 +35,12 @@ from timbertwin.spatial import FloatArray, Pose
 from timbertwin.twin.localization import (
     SEATED_MARGIN_M,
     SEATED_TURN_SHARE,
+    LocalizationCheck,
+    LocalizationConfig,
     SeatedLimits,
+    check_localized,
     is_seated,
+    measure_pose,
     relative_deviation,
 )
 from timbertwin.twin.phases import GRAVITY_M_S2, Payload
@@ -56,6 +60,7 @@ __all__ = [
     "is_seated",
     "joint_deviation",
     "joint_state",
+    "localize_released_pair",
     "make_joint_cell",
     "open_joint_cell",
     "payloads_for_cell",
@@ -474,3 +479,20 @@ def release_and_read_ground_truth(
     if withdraw_error:
         out["withdraw_error"] = withdraw_error
     return out
+
+
+def localize_released_pair(
+    truth: dict[str, Any],
+    design_joint: CrossLapJoint,
+    config: LocalizationConfig,
+    rng: np.random.Generator,
+) -> tuple[Pose, LocalizationCheck]:
+    """The cell's vision localization of a released pair, from the ground truth's
+    ``poses_at_rest`` (:func:`release_and_read_ground_truth`): both studs measured with
+    ``config``'s noise (R first, then I), judged against ``design_joint``
+    (:func:`~timbertwin.twin.localization.check_localized`). Returns I's measured pose
+    (the cell's frame) and the check."""
+    poses = truth["poses_at_rest"]
+    m_r = measure_pose(Pose.from_dict(poses[RECEIVING_STUD]), config, rng)
+    m_i = measure_pose(Pose.from_dict(poses[INSERTED_STUD]), config, rng)
+    return m_i, check_localized(m_r, m_i, design_joint, config)
