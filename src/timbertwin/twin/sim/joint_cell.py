@@ -250,11 +250,9 @@ def weight_support_wrench(robot: SimRobot, name: str) -> FloatArray:
     What the stock feed (or a hand) does while the fingers close: the weight's opposite,
     ``m g`` up, *at the centre of mass*, given to ``apply_stud_wrench`` (which applies at
     the origin) with the moment of the offset. A force at the origin alone turns a stud
-    whose notch is off its centre: the notch moves the centre of mass along the stud
-    (5.8 mm on a 1.22 m stud crossed 0.39 m off its centre), and in the 0.2 s the fingers
-    take to close that moment turned the stud by 0.49° before the weld froze it, so the
-    crossing, 0.39 m from the grasp, sat 3.4 mm off in the gripper (6.8 times the
-    clearance) and the insertion jammed. Valid for the stud's current pose.
+    whose notch is off its centre (the notch moves the centre of mass along the stud)
+    while the fingers close, before the weld freezes it (BENCHMARKS.md, "Measured notes
+    moved from docstrings"). Valid for the stud's current pose.
     """
     c = robot.stud_center_of_mass(name)
     o = robot.stud_pose(name).position
