@@ -175,9 +175,16 @@ def _screen_slack(cand_xy: FloatArray, motions: list[list[tuple[str, Pose]]]) ->
     sizes = [len(p) for p in pts]
     P = np.concatenate(pts)  # (N, 2)
     r_lo, r_hi = SCREEN_REACH_M
-    d = np.linalg.norm(P[None] - cand_xy[:, None], axis=2)  # (M, N)
-    slack = np.minimum(r_hi - d, d - r_lo)
-    return np.asarray(np.minimum.reduceat(slack, np.cumsum([0, *sizes[:-1]]), axis=1))
+    # min over a step of min(r_hi - d, d - r_lo) = min(r_hi - max d, min d - r_lo): the
+    # extremes of the squared distances per step, one square root each (the same numbers
+    # as from the distances themselves: the root and the subtraction are monotonic)
+    dx = P[None, :, 0] - cand_xy[:, None, 0]
+    dy = P[None, :, 1] - cand_xy[:, None, 1]
+    d2 = dx * dx + dy * dy  # (M, N)
+    starts = np.cumsum([0, *sizes[:-1]])
+    d_max = np.sqrt(np.maximum.reduceat(d2, starts, axis=1))
+    d_min = np.sqrt(np.minimum.reduceat(d2, starts, axis=1))
+    return np.asarray(np.minimum(r_hi - d_max, d_min - r_lo))
 
 
 def propose_cell(

@@ -60,21 +60,26 @@ def precedence_edges(
     n = len(studs)
     edges = {(jp.receiving, jp.inserted) for jp in decided.values()}
     partners = {(jp.receiving, jp.inserted): jp for jp in decided.values()}
-    swept = [_aabb(prepared[i], paths[i]) for i in range(n)]
-    final = [_aabb(prepared[i], studs[i].T_truss_stud.as_matrix()[None]) for i in range(n)]
+    swept = np.array([_aabb(prepared[i], paths[i]) for i in range(n)]).reshape(n, 2, 3)
+    final = np.array(
+        [_aabb(prepared[i], studs[i].T_truss_stud.as_matrix()[None]) for i in range(n)]
+    ).reshape(n, 2, 3)
+    # broad phase, all pairs at once: (s, b) where s's swept box meets b's final box
+    near = np.all(
+        (swept[:, None, 0] <= final[None, :, 1]) & (swept[:, None, 1] >= final[None, :, 0]),
+        axis=2,
+    )
     checks = 0
-    for s in range(n):
-        for b in range(n):
-            if b == s or (s, b) in partners or (b, s) in partners:
-                # (s, b): b is inserted into s later, never in s's way; (b, s): checked when
-                # s was placed, against b with fewer notches (a superset of its final solid)
-                continue
-            if np.any(swept[s][0] > final[b][1]) or np.any(swept[s][1] < final[b][0]):
-                continue
-            hit = swept_collision(prepared[s], paths[s], prepared[b], studs[b].T_truss_stud)
-            checks += 1
-            if hit is not None:
-                edges.add((s, b))
+    for s, b in zip(*np.nonzero(near), strict=True):
+        s, b = int(s), int(b)
+        if b == s or (s, b) in partners or (b, s) in partners:
+            # (s, b): b is inserted into s later, never in s's way; (b, s): checked when
+            # s was placed, against b with fewer notches (a superset of its final solid)
+            continue
+        hit = swept_collision(prepared[s], paths[s], prepared[b], studs[b].T_truss_stud)
+        checks += 1
+        if hit is not None:
+            edges.add((s, b))
     return sorted(edges), checks
 
 
