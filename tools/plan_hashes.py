@@ -9,6 +9,7 @@ after and ``diff`` the two outputs.
 import hashlib
 import itertools
 import math
+from typing import Literal
 
 from timbertwin.cli.design import ur10e_motion
 from timbertwin.design.michell import hencky_net, spiral_net
@@ -28,7 +29,8 @@ for c in cases:
     net = (hencky_net if kind == "h" else spiral_net)(p, math.radians(a), n)
     try:
         rs = reciprocal_structure(net)
-        pd = plan_design(rs, motion=motion, place=place, propose_robots=prop)
+        where: Literal["default", "auto"] = "auto" if place == "auto" else "default"
+        pd = plan_design(rs, motion=motion, place=where, propose_robots=prop)
         h = hashlib.sha256(pd.plan.to_json().encode()).hexdigest()[:16]
     except DesignError as e:
         h = "ERR " + str(e)[:60]
