@@ -42,6 +42,7 @@ class Stud_:
     width_m: float = 0.06
     height_m: float = 0.06
     T_world_stud: Pose = field(default_factory=Pose)
+    length_m: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,9 @@ def _plan_and_steps(T_joint: Pose) -> tuple[Plan_, list[Step_]]:
     joint = CrossLapJoint()
     goal = tcp_goal_for_joint(joint, T_joint)
     above = Pose(goal.position + np.array([0.0, 0.0, 0.2]), goal.quat_wxyz)
-    plan = Plan_(Cell_((Robot_("r1", Pose()),)), (Stud_("S0"), Stud_("S1")))
+    # the receiving stud lies along the joint frame's x axis, centred on the crossing
+    S0 = Stud_("S0", T_world_stud=T_joint @ joint.T_joint_receiving)
+    plan = Plan_(Cell_((Robot_("r1", Pose()),)), (S0, Stud_("S1")))
     place = Step_(
         0,
         "S0",
@@ -95,6 +98,7 @@ def _plan_and_steps(T_joint: Pose) -> tuple[Plan_, list[Step_]]:
         T_world_tcp_pick=above,
         T_world_tcp_approach=above,
         T_world_tcp_target=goal,
+        T_world_stud_target=S0.T_world_stud,
     )
     insert = Step_(
         1,

@@ -495,6 +495,35 @@ class SimRobot(SceneMixin, Robot):
         self._integral = [0.0] * 6
         self._stop_filter.reset(self._true)
 
+    def arm_contacts(self, grasp_stud: str | None = None) -> list[tuple[str, str]]:
+        """The arm's contacts now: sorted ``(arm body, other body)`` name pairs, one per
+        pair, where the arm is the base, the six links and the tool, and the other body is
+        not part of the arm (a stud ``stud_<name>``, the table, a fixture).
+
+        ``grasp_stud``: a stud whose contacts with the tool are the grasp (the fingers and
+        the gripper housing on the stud in the gripper), not reported. Read from the last
+        physics step (or the placement at connect); nothing is simulated here.
+        """
+        import mujoco
+
+        d = self._need()
+        m = self._model
+        arm = {int(m.body(n).id) for n in ("ur_base", "tool")}
+        arm |= {int(m.body(f"link{i}").id) for i in range(1, 7)}
+        tool = int(m.body("tool").id)
+        held = self._ids.stud_body.get(grasp_stud) if grasp_stud is not None else None
+        out: set[tuple[str, str]] = set()
+        for c in d.contact[: d.ncon]:
+            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if (b1 in arm) == (b2 in arm):
+                continue
+            a, o = (b1, b2) if b1 in arm else (b2, b1)
+            if held is not None and a == tool and o == held:
+                continue
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, o) or f"body {o}"
+            out.add((str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, a)), name))
+        return sorted(out)
+
     def step_idle(self, duration_s: float, until_still: bool = False) -> None:
         """Advance ``duration_s`` [s] holding position (or free drive / stop); not a command.
 

@@ -32,15 +32,17 @@ from __future__ import annotations
 import math
 import queue
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from timbertwin.design.frames import frame_dict, frame_from_dict
+from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.plan import step_label
 from timbertwin.errors import (
     ConfigurationError,
+    DesignError,
     NotSupportedError,
     SkillError,
     TimbertwinError,
@@ -305,6 +307,35 @@ def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
             raise SkillError(f"the skill does not fit the plan's joint: {why}")
 
 
+def receiving_as_planned(joint: CrossLapJoint, plan: Any, step: Any) -> CrossLapJoint:
+    """The taught joint with the receiving stud of the step's primary joint as the plan
+    has it: its length and where the crossing lies along it (``receiving_length_m``,
+    ``receiving_offset_m``). The receiving stud is fixed in the joint cell, so only its
+    extent changes: a taught 0.5 m stud centred on a crossing near a robot's base would
+    pass through the robot, where the plan's stud does not. The inserted stud stays
+    the taught one (the skill's grasp).
+
+    Raises:
+        DesignError: the plan's receiving stud does not lie along the joint frame's x
+            axis through the crossing.
+    """
+    studs = {s.name: s for s in plan.studs}
+    k = step.joints.index(step.primary_joint)
+    name = str(step.receiving[k])
+    T_j_r = step.T_world_joints[k].inverse() @ studs[name].T_world_stud
+    along = T_j_r.rotation_matrix[:, 0]
+    if abs(T_j_r.position[1]) > 1e-3 or abs(T_j_r.position[2]) > 1e-3 or abs(along[0]) < 0.999:
+        raise DesignError(
+            f"{step_label(step.index, step.stud)}: the receiving stud {name} does not lie "
+            f"along the x axis of joint {step.primary_joint}'s frame"
+        )
+    return replace(
+        joint,
+        receiving_length_m=float(studs[name].length_m),
+        receiving_offset_m=float(-T_j_r.position[0]),
+    )
+
+
 DEFAULT_ADAPTATION = AdaptationConfig()
 """The force adaptation an insertion runs with unless told otherwise."""
 
@@ -385,7 +416,7 @@ class SimAssemblyCell:
         T_world_joint = T_base_world @ T_target_joint
         T_j_i = step.T_world_joints[k].inverse() @ step.T_world_stud_target
         spec = joint_cell_spec(
-            self.joint,
+            receiving_as_planned(self.joint, self.plan, step),
             T_world_joint,
             placement_error=placement_error,
             grasp_offset=d.grasp_offset,

@@ -260,6 +260,33 @@ def weight_support_wrench(robot: SimRobot, name: str) -> FloatArray:
     return np.concatenate([f, np.cross(c - o, f)])
 
 
+#: How close the TCP must hold the path's start once the stud is grasped and the arm has
+#: settled, for a start branch of the arm to be used [m], [rad]: half the execution's
+#: start tolerance (10 mm / 5°), so that the skill starts with margin. Chosen a priori.
+START_HOLD_TOLERANCE_M = 0.005
+START_HOLD_TOLERANCE_RAD = math.radians(2.5)
+
+
+def start_branches(spec: JointCellSpec) -> list[FloatArray]:
+    """Every IK solution (6,) [rad] of the arm with the TCP at the path's start, inside
+    the joint limits: the spec's own (nearest the ready pose) first, then the others,
+    nearest the ready pose first."""
+    from timbertwin.robot.ur10e import inverse_kinematics_all
+
+    cell = spec.cell
+    start = cell.base_pose.inverse() @ _start_tcp(spec) @ cell.tool.tcp_in_flange.inverse()
+    q0 = np.asarray(spec.start_joints, dtype=np.float64)
+    out = [q0]
+    for q in inverse_kinematics_all(start, READY_JOINTS_RAD):
+        if float(np.max(np.abs(q - q0))) > 1e-6:
+            out.append(np.asarray(q, dtype=np.float64))
+    return out
+
+
+def _start_tcp(spec: JointCellSpec) -> Pose:
+    return tcp_start_for_joint(spec.joint, spec.T_world_joint)
+
+
 def open_joint_cell(
     cell: SimSceneSpec | JointCellSpec,
     *,
@@ -273,11 +300,48 @@ def open_joint_cell(
     The stud is held up against gravity (:func:`weight_support_wrench`) while the
     fingers close, so it is welded to the tool exactly at its (offset) grasp pose; then
     the F/T sensor is zeroed. The caller closes the robot (use it as a context manager).
+
+    For a :class:`JointCellSpec` the arm starts on the spec's IK branch unless that
+    branch touches anything but the stud in its gripper (:meth:`SimRobot.arm_contacts`:
+    a link through a stud, the table, a fixture), or does not hold the TCP within
+    :data:`START_HOLD_TOLERANCE_M` / :data:`START_HOLD_TOLERANCE_RAD` of the path's
+    start once the stud is grasped; then the next branch of :func:`start_branches` that
+    does both is used, as a robot programmer would choose another arm configuration. If
+    no branch does, the spec's own is used (and the execution meets what it touches).
     """
+    if not isinstance(cell, JointCellSpec):
+        return _open_and_grasp(cell, rng, sensor, wrench_limit, kwargs)
+    branches = start_branches(cell)
+    start = _start_tcp(cell)
+    for q in branches:
+        robot = _open_and_grasp(
+            replace(cell.cell, initial_joints=q), rng, sensor, wrench_limit, kwargs
+        )
+        contacts = robot.arm_contacts(grasp_stud=INSERTED_STUD)
+        dp, da = _pose_error(robot.get_tcp_pose(), start)
+        if not contacts and dp <= START_HOLD_TOLERANCE_M and da <= START_HOLD_TOLERANCE_RAD:
+            return robot
+        robot.disconnect()
+    return _open_and_grasp(cell.cell, rng, sensor, wrench_limit, kwargs)
+
+
+def _pose_error(a: Pose, b: Pose) -> tuple[float, float]:
+    """(position [m], angle [rad]) between two poses."""
+    d = a.inverse() @ b
+    w = float(np.clip(abs(d.quat_wxyz[0]), 0.0, 1.0))
+    return float(np.linalg.norm(a.position - b.position)), 2.0 * math.acos(w)
+
+
+def _open_and_grasp(
+    spec: SimSceneSpec,
+    rng: np.random.Generator | None,
+    sensor: SensorSpec | None,
+    wrench_limit: WrenchLimit | None,
+    kwargs: dict[str, Any],
+) -> SimRobot:
     from timbertwin.robot.sim import SimRobot
     from timbertwin.robot.sim.robot import WrenchLimit as _WrenchLimit
 
-    spec = cell.cell if isinstance(cell, JointCellSpec) else cell
     robot = SimRobot(
         cell=spec,
         rng=rng,
