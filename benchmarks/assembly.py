@@ -19,8 +19,13 @@ and true) in assembly order.
     python benchmarks/assembly.py [--seeds 11,12,...,20] [--arms as_built,as_built_alone,nominal]
         [--db assembly.db] [--skill skill.json] [--plan plan.json] [--json out.json]
 
-The default seeds 11-20 chose nothing: no constant of the assembly was tuned on any
-build. One core per build (the builds run one after the other).
+Seeds: ``TUNING_SEEDS`` (1-3) are the ones failures may be diagnosed on; seeds 11-20
+were reported on 2026-12-16 and their failures then diagnosed (the receiving stud
+through the robot at step 14), so they are ``SEEN_SEEDS``; the default, ``REPORT_SEEDS``
+(21-30), chose nothing. The script warns when asked to report on the others. Robot
+contacts: the arm's contacts in the interlocking steps' physics cells (each a
+protective stop); the place steps have no physics. Simulated time: those cells' time;
+RTF = simulated time / wall time. One core per build (the builds run one after the other).
 """
 
 from __future__ import annotations
@@ -38,7 +43,9 @@ ARMS = {
     "as_built_alone": {"targets": "as_built", "collaboration": False},
     "nominal": {"targets": "nominal", "collaboration": True},
 }
-DEFAULT_SEEDS = tuple(range(11, 21))
+TUNING_SEEDS = (1, 2, 3)
+SEEN_SEEDS = tuple(range(11, 21))
+REPORT_SEEDS = tuple(range(21, 31))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -80,7 +87,10 @@ def main() -> int:
     from timbertwin.twin.sim.assembly_run import run_plan_assembly
     from timbertwin.twin.skill import load_skill
 
-    seeds = tuple(int(s) for s in args.seeds.split(",")) if args.seeds else DEFAULT_SEEDS
+    seeds = tuple(int(s) for s in args.seeds.split(",")) if args.seeds else REPORT_SEEDS
+    for label, group in (("tuning", TUNING_SEEDS), ("seen (reported and diagnosed)", SEEN_SEEDS)):
+        if used := sorted(set(seeds) & set(group)):
+            print(f"warning: seeds {used} are {label} seeds: not for reporting")
     arms = [a.strip() for a in args.arms.split(",") if a.strip()]
     unknown = [a for a in arms if a not in ARMS]
     if unknown:
@@ -91,7 +101,7 @@ def main() -> int:
     results: dict[str, dict[int, dict[str, Any]]] = {a: {} for a in arms}
     print(
         f"{'seed':>4} {'arm':<15} {'steps':>6} {'studs placed':>12} {'physics':>8} {'FA':>3} "
-        f"{'wall s':>7}  failed steps"
+        f"{'wall s':>7} {'sim s':>6} {'contacts':>8}  failed steps"
     )
     from timbertwin.store import open_store
 
@@ -129,7 +139,8 @@ def main() -> int:
                 f"{seed:>4} {arm:<15} {s['steps_completed']:>3}/{s['steps_requested']:<2} "
                 f"{s['studs_placed']:>6}/{s['studs_total']:<5} "
                 f"{s['studs_placed_physics']:>3}/{s['studs_physics']:<4} {s['false_accepts']:>3} "
-                f"{s['bench_wall_s']:>7.0f}  {_failed(s)}",
+                f"{s['bench_wall_s']:>7.0f} {s['sim_time_s']:>6.0f} {s['robot_contacts']:>8}  "
+                f"{_failed(s)}",
                 flush=True,
             )
     print("\nper arm:")
@@ -138,9 +149,12 @@ def main() -> int:
         complete = sum(r["studs_placed"] == r["studs_total"] for r in rs)
         fa = sum(r["false_accepts"] for r in rs)
         wall = statistics.median(r["bench_wall_s"] for r in rs)
+        sim = statistics.median(r.get("sim_time_s", float("nan")) for r in rs)
+        contacts = sum(r.get("robot_contacts", 0) for r in rs)
         print(
             f"  {arm:<15} complete builds {complete}/{len(rs)}, false accepts {fa}, "
-            f"median wall {wall:.0f} s per build"
+            f"robot contacts {contacts}, median wall {wall:.0f} s per build, simulated "
+            f"{sim:.0f} s (RTF {sim / wall:.2f})"
         )
         for source in ("physics", "drawn"):
             rows = [d for r in rs for d in r["deviations"] if d["source"] == source]

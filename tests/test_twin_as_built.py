@@ -101,6 +101,9 @@ def _cell(targets: str) -> Any:
     cell.targets = targets
     cell.plan = SimpleNamespace(studs=(SimpleNamespace(name="R", T_world_stud=DESIGN_R),))
     cell.built = {}
+    from timbertwin.twin.localization import LocalizationConfig
+
+    cell.localization = LocalizationConfig()
     return cell
 
 
@@ -122,3 +125,27 @@ def test_as_built_targets_leave_only_the_measurement_error_nominal_ones_the_whol
     # 0.5 deg of yaw at 0.4 m is 3.5 mm at the joint; the localization leaves < 0.6 mm
     assert errs["nominal"][0] > 3e-3 and errs["as_built"][0] < 0.6e-3
     assert errs["as_built"][1] < math.radians(0.06) < errs["nominal"][1]
+
+
+def test_the_height_correction_is_the_measured_height_only_beyond_three_sigma():
+    from timbertwin.twin.localization import LocalizationConfig
+    from timbertwin.twin.sim.assembly import height_correction
+
+    loc = LocalizationConfig()  # 0.3 mm, 0.1°, 3 sigma
+    J = Pose((0.3, 0.0, 0.0))  # a joint 0.3 m along the stud
+    sigma = math.hypot(0.3e-3, 0.3 * math.radians(0.1))  # 0.61 mm
+    # a stud measured 0.5 mm low at the joint: noise, the design's height is kept
+    low = DESIGN_R @ Pose((0.0, 0.0, -0.5e-3))
+    assert height_correction(DESIGN_R, low, J, loc) == 0.0
+    # 2.5 mm low (beyond 3 sigma = 1.84 mm): taken as measured
+    lower = DESIGN_R @ Pose((0.0, 0.0, -2.5e-3))
+    assert height_correction(DESIGN_R, lower, J, loc) == pytest.approx(-2.5e-3)
+    assert 3 * sigma < 2.5e-3
+    # a sag by tilt: 0.4° about the stud's y axis lowers the joint 0.3 m away by 2.1 mm
+    tilt = DESIGN_R @ Pose(
+        (0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 1.0, 0.0), math.radians(0.4))
+    )
+    dz = height_correction(DESIGN_R, tilt, J, loc)
+    assert dz == pytest.approx(-0.3 * math.sin(math.radians(0.4)), abs=1e-9)
+    # at the stud's centre the same tilt is no height change at all
+    assert height_correction(DESIGN_R, tilt, Pose(), loc) == 0.0

@@ -75,6 +75,12 @@ class SimRobot(SceneMixin, Robot):
         rng: source of sensor noise; None uses ``np.random.default_rng(0)``.
         sensor: noise / bias / filter of the wrist F/T sensor.
         wrench_limit: protective-stop thresholds; None disables the wrench check.
+        arm_contact_hz: if given, the arm's contacts (:meth:`arm_contacts`, the grasp
+            left out) are read this often [Hz] while the physics runs and kept in
+            :attr:`arm_contact_log`; None (the default) reads none.
+        stop_on_arm_contact: an arm contact so read is a protective stop, as the real
+            arm's collision detection makes it (it feels a link's contact in its joint
+            torques, which the wrist's F/T sensor does not).
     """
 
     def __init__(
@@ -83,7 +89,20 @@ class SimRobot(SceneMixin, Robot):
         rng: np.random.Generator | None = None,
         sensor: SensorSpec | None = None,
         wrench_limit: WrenchLimit | None = WrenchLimit(),
+        arm_contact_hz: float | None = None,
+        stop_on_arm_contact: bool = False,
     ) -> None:
+        if arm_contact_hz is not None and not (
+            math.isfinite(arm_contact_hz) and arm_contact_hz > 0
+        ):
+            raise ConfigurationError(f"arm_contact_hz must be > 0, got {arm_contact_hz}")
+        #: ``(time [s], arm body, other body)`` of every arm contact read (see
+        #: ``arm_contact_hz``), in order
+        self.arm_contact_log: list[tuple[float, str, str]] = []
+        self._arm_contact_hz = arm_contact_hz
+        self._stop_on_arm_contact = bool(stop_on_arm_contact)
+        self._contact_every = 0
+        self._contact_countdown = 0
         self.cell = SimSceneSpec() if cell is None else cell
         if not isinstance(self.cell, SimSceneSpec):
             raise ConfigurationError(f"cell must be a SimSceneSpec, got {type(cell).__name__}")
@@ -155,6 +174,10 @@ class SimRobot(SceneMixin, Robot):
             for n, b in self._ids.stud_body.items()
         }
         self._discrete_dirty = True
+        if self._arm_contact_hz is not None:
+            ticks = 1.0 / (self._arm_contact_hz * self.control_period_s)
+            self._contact_every = max(1, round(ticks))
+            self._contact_countdown = self._contact_every
         self._init_scene()
         # let contacts settle (studs resting on the table), then start the sensor
         for _ in range(5):
@@ -232,6 +255,21 @@ class SimRobot(SceneMixin, Robot):
                     f"TCP wrench limit exceeded: |F| = {f:.1f} N (limit {lim_w.force_n:g} N), "
                     f"|M| = {t:.2f} N·m (limit {lim_w.torque_nm:g} N·m)"
                 )
+        if self._contact_every:
+            self._contact_countdown -= 1
+            if self._contact_countdown <= 0:
+                self._contact_countdown = self._contact_every
+                self._read_arm_contacts()
+
+    def _read_arm_contacts(self) -> None:
+        hits = self.arm_contacts(grasp_stud=self._grasped)
+        if not hits:
+            return
+        t = float(self._data.time)
+        self.arm_contact_log.extend((t, a, o) for a, o in hits)
+        if self._stop_on_arm_contact and not self._status.protective_stop:
+            what = ", ".join(f"{a} touches {o}" for a, o in hits)
+            self._stop(f"arm contact: {what}")
 
     def _stop(self, reason: str) -> None:
         d = self._data

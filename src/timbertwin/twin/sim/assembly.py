@@ -271,6 +271,28 @@ def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
     return Pose((float(d[0]), float(d[1]), 0.0)) @ about
 
 
+def height_correction(
+    T_design: Pose, T_measured: Pose, T_stud_point: Pose, localization: LocalizationConfig
+) -> float:
+    """How much higher [m] a point on a localized stud (``T_stud_point``, in the stud's
+    design frame, e.g. a joint's) lies than in the design, if the localization shows it:
+    the measured height difference at that point when it exceeds
+    ``localization.guard_sigmas`` standard deviations of its measurement noise, else 0.
+
+    A stud placed on its supports lies at its design height, and its measured height
+    there is noise (the position's 1 σ, plus the measured tilt's 1 σ times the point's
+    horizontal distance from the stud's centre); an interlocking stud that settled
+    lower in its seats, or sags towards a crossing it does not rest on, is seen. The
+    guard is the localization check's own (3 σ): nothing here is tuned.
+    """
+    T_d = T_design @ T_stud_point
+    T_m = T_measured @ T_stud_point
+    dz = float(T_m.position[2] - T_d.position[2])
+    lever = float(np.hypot(*(T_d.position[:2] - T_design.position[:2])))
+    sigma = math.hypot(localization.noise_position_m, lever * localization.noise_angle_rad)
+    return dz if abs(dz) > localization.guard_sigmas * sigma else 0.0
+
+
 #: What an interlocking step targets: the design's joint frame (``"nominal"``) or the
 #: joint frame on the receiving stud as localized after it was built (``"as_built"``).
 TARGETS = ("as_built", "nominal")
@@ -336,6 +358,12 @@ def receiving_as_planned(joint: CrossLapJoint, plan: Any, step: Any) -> CrossLap
     )
 
 
+#: How often the arm's contacts are read in an interlocking step's cell [Hz]; each one
+#: is a protective stop (the real arm's collision detection) and is counted. Chosen a
+#: priori: a contact lasting 40 ms or more is seen.
+ARM_CONTACT_HZ = 25.0
+
+
 DEFAULT_ADAPTATION = AdaptationConfig()
 """The force adaptation an insertion runs with unless told otherwise."""
 
@@ -378,6 +406,11 @@ class SimAssemblyCell:
         self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
         self._state = _StepState()
         self._current: Any = None
+        #: step index -> the arm contacts read in its cells (``ARM_CONTACT_HZ``), each
+        #: ``{"t": s, "arm": body, "other": body}``; the cell is the joint's alone
+        self.robot_contacts: dict[int, list[dict[str, Any]]] = {}
+        #: simulated seconds of every physics cell opened (interlocking steps)
+        self.sim_time_s = 0.0
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
@@ -396,6 +429,7 @@ class SimAssemblyCell:
 
     # --- cell protocol --------------------------------------------------------------
     def begin_step(self, step: Any) -> ServiceContext:
+        self._close_robot()
         self._current = step
         if step.robot is None:
             raise UnreachableError(f"{step_label(step.index, step.stud)}: {step.unreachable}")
@@ -430,7 +464,14 @@ class SimAssemblyCell:
             bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
             bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
         )
-        robot = open_joint_cell(spec, rng=self.rng, sensor=sensor)
+        robot = open_joint_cell(
+            spec,
+            rng=self.rng,
+            sensor=sensor,
+            arm_contact_hz=ARM_CONTACT_HZ,
+            stop_on_arm_contact=True,
+        )
+        robot.arm_contact_log.clear()  # the start branch's choice is not a contact
         payload, stud = payloads_for_cell(spec)
         self._state = _StepState(
             robot,
@@ -451,9 +492,11 @@ class SimAssemblyCell:
         the receiving stud's name.
 
         The receiving stud lies as it was built (:attr:`built`); the twin aims at the
-        joint frame on it as localized (``targets="as_built"``) or as designed
-        (``"nominal"``). A receiving stud not built in this run lies at its design pose
-        with the profile's drawn placement error ``d`` (the joint cell's own model).
+        joint frame on it as localized (``targets="as_built"``: :func:`planar_correction`,
+        and :func:`height_correction` where the measured height differs beyond its noise)
+        or as designed (``"nominal"``). A receiving stud not built in this run lies at its
+        design pose with the profile's drawn placement error ``d`` (the joint cell's own
+        model).
         """
         T_world_joint = step.T_world_joints[k]
         # aligned with step.joints
@@ -467,6 +510,8 @@ class SimAssemblyCell:
         target = T_world_joint
         if self.targets == "as_built":
             target = planar_correction(T_design_r, built.T_world_measured) @ T_world_joint
+            dz = height_correction(T_design_r, built.T_world_measured, T_r_j, self.localization)
+            target = Pose((0.0, 0.0, dz)) @ target
         return target, target.inverse() @ T_true_joint, receiving
 
     def request(self, service: str, step: Any, attempt: int) -> Any:
@@ -507,14 +552,29 @@ class SimAssemblyCell:
         seated, locked = joint_state(st.robot, st.built)
         return GroundTruth(seated=seated, locked=locked)
 
-    def end_step(self, step: Any) -> dict[str, Any] | None:
-        if self._state.robot is not None:
-            self._state.robot.disconnect()
+    def _close_robot(self) -> None:
+        """Disconnect the current step's robot, keeping its arm contacts and sim time."""
+        st = self._state
+        if st.robot is None:
+            return
+        log = self.robot_contacts.setdefault(st.step, [])
+        log.extend({"t": t, "arm": a, "other": o} for t, a, o in st.robot.arm_contact_log)
+        self.sim_time_s += float(st.robot.get_time())
+        st.robot.disconnect()
         self._state = _StepState()
+
+    def end_step(self, step: Any) -> dict[str, Any] | None:
+        self._close_robot()
+        self._state = _StepState()
+        record: dict[str, Any] = {}
+        contacts = self.robot_contacts.get(int(step.index), [])
+        if contacts:
+            record["robot_contacts"] = contacts[:20]
+            record["robot_contact_count"] = len(contacts)
         built = self.built.get(str(step.stud))
-        if built is None or built.step != int(step.index):
-            return None
-        return {"as_built": built.to_dict()}
+        if built is not None and built.step == int(step.index):
+            record["as_built"] = built.to_dict()
+        return record or None
 
     def restore_built(self, records: list[dict[str, Any]]) -> None:
         """Studs built by an earlier run of this assembly (resume): their

@@ -12,6 +12,7 @@ the run (``progress``, ``before_step``, ``make_cell``).
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -186,6 +187,8 @@ def run_plan_assembly(
         summary = _summary(store, name, assembly_id, todo, results, failure, cell.released, t0)
         built = as_built_plan(plan_dict, store.steps(assembly_id))
         summary.update(_built_counts(built))
+        summary.update(_robot_contacts(store.steps(assembly_id)))
+        summary["sim_time_s"] = float(getattr(cell, "sim_time_s", math.nan))
         summary["deviations"] = deviations(built)
         if as_built_path is not None:
             from pathlib import Path
@@ -225,6 +228,20 @@ def _built_counts(built: dict[str, Any]) -> dict[str, Any]:
         "studs_physics": physics,
         "studs_placed_physics": physics_placed,
     }
+
+
+def _robot_contacts(steps: list[Any]) -> dict[str, Any]:
+    """``robot_contacts``: the arm contacts read in the physics cells of the assembly's
+    stored steps (every run of it), and ``robot_contact_steps``: the steps (numbered
+    from 1) that had any."""
+    total, where = 0, []
+    for r in sorted(steps, key=lambda r: int(r.step_index)):
+        rec = r.data.get("record") if isinstance(r.data, dict) else None
+        n = int(rec.get("robot_contact_count", 0)) if isinstance(rec, dict) else 0
+        if n:
+            total += n
+            where.append(int(r.step_index) + 1)
+    return {"robot_contacts": total, "robot_contact_steps": where}
 
 
 def _run_steps(
