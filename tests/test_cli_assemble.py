@@ -101,6 +101,11 @@ def test_the_structure_as_built_is_written_in_the_plans_schema_and_survives_a_re
     first = _json_out(capsys)
     assert first["as_built"] == str(out) and first["studs_total"] == 18
     assert first["studs_placed"] == 2 and first["studs_physics"] == 0  # two place steps
+    # no physics cell ran: no robot contact, no simulated time; the schedule is the plan's
+    assert first["robot_contacts"] == 0 and first["robot_contact_steps"] == []
+    assert first["sim_time_s"] == 0.0
+    sched = first["schedule"]
+    assert len(sched["steps"]) == 18 and 0 < sched["two_robots_s"] <= sched["sequential_s"]
     built = json.loads(out.read_text())
     plan = json.loads((files / "design" / "plan.json").read_text())
     assert built["schema"] == plan["schema"] and built["as_built"]["studs_built"] == 2

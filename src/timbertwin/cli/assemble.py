@@ -222,6 +222,18 @@ def run(args: argparse.Namespace) -> int:
             f"{summary['studs_physics']} interlocking ones in physics); as built: "
             f"{summary.get('as_built')}; report: {summary.get('report')}"
         )
+        sched = summary.get("schedule")
+        print(
+            f"robot contacts (interlocking steps' cells): {summary.get('robot_contacts', 0)}; "
+            f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
+            + (
+                f"; on two robots at once the plan takes {sched['two_robots_s']:.0f} s against "
+                f"{sched['sequential_s']:.0f} s one at a time ({100 * sched['saved_share']:.0f} % "
+                "saved; a schedule, the cell runs one step at a time)"
+                if sched
+                else ""
+            )
+        )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")
         if summary["lost_after_release"]:

@@ -70,6 +70,43 @@ def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -
     return path
 
 
+def schedule_figure(schedule: Mapping[str, Any], path: Path) -> Path:
+    """The two-robot schedule (:mod:`timbertwin.design.schedule`) as a Gantt chart
+    (PNG): one row per robot, each step a bar labelled with its number; below it the
+    same steps one after another, for comparison."""
+    plt = _plt()
+    steps = list(schedule.get("steps", []))
+    robots = sorted({s["robot"] for s in steps})
+    fig, ax = plt.subplots(figsize=(10, 1.2 + 0.6 * (len(robots) + 1)))
+    colors = plt.get_cmap("tab10")
+    for s in steps:
+        y = robots.index(s["robot"])
+        c = colors(y % 10)
+        ax.barh(y, s["duration_s"], left=s["start_s"], color=c, edgecolor="k", height=0.6)
+        ax.text(s["start_s"] + 0.5 * s["duration_s"], y, str(s["index"] + 1), ha="center",
+                va="center", fontsize=7)  # fmt: skip
+    t = 0.0
+    y_seq = len(robots)
+    for s in steps:
+        c = colors(robots.index(s["robot"]) % 10)
+        ax.barh(y_seq, s["duration_s"], left=t, color=c, alpha=0.45, edgecolor="k", height=0.6)
+        t += s["duration_s"]
+    ax.set_yticks(range(len(robots) + 1), [*robots, "one at a time"])
+    ax.invert_yaxis()
+    ax.set_xlabel("time [s] (motion model, design.schedule)")
+    saved = 100.0 * float(schedule.get("saved_share", 0.0))
+    ax.set_title(
+        f"two robots with a shared-zone reservation: {schedule.get('two_robots_s', 0):.0f} s "
+        f"against {schedule.get('sequential_s', 0):.0f} s one at a time ({saved:.0f} % saved)"
+    )
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _attempts(step: Mapping[str, Any]) -> str:
     parts = []
     for a in step.get("attempts", []):
@@ -129,6 +166,24 @@ def write_assembly_report(
             "</tr>"
         )
     img = base64.b64encode(fig.read_bytes()).decode("ascii")
+    gantt = ""
+    sched = summary.get("schedule")
+    if isinstance(sched, Mapping) and sched.get("steps"):
+        g = schedule_figure(sched, out / "schedule.png")
+        g64 = base64.b64encode(g.read_bytes()).decode("ascii")
+        gantt = (
+            "<p>The plan on two robots at once (a schedule, not a simulation: the cell runs "
+            "the steps one after another).</p>"
+            f'<img src="data:image/png;base64,{g64}" alt="schedule" style="max-width:100%">'
+        )
+    contacts = summary.get("robot_contacts")
+    if contacts is not None:
+        where = summary.get("robot_contact_steps") or []
+        gantt += (
+            f"<p>Robot contacts (interlocking steps' cells, each a protective stop): "
+            f"<b>{int(contacts)}</b>{' at steps ' + html.escape(str(where)) if where else ''}"
+            f"; simulated time {float(summary.get('sim_time_s', float('nan'))):.0f} s.</p>"
+        )
     keys = ("steps_completed", "steps_requested", "status", "studs_placed", "studs_total")
     head = ", ".join(f"{k} {summary.get(k)}" for k in keys)
     fa = int(summary.get("false_accepts", 0))
@@ -142,6 +197,7 @@ td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;vertical-align:top}}
 are in the world frame. "placed" is the simulation's ground truth (seated and locked
 after the release); the localization is the twin's check after the release.</p>
 <img src="data:image/png;base64,{img}" alt="as-built deviation" style="max-width:100%">
+{gantt}
 <table><tr><th>step</th><th>robot</th><th>mode</th><th>status</th>
 <th>attempts (verdict, peak force, torque)</th><th>message</th><th>localization</th>
 <th>ground truth</th><th>deviation from design (true)</th></tr>

@@ -189,6 +189,7 @@ def run_plan_assembly(
         summary.update(_built_counts(built))
         summary.update(_robot_contacts(store.steps(assembly_id)))
         summary["sim_time_s"] = float(getattr(cell, "sim_time_s", math.nan))
+        summary["schedule"] = _schedule(plan)
         summary["deviations"] = deviations(built)
         if as_built_path is not None:
             from pathlib import Path
@@ -228,6 +229,18 @@ def _built_counts(built: dict[str, Any]) -> dict[str, Any]:
         "studs_physics": physics,
         "studs_placed_physics": physics_placed,
     }
+
+
+def _schedule(plan: Any) -> dict[str, Any] | None:
+    """The plan on its robots at once (:func:`~timbertwin.design.schedule.schedule_plan`),
+    or None if it cannot be scheduled (a step without a robot)."""
+    from timbertwin.design.schedule import schedule_plan
+    from timbertwin.errors import ConfigurationError
+
+    try:
+        return schedule_plan(plan).to_dict()
+    except ConfigurationError:
+        return None
 
 
 def _robot_contacts(steps: list[Any]) -> dict[str, Any]:
