@@ -70,6 +70,35 @@ def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -
     return path
 
 
+def wrench_figure(step: Mapping[str, Any], path: Path) -> Path | None:
+    """The measured force and torque magnitudes of a step's insertion attempts (PNG), or
+    None if the step has none (a place step)."""
+    traces = (step.get("record") or {}).get("wrench") or []
+    if not traces:
+        return None
+    plt = _plt()
+    fig, (ax_f, ax_m) = plt.subplots(1, 2, figsize=(6.4, 1.9))
+    modes = [
+        a.get("mode", "") for a in step.get("attempts", []) if a.get("service") == "insert_skill"
+    ]
+    for k, tr in enumerate(traces):
+        label = modes[k] if k < len(modes) else f"attempt {k + 1}"
+        ax_f.plot(tr["t"], tr["force_n"], lw=1, label=label)
+        ax_m.plot(tr["t"], tr["torque_nm"], lw=1)
+    ax_f.set_ylabel("|F| [N]", fontsize=8)
+    ax_m.set_ylabel("|M| [N·m]", fontsize=8)
+    for ax in (ax_f, ax_m):
+        ax.set_xlabel("t [s]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    ax_f.legend(fontsize=6)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
 def schedule_figure(schedule: Mapping[str, Any], path: Path) -> Path:
     """The two-robot schedule (:mod:`timbertwin.design.schedule`) as a Gantt chart
     (PNG): one row per robot, each step a bar labelled with its number; below it the
@@ -152,6 +181,13 @@ def write_assembly_report(
             if a.get("measured")
             else ""
         )
+        wf = wrench_figure(d, out / f"wrench_step{i + 1:02d}.png")
+        plot = (
+            f'<img src="data:image/png;base64,{base64.b64encode(wf.read_bytes()).decode()}" '
+            'alt="force and torque" width="420">'
+            if wf is not None
+            else ""
+        )
         rows.append(
             "<tr>"
             f"<td>{html.escape(step_label(i, d.get('stud')))}</td>"
@@ -163,6 +199,7 @@ def write_assembly_report(
             f"<td>{'' if not loc else ('ok' if loc.get('ok') else 'rejected')}</td>"
             f"<td>{'' if not truth else ('placed' if truth.get('placed') else 'NOT placed')}</td>"
             f"<td>{dev}</td>"
+            f"<td>{plot}</td>"
             "</tr>"
         )
     img = base64.b64encode(fig.read_bytes()).decode("ascii")
@@ -200,7 +237,8 @@ after the release); the localization is the twin's check after the release.</p>
 {gantt}
 <table><tr><th>step</th><th>robot</th><th>mode</th><th>status</th>
 <th>attempts (verdict, peak force, torque)</th><th>message</th><th>localization</th>
-<th>ground truth</th><th>deviation from design (true)</th></tr>
+<th>ground truth</th><th>deviation from design (true)</th>
+<th>measured force and torque (insertions)</th></tr>
 {"".join(rows)}
 </table></body></html>"""
     (out / "assembly.html").write_text(page, encoding="utf-8")

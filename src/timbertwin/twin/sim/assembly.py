@@ -411,6 +411,10 @@ class SimAssemblyCell:
         self.robot_contacts: dict[int, list[dict[str, Any]]] = {}
         #: simulated seconds of every physics cell opened (interlocking steps)
         self.sim_time_s = 0.0
+        #: step index -> per insertion attempt, the measured |F| [N] and |M| [N·m] over
+        #: time [s] (downsampled), for the assembly report
+        self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
+        self._traced: Any = None
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
@@ -547,10 +551,29 @@ class SimAssemblyCell:
         st = self._state
         if st.robot is None:
             return None
+        self._trace_wrench(step)
         from timbertwin.twin.sim.joint_cell import joint_state
 
         seated, locked = joint_state(st.robot, st.built)
         return GroundTruth(seated=seated, locked=locked)
+
+    def _trace_wrench(self, step: Any) -> None:
+        """Keep the last insertion's measured force and torque magnitudes, about 200
+        samples of each (the sequencer asks for the ground truth after each attempt)."""
+        res = self.insert.last_result
+        if res is None or res is self._traced or res.t.shape[0] == 0:
+            return
+        self._traced = res
+        n = res.t.shape[0]
+        k = np.arange(0, n, max(1, n // 200))
+        w = res.wrench_ext[k]
+        self.wrench_traces.setdefault(int(step.index), []).append(
+            {
+                "t": np.round(res.t[k], 3).tolist(),
+                "force_n": np.round(np.linalg.norm(w[:, :3], axis=1), 2).tolist(),
+                "torque_nm": np.round(np.linalg.norm(w[:, 3:], axis=1), 3).tolist(),
+            }
+        )
 
     def _close_robot(self) -> None:
         """Disconnect the current step's robot, keeping its arm contacts and sim time."""
@@ -568,6 +591,9 @@ class SimAssemblyCell:
         self._state = _StepState()
         record: dict[str, Any] = {}
         contacts = self.robot_contacts.get(int(step.index), [])
+        traces = self.wrench_traces.get(int(step.index))
+        if traces:
+            record["wrench"] = traces
         if contacts:
             record["robot_contacts"] = contacts[:20]
             record["robot_contact_count"] = len(contacts)

@@ -1,0 +1,47 @@
+"""The assembly report: per step the attempts, force and torque plots, the schedule."""
+
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from timbertwin.experiments.assembly_report import write_assembly_report
+
+
+def _schedule():
+    steps = [
+        {"index": 0, "stud": "S0", "robot": "a", "start_s": 0.0, "duration_s": 20.0},
+        {"index": 1, "stud": "S1", "robot": "b", "start_s": 0.0, "duration_s": 30.0},
+    ]
+    return {"sequential_s": 50.0, "two_robots_s": 30.0, "saved_share": 0.4, "steps": steps}
+
+
+def test_the_report_has_a_force_plot_per_insertion_and_the_schedule(tmp_path):
+    trace = {"t": [0.0, 0.5, 1.0], "force_n": [1.0, 12.0, 3.0], "torque_nm": [0.1, 0.4, 0.2]}
+    steps = [
+        {"index": 0, "stud": "S0", "status": "done", "attempts": [], "record": {}},
+        {
+            "index": 1,
+            "stud": "S1",
+            "status": "done",
+            "attempts": [
+                {"service": "insert_skill", "mode": "first", "ok": False, "verdict": {}},
+                {"service": "insert_skill", "mode": "retry", "ok": True, "verdict": {}},
+            ],
+            "record": {"wrench": [trace, trace], "robot_contact_count": 0},
+        },
+    ]
+    summary = {
+        "assembly": "x",
+        "false_accepts": 0,
+        "robot_contacts": 0,
+        "robot_contact_steps": [],
+        "sim_time_s": 12.0,
+        "schedule": _schedule(),
+    }
+    out = write_assembly_report(summary, {"studs": [], "steps": []}, steps, tmp_path / "r")
+    html = out["report"].read_text()
+    assert (tmp_path / "r" / "wrench_step02.png").stat().st_size > 1000
+    assert not (tmp_path / "r" / "wrench_step01.png").exists()  # a place step: no insertion
+    assert (tmp_path / "r" / "schedule.png").stat().st_size > 1000
+    assert "measured force and torque" in html and html.count('alt="force and torque"') == 1
+    assert "Robot contacts" in html and "two robots at once" in html
