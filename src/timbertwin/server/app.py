@@ -8,22 +8,23 @@ one-line message, never a traceback; the twin keeps running.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import hmac
-import time
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator
 from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.datastructures import Headers
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from timbertwin import __version__
 from timbertwin.errors import TimbertwinError
 from timbertwin.server.config import ServerConfig
 from timbertwin.server.state import ServerState
+from timbertwin.server.stream import EventStreamResponse
 
 STATIC_DIR = Path(__file__).parent / "static"
 
@@ -70,27 +71,6 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
     )
     app.state.twin = state
 
-    @app.middleware("http")
-    async def guard(
-        request: Request, call_next: Callable[[Request], Awaitable[Response]]
-    ) -> Response:
-        if request.method not in SAFE_METHODS:
-            if config.token is not None and not _token_ok(request, config.token):
-                return _error(
-                    401,
-                    "this request changes the twin's state and needs the server's token: "
-                    "send 'Authorization: Bearer <token>'",
-                )
-            length = request.headers.get("content-length")
-            if length is not None and (not length.isdigit() or int(length) > config.max_body_bytes):
-                return _error(413, f"request body larger than {config.max_body_bytes} bytes")
-            if length is None and request.headers.get("transfer-encoding"):
-                return _error(411, "send the body with a Content-Length")
-        try:
-            return await call_next(request)
-        except Exception as e:  # not a client error: one line, no traceback
-            return _error(500, f"internal error: {type(e).__name__}: {e}")
-
     @app.exception_handler(TimbertwinError)
     async def twin_error(request: Request, e: TimbertwinError) -> JSONResponse:
         return _error(status_for(e), str(e))
@@ -111,37 +91,77 @@ def create_app(config: ServerConfig | None = None) -> FastAPI:
 
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
-    @app.get("/api/stream", tags=["live"])
-    async def stream(request: Request, hz: float | None = None) -> StreamingResponse:
+    @app.get(
+        "/api/stream",
+        tags=["live"],
+        responses={200: {"content": {"text/event-stream": {}}, "description": "the frames"}},
+    )
+    async def stream(hz: float | None = None) -> EventStreamResponse:
         """Server-sent events: the live snapshot at ``hz`` frames per second (latest wins).
 
-        Each event's ``frame`` counts the stream's ticks since the client connected: a
-        gap means the client (or the network) was too slow and frames were dropped.
+        Each frame is encoded once and sent to every client of that rate; its ``frame``
+        counts the broadcast's ticks: a gap means frames were dropped (a client, the
+        network or the server too slow). See :mod:`timbertwin.server.stream`.
         """
         rate = min(max(hz or config.stream_hz, 1.0), 240.0)
-        return StreamingResponse(
-            _events(request, state, rate),
-            media_type="text/event-stream",
-            headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
-        )
+        return state.stream.response(rate)
 
+    app.add_middleware(Guard, config=config)
     return app
 
 
-def _token_ok(request: Request, token: str) -> bool:
-    auth = request.headers.get("authorization", "")
+class Guard:
+    """The token and body-size rules, and a one-line 500, as pure ASGI middleware.
+
+    Pure ASGI (not ``@app.middleware("http")``, whose wrapper copies every response
+    message through a stream of its own): what a long-lived stream sends passes through
+    one function call here.
+    """
+
+    def __init__(self, app: ASGIApp, config: ServerConfig) -> None:
+        self.app = app
+        self.config = config
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        if scope["method"] not in SAFE_METHODS:
+            refused = self._refusal(Headers(scope=scope))
+            if refused is not None:
+                await refused(scope, receive, send)
+                return
+        started = False
+
+        async def sender(message: Message) -> None:
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await self.app(scope, receive, sender)
+        except Exception as e:  # not a client error: one line, no traceback
+            if started:
+                raise
+            await _error(500, f"internal error: {type(e).__name__}: {e}")(scope, receive, send)
+
+    def _refusal(self, headers: Headers) -> JSONResponse | None:
+        config = self.config
+        if config.token is not None and not _token_ok(headers, config.token):
+            return _error(
+                401,
+                "this request changes the twin's state and needs the server's token: "
+                "send 'Authorization: Bearer <token>'",
+            )
+        length = headers.get("content-length")
+        if length is not None and (not length.isdigit() or int(length) > config.max_body_bytes):
+            return _error(413, f"request body larger than {config.max_body_bytes} bytes")
+        if length is None and headers.get("transfer-encoding"):
+            return _error(411, "send the body with a Content-Length")
+        return None
+
+
+def _token_ok(headers: Headers, token: str) -> bool:
+    auth = headers.get("authorization", "")
     given = auth[7:] if auth.lower().startswith("bearer ") else ""
     return hmac.compare_digest(given.encode(), token.encode())
-
-
-async def _events(request: Request, state: ServerState, hz: float) -> AsyncIterator[bytes]:
-    period = 1.0 / hz
-    t0 = time.perf_counter()
-    while not state.closing:
-        now = time.perf_counter()
-        frame = int((now - t0) / period)
-        body = state.live.latest_json()  # serialised once per snapshot, shared
-        yield f'data: {{"frame":{frame},"hz":{hz},{body[1:]}\n\n'.encode()
-        if await request.is_disconnected():
-            return
-        await asyncio.sleep(max(0.0, t0 + (frame + 1) * period - time.perf_counter()))

@@ -103,7 +103,7 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
     """Register every route of the API on ``app``."""
 
     @app.get("/api/health", tags=["twin"])
-    def health() -> dict[str, Any]:
+    async def health() -> dict[str, Any]:
         """200 when the twin is ready: the store is open and the services registered."""
         return {
             "status": "ok",
@@ -269,7 +269,7 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
         return st.assembly
 
     @app.get("/api/assembly", tags=["assembly"])
-    def assembly_state() -> dict[str, Any]:
+    async def assembly_state() -> dict[str, Any]:
         """The current (or last) assembly: status, step, prompt, each step's verdict."""
         return current().state()
 

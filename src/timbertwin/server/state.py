@@ -22,6 +22,7 @@ from timbertwin.server.config import ServerConfig
 from timbertwin.server.live import LiveState
 from timbertwin.server.runner import AssemblyRun, CampaignRun
 from timbertwin.server.service_api import ServiceSpec, server_registry, service_specs
+from timbertwin.server.stream import StreamHub
 from timbertwin.server.worker import AssemblyProcess, CampaignProcess
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.twin.services import ServiceContext
@@ -100,6 +101,7 @@ class ServerState:
         self.db = self.store.url if config.db is None else config.db
         self.resolver = StoreResolver(self.store)
         self.live = LiveState()
+        self.stream = StreamHub(self.live)
         self.registry = server_registry()
         self.specs: dict[str, ServiceSpec] = service_specs(self.registry)
         self.workbench = Workbench()
@@ -146,6 +148,7 @@ class ServerState:
 
     def close(self) -> None:
         self.closing = True
+        self.stream.closing = True
         run = self.assembly
         if run is not None and run.active:
             with contextlib.suppress(ConfigurationError):
