@@ -1,16 +1,24 @@
 """Load on `timbertwin serve` during a running assembly: stream clients and reads.
 
     python benchmarks/server_load.py PLAN SKILL [--clients 50] [--reads-per-s 200]
-        [--duration-s 30] [--steps 4] [--worker process|thread] [--json]
+        [--duration-s 30] [--steps 4] [--worker process|thread] [--server-nice N]
+        [--generator raw|httpx] [--generator-nice 10] [--json]
 
 Starts ``timbertwin serve`` on loopback in a process of its own (so that this load
-generator does not share the server's GIL), starts an assembly of PLAN's first
-``--steps`` steps with SKILL (operator: simulated), opens ``--clients`` stream
-clients and sends ``--reads-per-s`` GET requests per second for ``--duration-s``
-(the assembly starts 1 s after the load).
+generator does not share the server's GIL), runs an assembly of PLAN's first
+``--steps`` steps with SKILL (operator: simulated) without load, then the same again
+1 s after the load starts (``--clients`` stream clients, ``--reads-per-s`` GET requests
+per second for ``--duration-s``), then once more without load.
 Reports the reads' latency p50/p99 [ms], the stream frames received and dropped (gaps
-in the frame counter), and the simulation's slowdown: the same assembly's wall time
-without load against with load (the store's step records compared: nothing lost).
+in the frame counter; every frame is decoded as JSON), the simulation's slowdown (the
+loaded assembly's wall time against the mean of the two quiet ones), the CPU the server
+process and the load generator used, and whether the store's step records (index,
+status) of the three runs are equal (nothing lost).
+
+The load generator runs on the same machine and competes for its CPU: by default it
+uses raw asyncio connections (``--generator httpx``: the first version's client,
+several times the CPU) and lowers its own priority by ``--generator-nice`` once the
+server runs (a viewer on the network runs elsewhere).
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,17 +56,154 @@ def _run_assembly(
                 break
             time.sleep(0.1)
         rec = c.get(f"/api/assemblies/{st['assembly_id']}").json()
-        st["stored_steps"] = [s["step_index"] for s in rec["steps"]]
+        st["stored_steps"] = [(s["step_index"], s["status"]) for s in rec["steps"]]
         return float(st["summary"]["wall_time_s"]), st
 
 
-async def _load(url: str, clients: int, reads_per_s: float, duration_s: float) -> dict:
-    import httpx
-
+async def _load(
+    url: str, clients: int, reads_per_s: float, duration_s: float, generator: str
+) -> dict[str, Any]:
+    """The load, from one asyncio loop: ``clients`` streams and ``reads_per_s`` GETs."""
     lat: list[float] = []
+    errors = [0]
     frames = [0] * clients
     dropped = [0] * clients
-    stop = time.perf_counter() + duration_s
+    t_start = time.perf_counter()
+    stop = t_start + duration_s
+
+    def on_frame(i: int, f: int, last: int | None) -> None:
+        frames[i] += 1
+        if last is not None and f > last + 1:
+            dropped[i] += f - last - 1
+
+    if generator == "httpx":
+        stream, get, close = _httpx_client(url, on_frame, stop)
+    else:
+        stream, get, close = _raw_client(url, on_frame, stop)
+
+    async def reads() -> None:
+        period = 1.0 / reads_per_s
+        t = time.perf_counter()
+        tasks = []
+
+        async def one(path: str) -> None:
+            t0 = time.perf_counter()
+            try:
+                ok = await get(path)
+            except (OSError, asyncio.IncompleteReadError):
+                ok = False
+            if ok:
+                lat.append(time.perf_counter() - t0)
+            else:
+                errors[0] += 1
+
+        k = 0
+        while t < stop:
+            path = ("/api/assembly", "/api/health", "/api/designs")[k % 3]
+            tasks.append(asyncio.create_task(one(path)))
+            k += 1
+            t += period
+            await asyncio.sleep(max(0.0, t - time.perf_counter()))
+        await asyncio.gather(*tasks)
+
+    streams = [asyncio.create_task(stream(i)) for i in range(clients)]
+    cpu0 = time.thread_time()
+    if reads_per_s > 0:
+        await reads()
+    await asyncio.sleep(max(0.0, stop - time.perf_counter()))
+    for task in streams:
+        task.cancel()
+    await asyncio.gather(*streams, return_exceptions=True)
+    cpu_s = time.thread_time() - cpu0
+    await close()
+    lat.sort()
+    n = len(lat)
+    return {
+        "reads": n,
+        "read_errors": errors[0],
+        "latency_p50_ms": 1e3 * lat[n // 2] if n else None,
+        "latency_p99_ms": 1e3 * lat[min(n - 1, int(0.99 * n))] if n else None,
+        "frames_received": sum(frames),
+        "frames_dropped": sum(dropped),
+        "frames_per_s_per_client": sum(frames) / max(1, clients) / duration_s,
+        "frames_per_s_min_client": min(frames, default=0) / duration_s,
+        "generator_cpu_percent": 100.0 * cpu_s / duration_s,
+    }
+
+
+Client = tuple[Callable[[int], Awaitable[None]], Callable[[str], Awaitable[bool]], Any]
+
+
+def _raw_client(url: str, on_frame: Callable[..., None], stop: float) -> Client:
+    """Streams and reads on raw asyncio connections (HTTP/1.1, keep-alive): the load
+    generator shares the machine with the server, so it should cost little."""
+    host, port = url.removeprefix("http://").split(":")
+    idle: list[tuple[asyncio.StreamReader, asyncio.StreamWriter]] = []
+    opened: list[asyncio.StreamWriter] = []
+
+    async def connect() -> tuple[asyncio.StreamReader, asyncio.StreamWriter]:
+        reader, writer = await asyncio.open_connection(host, int(port), limit=1 << 20)
+        opened.append(writer)
+        return reader, writer
+
+    def request(path: str) -> bytes:
+        return f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\n\r\n".encode()
+
+    async def stream(i: int) -> None:
+        reader, writer = await connect()
+        writer.write(request("/api/stream"))
+        head = await reader.readuntil(b"\r\n\r\n")
+        assert head.startswith(b"HTTP/1.1 200"), head
+        assert b"transfer-encoding: chunked" in head.lower(), head
+        buf = bytearray()
+        last = None
+        while time.perf_counter() < stop:
+            size = int((await reader.readuntil(b"\r\n")).split(b";")[0], 16)
+            if size == 0:
+                return
+            buf += (await reader.readexactly(size + 2))[:-2]
+            while (end := buf.find(b"\n\n")) >= 0:
+                event = bytes(buf[:end])
+                del buf[: end + 2]
+                if event.startswith(b"data: "):
+                    f = json.loads(event[6:])["frame"]  # every frame decoded: complete JSON
+                    if time.perf_counter() < stop:
+                        on_frame(i, f, last)
+                    last = f
+
+    async def get(path: str) -> bool:
+        reused = bool(idle)
+        reader, writer = idle.pop() if reused else await connect()
+        writer.write(request(path))
+        try:
+            head = await reader.readuntil(b"\r\n\r\n")
+        except asyncio.IncompleteReadError as e:
+            if not (reused and not e.partial):
+                raise
+            # the server closed this idle keep-alive connection: once more on a new one
+            reader, writer = await connect()
+            writer.write(request(path))
+            head = await reader.readuntil(b"\r\n\r\n")
+        length = 0
+        for line in head.split(b"\r\n"):
+            if line[:15].lower() == b"content-length:":
+                length = int(line[15:])
+        await reader.readexactly(length)
+        idle.append((reader, writer))
+        return head.startswith(b"HTTP/1.1 200")
+
+    async def close() -> None:
+        for writer in opened:
+            writer.close()
+
+    return stream, get, close
+
+
+def _httpx_client(url: str, on_frame: Callable[..., None], stop: float) -> Client:
+    """Streams and reads with httpx (as the first version of this benchmark)."""
+    import httpx
+
+    reads = httpx.AsyncClient(base_url=url, timeout=30)
 
     async def stream(i: int) -> None:
         async with (
@@ -68,53 +214,31 @@ async def _load(url: str, clients: int, reads_per_s: float, duration_s: float) -
             async for line in r.aiter_lines():
                 if line.startswith("data: "):
                     f = json.loads(line[6:])["frame"]
-                    frames[i] += 1
-                    if last is not None and f > last + 1:
-                        dropped[i] += f - last - 1
+                    if time.perf_counter() < stop:
+                        on_frame(i, f, last)
                     last = f
                 if time.perf_counter() > stop:
                     return
 
-    async def reads() -> None:
-        async with httpx.AsyncClient(base_url=url, timeout=30) as c:
-            period = 1.0 / reads_per_s
-            t = time.perf_counter()
-            tasks = []
+    async def get(path: str) -> bool:
+        return (await reads.get(path)).status_code == 200
 
-            async def one(path: str) -> None:
-                t0 = time.perf_counter()
-                r = await c.get(path)
-                assert r.status_code == 200
-                lat.append(time.perf_counter() - t0)
-
-            k = 0
-            while t < stop:
-                path = ("/api/assembly", "/api/health", "/api/designs")[k % 3]
-                tasks.append(asyncio.create_task(one(path)))
-                k += 1
-                t += period
-                await asyncio.sleep(max(0.0, t - time.perf_counter()))
-            await asyncio.gather(*tasks)
-
-    await asyncio.gather(reads(), *(stream(i) for i in range(clients)))
-    lat.sort()
-    n = len(lat)
-    return {
-        "reads": n,
-        "latency_p50_ms": 1e3 * lat[n // 2] if n else None,
-        "latency_p99_ms": 1e3 * lat[min(n - 1, int(0.99 * n))] if n else None,
-        "frames_received": sum(frames),
-        "frames_dropped": sum(dropped),
-        "frames_per_s_per_client": sum(frames) / clients / duration_s,
-    }
+    return stream, get, reads.aclose
 
 
-def _serve(db: str, port: int, worker: str) -> subprocess.Popen[bytes]:
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time of a process [s] (its threads; Linux ``/proc``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _serve(db: str, port: int, worker: str, nice: int | None) -> subprocess.Popen[bytes]:
     """``timbertwin serve`` in a process of its own; returns once it answers."""
     import httpx
 
     env = {**os.environ, "TIMBERTWIN_SERVE_WORKER": worker}
     cmd = [sys.executable, "-m", "timbertwin", "serve", "--db", db, "--port", str(port)]
+    cmd += [] if nice is None else ["--nice", str(nice)]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
     t_end = time.time() + 60
     while True:
@@ -145,12 +269,33 @@ def main() -> int:
         default="process",
         help="where the server runs the assembly (thread: as before the worker process)",
     )
+    p.add_argument(
+        "--server-nice",
+        type=int,
+        default=None,
+        help="the server's --nice (default: the server's own default)",
+    )
+    p.add_argument(
+        "--generator",
+        choices=("raw", "httpx"),
+        default="raw",
+        help="the load generator's HTTP client: raw asyncio connections (cheap) or httpx",
+    )
+    p.add_argument(
+        "--generator-nice",
+        type=int,
+        default=10,
+        help="nice increment of this process (the load generator) once the server runs; "
+        "it is not the system under test and on a real network runs elsewhere",
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args()
     with tempfile.TemporaryDirectory() as d:
         port = free_port()
         url = f"http://127.0.0.1:{port}"
-        server = _serve(f"sqlite:///{d}/load.db", port, a.worker)
+        server = _serve(f"sqlite:///{d}/load.db", port, a.worker, a.server_nice)
+        if a.generator_nice:
+            os.nice(a.generator_nice)  # this thread and the load's thread (started below)
         try:
             quiet, st_quiet = _run_assembly(url, a.plan, a.skill, a.steps, "quiet")
             loop = asyncio.new_event_loop()
@@ -158,38 +303,51 @@ def main() -> int:
 
             def load() -> None:
                 result.update(
-                    loop.run_until_complete(_load(url, a.clients, a.reads_per_s, a.duration_s))
+                    loop.run_until_complete(
+                        _load(url, a.clients, a.reads_per_s, a.duration_s, a.generator)
+                    )
                 )
 
+            cpu0, t0 = _cpu_s(server.pid), time.perf_counter()
             th = threading.Thread(target=load)
             th.start()
             time.sleep(1.0)
             loaded, st_loaded = _run_assembly(url, a.plan, a.skill, a.steps, "loaded")
             th.join()
+            server_cpu = 100.0 * (_cpu_s(server.pid) - cpu0) / (time.perf_counter() - t0)
+            load_avg = [round(x, 2) for x in os.getloadavg()]
+            quiet_after, st_after = _run_assembly(url, a.plan, a.skill, a.steps, "quiet-after")
         finally:
             server.terminate()
             server.wait(30)
+    quiet_mean = 0.5 * (quiet + quiet_after)
     out = {
         **result,
+        "server_cpu_percent": server_cpu,
         "worker": a.worker,
-        "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
+        "generator": a.generator,
+        "generator_nice": a.generator_nice,
+        "server_nice": a.server_nice,
+        "load_average_1_5_15": load_avg,
         "clients": a.clients,
         "reads_per_s": a.reads_per_s,
         "duration_s": a.duration_s,
-        "assembly_wall_s_quiet": quiet,
+        "assembly_wall_s_quiet_before_after": [quiet, quiet_after],
         "assembly_wall_s_loaded": loaded,
-        "sim_slowdown_percent": 100.0 * (loaded / quiet - 1.0),
+        "sim_slowdown_percent": 100.0 * (loaded / quiet_mean - 1.0),
         "steps_completed_quiet_loaded": [
             st_quiet["summary"]["steps_completed"],
             st_loaded["summary"]["steps_completed"],
         ],
-        "steps_recorded_equal": st_quiet["stored_steps"] == st_loaded["stored_steps"],
+        "steps_recorded_equal": st_quiet["stored_steps"]
+        == st_loaded["stored_steps"]
+        == st_after["stored_steps"],
     }
     if a.json:
         print(json.dumps(out))
     else:
         for k, v in out.items():
-            print(f"{k:28s} {v}")
+            print(f"{k:34s} {v}")
     return 0
 
 

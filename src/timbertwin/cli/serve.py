@@ -48,6 +48,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="where assemblies and campaigns run: a worker process each (default, or "
         "$TIMBERTWIN_SERVE_WORKER) or a thread of the server (debugging)",
     )
+    p.add_argument(
+        "--nice",
+        type=int,
+        default=None,
+        help="lower the server's own priority by this nice increment (0-19, 0: no; "
+        "default 10); its worker processes, the simulation's control loop, keep the "
+        "priority it was started with",
+    )
     return p
 
 
@@ -65,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         max_body_bytes=int(args.max_body_mb * 1e6),
         stream_hz=args.stream_hz,
         worker=args.worker,
+        **({} if args.nice is None else {"nice": args.nice}),
     )
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{args.port}/"

@@ -14,6 +14,7 @@ import secrets
 from dataclasses import dataclass
 
 from timbertwin.errors import ConfigurationError
+from timbertwin.server.priority import DEFAULT_SERVER_NICE
 
 #: largest request body accepted [bytes] (a plan of a large truss is ~1 MB)
 DEFAULT_MAX_BODY_BYTES = 4_000_000
@@ -51,6 +52,10 @@ class ServerConfig:
         allow_motion: allow the services that move a robot.
         max_body_bytes: largest request body [bytes].
         stream_hz: frames per second of the live stream [Hz].
+        nice: how much :func:`~timbertwin.server.serve` lowers the server's own
+            priority (a nice increment, 0-19; 0: not at all); its worker processes keep
+            the priority it was started with: the control loop first
+            (:mod:`timbertwin.server.priority`).
         worker: where assemblies and campaigns run: ``"process"`` (a worker process
             each, so the simulation never holds the server's GIL; docs/server.md,
             "Under load") or ``"thread"`` (a thread of the server: for debugging, and
@@ -66,6 +71,7 @@ class ServerConfig:
     max_body_bytes: int = DEFAULT_MAX_BODY_BYTES
     stream_hz: float = 30.0
     worker: str | None = None
+    nice: int = DEFAULT_SERVER_NICE
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -76,6 +82,8 @@ class ServerConfig:
             raise ConfigurationError(f"max_body_bytes must be >= 1024, got {self.max_body_bytes}")
         if not 1.0 <= self.stream_hz <= 240.0:
             raise ConfigurationError(f"stream_hz must be 1-240 Hz, got {self.stream_hz}")
+        if not 0 <= self.nice <= 19:
+            raise ConfigurationError(f"--nice must be 0-19, got {self.nice}")
         if self.worker is not None and self.worker not in WORKER_MODES:
             raise ConfigurationError(f"--worker must be process or thread, got {self.worker!r}")
         check_bind(self.host, self.token)

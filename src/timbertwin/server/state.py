@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ import numpy as np
 from timbertwin.errors import ConfigurationError
 from timbertwin.server.config import ServerConfig
 from timbertwin.server.live import LiveState
+from timbertwin.server.priority import Launcher
 from timbertwin.server.runner import AssemblyRun, CampaignRun
 from timbertwin.server.service_api import ServiceSpec, server_registry, service_specs
 from timbertwin.server.stream import StreamHub
@@ -108,6 +110,8 @@ class ServerState:
         self.assembly: AssemblyRun | AssemblyProcess | None = None
         self.campaigns: dict[str, CampaignRun | CampaignProcess] = {}
         self.closing = False
+        #: starts worker processes at the server's starting priority (set by ``serve``)
+        self.launcher: Launcher | None = None
         self.live.publish(assembly=None, robots={}, moving=None, wrench_ext=None)
 
     def call_service(self, name: str, request: Any) -> Any:
@@ -127,13 +131,27 @@ class ServerState:
         """An assembly run, in a worker process or a thread (``config.worker_mode()``)."""
         if self.config.worker_mode() == "thread":
             return AssemblyRun(plan=plan, live=self.live, db=self.db, **kwargs)
-        return AssemblyProcess(plan=plan, plan_dict=plan_dict, live=self.live, db=self.db, **kwargs)
+        return AssemblyProcess(
+            plan=plan,
+            plan_dict=plan_dict,
+            live=self.live,
+            db=self.db,
+            launch=self.launch,
+            **kwargs,
+        )
 
     def new_campaign(self, *, skill: Any, options: dict[str, Any]) -> CampaignRun | CampaignProcess:
         """A campaign run, in a worker process or a thread (``config.worker_mode()``)."""
         if self.config.worker_mode() == "thread":
             return CampaignRun(skill=skill, db=self.db, options=options)
-        return CampaignProcess(skill=skill, db=self.db, options=options)
+        return CampaignProcess(skill=skill, db=self.db, options=options, launch=self.launch)
+
+    def launch(self, start: Callable[[], None]) -> None:
+        """Start a worker process: from the launcher if there is one (its priority)."""
+        if self.launcher is None:
+            start()
+        else:
+            self.launcher.launch(start)
 
     def start_assembly(self, run: AssemblyRun | AssemblyProcess) -> None:
         if self.assembly is not None and self.assembly.active:
@@ -161,3 +179,5 @@ class ServerState:
                 campaign.terminate()
         self.workbench.reset()
         self.store.close()
+        if self.launcher is not None:
+            self.launcher.close()

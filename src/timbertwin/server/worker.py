@@ -47,6 +47,13 @@ CONTROL_TIMEOUT_S = 60.0
 
 Send = Callable[[tuple[Any, ...]], None]
 
+#: how a worker process is started: ``launch(process.start)`` (see :mod:`.priority`)
+Launch = Callable[[Callable[[], None]], None]
+
+
+def _call(start: Callable[[], None]) -> None:
+    start()
+
 
 def _sender(conn: Connection) -> Send:
     """``send(message)`` from any thread of the worker; a server gone is ignored."""
@@ -224,8 +231,10 @@ class AssemblyProcess:
         skill_source: str,
         options: dict[str, Any],
         web_human: bool = True,
+        launch: Launch | None = None,
     ) -> None:
         self.plan = plan
+        self._launch = launch or _call
         self.name = name
         self.live = live
         self.superseded = False  # a newer run owns the live state
@@ -262,7 +271,7 @@ class AssemblyProcess:
         return str(self._state["status"])
 
     def start(self) -> None:
-        self._proc.start()
+        self._launch(self._proc.start)
         self._ctl_recv.close()  # the worker's ends
         self._out_send.close()
         self._reader.start()
@@ -387,8 +396,16 @@ class CampaignProcess(CampaignProgress):
     """A campaign in a worker process, as the server sees it (the API of
     :class:`~timbertwin.server.runner.CampaignRun`)."""
 
-    def __init__(self, *, skill: Any, db: str | None, options: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        *,
+        skill: Any,
+        db: str | None,
+        options: dict[str, Any],
+        launch: Launch | None = None,
+    ) -> None:
         super().__init__(options)
+        self._launch = launch or _call
         spec = {
             "skill": skill.to_dict(),
             "skill_source": "the server's campaign skill",
@@ -407,7 +424,7 @@ class CampaignProcess(CampaignProgress):
         self._reader = threading.Thread(target=self._read, name="campaign-reader", daemon=True)
 
     def start(self) -> None:
-        self._proc.start()
+        self._launch(self._proc.start)
         self._ctl_recv.close()
         self._out_send.close()
         self._reader.start()
