@@ -4,6 +4,7 @@ anything, and the server's priority below its workers' (the control loop first).
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import os
 import socket
@@ -175,7 +176,7 @@ def test_frames_count_the_broadcasts_ticks_and_a_late_tick_shows_as_a_gap():
         return v.frames()
 
     frames = asyncio.run(main())
-    steps = [b - a for a, b in zip(frames, frames[1:], strict=False)]
+    steps = [b - a for a, b in itertools.pairwise(frames)]
     assert min(steps) >= 1 and max(steps) >= 5, frames
 
 
