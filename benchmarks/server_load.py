@@ -44,7 +44,7 @@ def _run_assembly(
 ) -> tuple[float, dict[str, Any]]:
     import httpx
 
-    with httpx.Client(base_url=url, timeout=30) as c:
+    with httpx.Client(base_url=url, timeout=120) as c:
         did = c.post("/api/plans", content=plan.read_bytes()).json()["design_id"]
         sid = c.post("/api/skills", content=skill.read_bytes()).json()["skill_id"]
         body = {"design_id": did, "skill_id": sid, "steps": steps, "operator": "simulated"}
