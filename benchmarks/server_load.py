@@ -68,10 +68,13 @@ async def _load(
     errors = [0]
     frames = [0] * clients
     dropped = [0] * clients
+    first = [0.0] * clients  # when each client got its first frame [s, perf_counter]
     t_start = time.perf_counter()
     stop = t_start + duration_s
 
     def on_frame(i: int, f: int, last: int | None) -> None:
+        if not frames[i]:
+            first[i] = time.perf_counter()
         frames[i] += 1
         if last is not None and f > last + 1:
             dropped[i] += f - last - 1
@@ -127,6 +130,11 @@ async def _load(
         "frames_dropped": sum(dropped),
         "frames_per_s_per_client": sum(frames) / max(1, clients) / duration_s,
         "frames_per_s_min_client": min(frames, default=0) / duration_s,
+        # from each client's first frame to the end: the stream's rate once connected
+        "stream_hz_per_client_connected": sum(
+            (n - 1) / (stop - t) for n, t in zip(frames, first, strict=True) if n > 1
+        )
+        / max(1, clients),
         "generator_cpu_percent": 100.0 * cpu_s / duration_s,
     }
 
