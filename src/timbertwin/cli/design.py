@@ -21,13 +21,14 @@ import numpy as np
 
 from timbertwin.cli._common import output_dir, print_json
 from timbertwin.design.cell import (
+    ArmMotion,
     ExecutionCellSpec,
-    MotionCheck,
     ReachCheck,
     cell_from_json,
     cell_to_json,
     paper_cell,
 )
+from timbertwin.design.geometry import BoxObstacles
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.design.michell import MichellNet, fan_angle_for_span, hencky_net, spiral_net
 from timbertwin.design.planner import PlannedDesign, PlanOptions, plan_design
@@ -36,7 +37,7 @@ from timbertwin.design.reciprocal import ReciprocalStructure, reciprocal_structu
 from timbertwin.design.structure import stress_check
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M
 from timbertwin.errors import ConfigurationError, DesignError, UnreachableError
-from timbertwin.spatial import Pose
+from timbertwin.spatial import FloatArray, Pose
 
 #: Per layout: size (depth / support radius) [m], fan angle [deg], subdivisions, stud
 #: offset [mm]. The Hencky default (18 studs, 2.8 m × 1.9 m) is the largest Hencky truss
@@ -204,20 +205,38 @@ JOINT_MARGIN_RAD = math.radians(5.0)
 MAX_JOINT_STEP_RAD = math.radians(30.0)
 
 
+#: Motions whose IK branches one UR10e motion check keeps (then it starts afresh).
+_KEPT_BRANCHES = 4096
+
+
 def ur10e_motion(
     tool_offset_m: float = 0.20,
     margin_rad: float = JOINT_MARGIN_RAD,
     max_step_rad: float = MAX_JOINT_STEP_RAD,
-) -> MotionCheck:
+    *,
+    link_clearance_m: float | None = None,
+) -> ArmMotion:
     """``follow(T_base_tcp_seq) -> (k, why)`` by the UR10e closed-form IK: the TCP
     (``tool_offset_m`` along the flange z axis) through the poses in order on one IK
     branch, every joint ``margin_rad`` inside its limit and the elbow ``margin_rad`` from
     straight, no joint moving more than ``max_step_rad`` between consecutive poses. Each
-    IK solution of the first pose is tried as the start (nearest the home pose first)."""
+    IK solution of the first pose is tried as the start (nearest the home pose first).
+
+    As an :class:`~timbertwin.design.cell.ArmMotion`, asked with a step's obstacles
+    (boxes in the base frame), a branch also has to keep every sphere of the arm and tool
+    (:func:`timbertwin.robot.ur10e_links.ur10e_link_spheres`) ``link_clearance_m``
+    (default :data:`~timbertwin.robot.ur10e_links.LINK_CLEARANCE_M`) from every obstacle
+    at every pose; a branch that does not is left for the next start, like one that
+    leaves the joint limits, and ``why`` names the link and the obstacle.
+    """
     from timbertwin.robot.ur10e import HOME_JOINTS_RAD, JOINT_LIMITS_RAD, inverse_kinematics_all
+    from timbertwin.robot.ur10e_links import LINK_CLEARANCE_M, first_link_hit, ur10e_link_spheres
 
     T_tcp_flange = Pose((0.0, 0.0, -tool_offset_m))
     lo, hi = JOINT_LIMITS_RAD[:, 0] + margin_rad, JOINT_LIMITS_RAD[:, 1] - margin_rad
+    spheres = ur10e_link_spheres()
+    clearance_m = LINK_CLEARANCE_M if link_clearance_m is None else float(link_clearance_m)
+    no_ik = f"no IK solution {math.degrees(margin_rad):.0f} deg inside the joint limits"
 
     def solutions(T: Pose, q_near: np.ndarray) -> np.ndarray:
         q = inverse_kinematics_all(T @ T_tcp_flange, q_near)
@@ -226,38 +245,58 @@ def ur10e_motion(
         )
         return np.asarray(q[ok])
 
-    def follow(poses: Sequence[Pose]) -> tuple[int, str]:
+    def branch(poses: Sequence[Pose], q: np.ndarray) -> tuple[list[np.ndarray], str]:
+        """The joints of the poses followed from start ``q``, and why it stopped."""
+        qs = [q]
+        while len(qs) < len(poses):
+            sols = solutions(poses[len(qs)], q)
+            if len(sols) == 0:
+                return qs, no_ik
+            jump = np.abs(sols[0] - q)
+            if float(jump.max()) > max_step_rad:
+                j = int(np.argmax(jump))
+                return qs, (
+                    f"joint {j + 1} would move {math.degrees(float(jump[j])):.0f} deg from "
+                    f"the previous pose (a branch change)"
+                )
+            q = sols[0]
+            qs.append(q)
+        return qs, ""
+
+    # per motion asked (by the poses' bytes), its IK starts and the branches followed
+    # from them so far (IK only: the same among any obstacles): a motion asked again
+    # among other obstacles redoes only the link check, and a branch is followed only
+    # when every earlier start has failed, as without the link check
+    kept: dict[bytes, tuple[FloatArray, list[tuple[FloatArray, str]]]] = {}
+
+    def follow_among(poses: Sequence[Pose], obstacles: BoxObstacles) -> tuple[int, str]:
         if not poses:
             return -1, ""
-        starts = solutions(poses[0], HOME_JOINTS_RAD)
+        key = b"".join(p.position.tobytes() + p.quat_wxyz.tobytes() for p in poses)
+        if key not in kept:
+            if len(kept) >= _KEPT_BRANCHES:
+                kept.clear()
+            kept[key] = (solutions(poses[0], HOME_JOINTS_RAD), [])
+        starts, followed = kept[key]
         if len(starts) == 0:
-            return 0, f"no IK solution {math.degrees(margin_rad):.0f} deg inside the joint limits"
-        best, why = 0, ""
-        for q in starts:
-            k = 1
-            while k < len(poses):
-                sols = solutions(poses[k], q)
-                if len(sols) == 0:
-                    reason = (
-                        f"no IK solution {math.degrees(margin_rad):.0f} deg inside the joint limits"
-                    )
-                    break
-                jump = np.abs(sols[0] - q)
-                if float(jump.max()) > max_step_rad:
-                    j = int(np.argmax(jump))
-                    reason = (
-                        f"joint {j + 1} would move {math.degrees(float(jump[j])):.0f} deg from "
-                        f"the previous pose (a branch change)"
-                    )
-                    break
-                q, k = sols[0], k + 1
-            else:
+            return 0, no_ik
+        best, why = -1, ""
+        for i, q0 in enumerate(starts):
+            if i == len(followed):
+                qs_list, reason = branch(poses, q0)
+                followed.append((np.array(qs_list), reason))
+            qs, reason = followed[i]
+            k = len(qs)
+            hit = first_link_hit(spheres, qs, obstacles, clearance_m)
+            if hit is not None:
+                k, reason = hit.sample, hit.why()
+            if k == len(poses):
                 return -1, ""
             if k > best:
                 best, why = k, reason
         return best, why
 
-    return follow
+    return ArmMotion(follow_among)
 
 
 def _cell(args: argparse.Namespace) -> ExecutionCellSpec:

@@ -4,6 +4,8 @@ The paper's execution cell (section 4.2): two UR10e on three tables covering 4.6
 The design layer knows no kinematics (it may import only ``spatial``): a plan asks
 an injected reachability check ``reach(T_base_tcp) -> bool`` per robot; the command
 wires in the UR10e inverse kinematics (:func:`timbertwin.robot.ur10e.inverse_kinematics`).
+A motion check may also check the robot's own links against each step's obstacles
+(:class:`ArmMotion`, :mod:`timbertwin.design.obstacles`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from timbertwin.design.frames import frame_dict, frame_from_dict
+from timbertwin.design.geometry import BoxObstacles
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
@@ -28,6 +31,49 @@ ReachCheck = Callable[[Pose], bool]
 #: the index of the first pose it cannot follow and ``why`` says why; ``(-1, "")`` if it
 #: follows them all.
 MotionCheck = Callable[[Sequence[Pose]], tuple[int, str]]
+
+#: ``follow_among(T_base_tcp_seq, obstacles) -> (k, why)``: as :data:`MotionCheck`, and
+#: the robot's own links (arm and tool, not the held stud) clear of ``obstacles``, boxes
+#: in the robot's base frame, at every pose.
+ObstacleMotionCheck = Callable[[Sequence[Pose], BoxObstacles], tuple[int, str]]
+
+
+class ArmMotion:
+    """A motion check that can also check the robot's links against obstacles.
+
+    It is a :data:`MotionCheck` (called with poses only, it checks them with no
+    obstacles), so every caller of a motion check accepts it; a caller that knows the
+    obstacles of a step asks :meth:`among` (or :func:`motion_among`) for the check of
+    that step. Built from ``follow_among`` (:data:`ObstacleMotionCheck`), e.g. the UR10e's
+    (``timbertwin.cli.design.ur10e_motion``).
+    """
+
+    def __init__(self, follow_among: ObstacleMotionCheck) -> None:
+        self._follow_among = follow_among
+
+    def follow_among(self, poses: Sequence[Pose], obstacles: BoxObstacles) -> tuple[int, str]:
+        """``(k, why)`` of the poses with the links clear of ``obstacles`` (base frame)."""
+        return self._follow_among(poses, obstacles)
+
+    def __call__(self, poses: Sequence[Pose]) -> tuple[int, str]:
+        return self.follow_among(poses, BoxObstacles.empty())
+
+    def among(self, obstacles: BoxObstacles) -> MotionCheck:
+        """The motion check of one step: these obstacles (base frame) at every pose."""
+
+        def follow(poses: Sequence[Pose]) -> tuple[int, str]:
+            return self.follow_among(poses, obstacles)
+
+        return follow
+
+
+def motion_among(follow: MotionCheck, obstacles: BoxObstacles) -> MotionCheck:
+    """The check of a step with ``obstacles`` (base frame): :meth:`ArmMotion.among` for
+    an :class:`ArmMotion`; any other motion check has no link model and is returned
+    as it is (the obstacles are not checked by it)."""
+    if isinstance(follow, ArmMotion):
+        return follow.among(obstacles)
+    return follow
 
 
 @dataclass(frozen=True, eq=False)

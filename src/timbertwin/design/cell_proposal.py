@@ -40,7 +40,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.cell import ArmMotion, ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.geometry import BoxObstacles
+from timbertwin.design.obstacles import StepObstacles
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.steps import first_failure, pick_motion
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M, SCREEN_REACH_M, stud_gaps
@@ -73,23 +75,32 @@ ROBOT_SPACING_M = 0.6
 PROPOSE_TRIES = 3
 
 
-class MemoMotion:
-    """A motion check that keeps every answer (keyed by the exact poses asked).
+class MemoMotion(ArmMotion):
+    """A motion check that keeps every answer (keyed by the exact poses asked and, for a
+    check with a link model, the exact obstacles).
 
     The search asks for each candidate robot and step; the plan's assignment then asks
-    the placed robots again, with the same poses, and gets the kept answers."""
+    the placed robots again, with the same poses and obstacles, and gets the kept
+    answers. A ``follow`` without a link model (not an
+    :class:`~timbertwin.design.cell.ArmMotion`) is asked with the poses only, and its
+    answers are kept by the poses only."""
 
     def __init__(self, follow: MotionCheck) -> None:
+        super().__init__(self._ask)
         self._follow = follow
+        self._links = isinstance(follow, ArmMotion)
         self._memo: dict[bytes, tuple[int, str]] = {}
         self.calls = 0
 
-    def __call__(self, poses: Sequence[Pose]) -> tuple[int, str]:
+    def _ask(self, poses: Sequence[Pose], obstacles: BoxObstacles) -> tuple[int, str]:
         key = b"".join(p.position.tobytes() + p.quat_wxyz.tobytes() for p in poses)
+        if self._links:
+            key += b"|" + obstacles.key()
         hit = self._memo.get(key)
         if hit is None:
             self.calls += 1
-            hit = self._follow(poses)
+            f = self._follow
+            hit = f.follow_among(poses, obstacles) if isinstance(f, ArmMotion) else f(poses)
             self._memo[key] = hit
         return hit
 
@@ -196,6 +207,7 @@ def propose_cell(
     follow: MotionCheck,
     *,
     model: str = "UR10e",
+    obstacles: StepObstacles | None = None,
 ) -> CellProposal:
     """Robots for ``cell``'s tables so that the steps' motions are followed (module doc).
 
@@ -209,6 +221,11 @@ def propose_cell(
         T_stud_tcp: the grasp (for the pick at a feed).
         follow: the motion check of one robot of ``model`` (base frame), e.g. the UR10e's.
         model: the robots' model name.
+        obstacles: the steps' obstacles in the world
+            (:func:`~timbertwin.design.obstacles.step_obstacles`, in the order of
+            ``motions``): with a link-model ``follow`` a candidate's arm must keep clear
+            of step k's obstacles through step k and through its pick before it; None:
+            no obstacles.
 
     Raises:
         DesignError: the cell has no tables, or no candidate base follows any step.
@@ -218,6 +235,7 @@ def propose_cell(
         raise DesignError("proposing robots needs the cell's tables (tables_m is empty)")
     memo = MemoMotion(follow)
     K = len(motions)
+    of_step = [None if obstacles is None else obstacles.of_step(k) for k in range(K)]
     cand = _candidates(tables)
     T_truss_world = T_world_truss.inverse()
 
@@ -267,11 +285,15 @@ def propose_cell(
         than ``need`` can be found."""
         steps = np.nonzero(open_c)[0]
         steps = steps[np.argsort(slack[c, steps], kind="stable")]
-        T_base_world = spec(c).T_world_base.inverse()
+        s = spec(c)
+        T_base_world = s.T_world_base.inverse()
+        pick = pick_motion(s.T_world_feed @ T_stud_tcp, 0.15)
         found: list[int] = []
         for j, k in enumerate(steps):
             if known[c, k] == 0:
-                ok = first_failure(memo, motions[k], T_base_world) is None
+                ok = first_failure(memo, motions[k], T_base_world, of_step[k]) is None
+                if ok and of_step[k] is not None:  # the pick before step k, among its obstacles
+                    ok = first_failure(memo, pick, T_base_world, of_step[k]) is None
                 known[c, k] = 1 if ok else -1
             if known[c, k] > 0:
                 found.append(int(k))

@@ -10,6 +10,7 @@ All coordinates are in metres, in the frame of the part that owns the pieces.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,3 +87,97 @@ def as_points(points: ArrayLike) -> FloatArray:
     if a.ndim != 2 or a.shape[1] != 3:
         raise DesignError(f"points must have shape (N, 3), got {a.shape}")
     return a
+
+
+@dataclass(frozen=True, eq=False)
+class BoxObstacles:
+    """Oriented boxes in one frame.
+
+    Attributes:
+        names: per box, what it is (``"stud S07"``, ``"table 2"``, ``"support block A"``).
+        kinds: per box, ``"table"``, ``"support"`` or ``"stud"`` (a link model may exempt
+            a kind for a link: the robot's base from the table it stands on).
+        centre_m: (B, 3) box centres [m].
+        rotation: (B, 3, 3) box axes as columns (``R_frame_box``).
+        half_m: (B, 3) half extents along the box axes [m].
+    """
+
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    centre_m: FloatArray
+    rotation: FloatArray
+    half_m: FloatArray
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        c = np.asarray(self.centre_m, dtype=np.float64).reshape(-1, 3)
+        R = np.asarray(self.rotation, dtype=np.float64).reshape(-1, 3, 3)
+        h = np.asarray(self.half_m, dtype=np.float64).reshape(-1, 3)
+        if not len(c) == len(R) == len(h) == len(self.kinds) == n:
+            raise DesignError(
+                f"obstacles: {n} names, {len(c)} centres, {len(R)} rotations, {len(h)} half "
+                "extents: they must agree"
+            )
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(R)) and np.all(h > 0)):
+            raise DesignError("obstacles: centres and rotations finite, half extents > 0")
+        for a in (c, R, h):
+            a.setflags(write=False)
+        object.__setattr__(self, "centre_m", c)
+        object.__setattr__(self, "rotation", R)
+        object.__setattr__(self, "half_m", h)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    @classmethod
+    def empty(cls) -> BoxObstacles:
+        """No obstacles."""
+        return cls((), (), np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)))
+
+    @classmethod
+    def from_boxes(
+        cls, boxes: Sequence[Box], kind: str, T_frame_part: Pose = Pose()
+    ) -> BoxObstacles:
+        """Boxes of one ``kind`` given in a part frame, expressed in the frame
+        ``T_frame_part`` maps to."""
+        if not boxes:
+            return cls.empty()
+        M = T_frame_part.as_matrix()
+        P = np.stack([b.pose.as_matrix() for b in boxes])  # (B, 4, 4) T_part_box
+        W = M @ P
+        return cls(
+            tuple(b.name for b in boxes),
+            (kind,) * len(boxes),
+            W[:, :3, 3],
+            W[:, :3, :3],
+            np.stack([b.half_extents_m for b in boxes]),
+        )
+
+    def concat(self, other: BoxObstacles) -> BoxObstacles:
+        """These boxes, then ``other``'s (same frame)."""
+        return BoxObstacles(
+            self.names + other.names,
+            self.kinds + other.kinds,
+            np.concatenate([self.centre_m, other.centre_m]),
+            np.concatenate([self.rotation, other.rotation]),
+            np.concatenate([self.half_m, other.half_m]),
+        )
+
+    def first(self, n: int) -> BoxObstacles:
+        """The first ``n`` boxes."""
+        return BoxObstacles(
+            self.names[:n], self.kinds[:n], self.centre_m[:n], self.rotation[:n], self.half_m[:n]
+        )
+
+    def transformed(self, T_new_old: Pose) -> BoxObstacles:
+        """The same boxes in another frame: ``T_new_old`` maps this frame to the new one."""
+        if not self.names:
+            return self
+        R, t = T_new_old.rotation_matrix, T_new_old.position
+        rot = np.einsum("ij,bjk->bik", R, self.rotation)
+        return BoxObstacles(self.names, self.kinds, self.centre_m @ R.T + t, rot, self.half_m)
+
+    def key(self) -> bytes:
+        """The boxes as bytes (a memo key): equal bytes, equal obstacles."""
+        names = "\x00".join(self.names + self.kinds).encode()
+        return names + self.centre_m.tobytes() + self.rotation.tobytes() + self.half_m.tobytes()

@@ -29,6 +29,7 @@ from timbertwin.design.cell_proposal import CellProposal, propose_cell
 from timbertwin.design.collision import prepare
 from timbertwin.design.insertion import StudSolids, choose_insertions, rank_studs
 from timbertwin.design.joint import CrossLapJoint
+from timbertwin.design.obstacles import StepObstacles, step_obstacles
 from timbertwin.design.options import PlanOptions
 from timbertwin.design.paths import check_joint_path
 from timbertwin.design.placement import JointPlacement
@@ -148,6 +149,7 @@ def _steps(
     motion: MotionCheck | Mapping[str, MotionCheck] | None,
     opt: PlanOptions,
     motions: list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]] | None = None,
+    obstacles: StepObstacles | None = None,
 ) -> tuple[AssemblyStep, ...]:
     return make_steps(
         structure,
@@ -163,6 +165,7 @@ def _steps(
         opt,
         motion,
         motions=motions,
+        obstacles=obstacles,
     )
 
 
@@ -351,12 +354,18 @@ def plan_design(
     elif propose_robots:
         made = step_motions(structure, d.paths, d.order, Tw, opt)
         motions = [m for _, m in made]
-        proposal = propose_cell(cell, structure, Tw, motions, grasp(structure.height_m), follow)
+        records = records_at(Tw)
+        obstacles = step_obstacles(cell, structure, Tw, records, d.order)
+        T_stud_tcp = grasp(structure.height_m)
+        proposal = propose_cell(
+            cell, structure, Tw, motions, T_stud_tcp, follow, obstacles=obstacles
+        )
         cell = proposal.cell
         studs = structure.studs
         unreached = [studs[d.order[k]].name for k in proposal.unreached]
         design_record["cell_proposal"] = proposal.info | {"unreached_steps": unreached}
-        steps = _steps(structure, d, records_at(Tw), cell, Tw, None, proposal.motion, opt, made)
+        motion_kept = proposal.motion
+        steps = _steps(structure, d, records, cell, Tw, None, motion_kept, opt, made, obstacles)
     else:
         steps = _steps(structure, d, records_at(Tw), cell, Tw, reach, motion, opt)
     names = [s.name for s in structure.studs]

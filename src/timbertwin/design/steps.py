@@ -3,7 +3,9 @@
 Each step goes to the first robot of the cell (nearest base first) whose reach check
 accepts every pose of the step (the pick at its stock feed, 0.15 m above it, and
 samples of the TCP path), or is reported unreachable with, per robot, the first pose
-it fails.
+it fails. A motion check with a link model (:class:`~timbertwin.design.cell.ArmMotion`)
+also keeps the robot's links clear of the step's obstacles
+(:mod:`timbertwin.design.obstacles`: tables, support blocks, the studs built before it).
 """
 
 from __future__ import annotations
@@ -14,11 +16,15 @@ import numpy as np
 
 from timbertwin.design.cell import (
     ExecutionCellSpec,
+    ArmMotion,
     MotionCheck,
     ReachCheck,
     always_reachable,
+    motion_among,
     motion_from_reach,
 )
+from timbertwin.design.geometry import BoxObstacles
+from timbertwin.design.obstacles import StepObstacles, step_obstacles
 from timbertwin.design.options import PlanOptions
 from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
@@ -86,10 +92,18 @@ def pick_motion(pick: Pose, lift_m: float) -> list[tuple[str, Pose]]:
 
 
 def first_failure(
-    follow: MotionCheck, motion: list[tuple[str, Pose]], T_base_world: Pose
+    follow: MotionCheck,
+    motion: list[tuple[str, Pose]],
+    T_base_world: Pose,
+    obstacles: BoxObstacles | None = None,
 ) -> tuple[str, Pose, str] | None:
     """The first pose of ``motion`` (labelled world poses) that the robot whose base is
-    ``T_base_world.inverse()`` cannot follow: ``(label, T_world_tcp, why)``, or None."""
+    ``T_base_world.inverse()`` cannot follow: ``(label, T_world_tcp, why)``, or None.
+
+    ``obstacles`` (world frame), if given, go to the check in the base frame
+    (:func:`~timbertwin.design.cell.motion_among`): its links must keep clear of them."""
+    if obstacles is not None:
+        follow = motion_among(follow, obstacles.transformed(T_base_world))
     k, why = follow([T_base_world @ T for _, T in motion])
     if k < 0:
         return None
@@ -103,11 +117,14 @@ def _assign(
     step_poses: list[tuple[str, Pose]],
     T_world_stud: Pose,
     T_stud_tcp: Pose,
-    memo: dict[str, tuple[str, Pose, str] | None],
+    memo: dict[tuple[str, int], tuple[str, Pose, str] | None],
+    obstacles: BoxObstacles | None = None,
 ) -> tuple[str | None, Pose, str]:
     """First robot (nearest base first) that follows the step's motion and its pick.
 
-    ``memo`` keeps each robot's answer for its pick motion (the same for every step)."""
+    ``obstacles``: the step's, world frame (the pick, before the step, among the same).
+    ``memo`` keeps each robot's answer for its pick motion: the same for every step
+    without a link model, else for every step with as many obstacles."""
     robots = sorted(
         cell.robots,
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
@@ -118,11 +135,14 @@ def _assign(
         follow = _motion_for(reach, motion, r.name)
         pick = r.T_world_feed @ T_stud_tcp
         T_base_world = r.T_world_base.inverse()
-        bad = first_failure(follow, step_poses, T_base_world)
+        bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
-            if r.name not in memo:
-                memo[r.name] = first_failure(follow, pick_motion(pick, 0.15), T_base_world)
-            bad = memo[r.name]
+            links = isinstance(follow, ArmMotion) and obstacles is not None
+            key = (r.name, len(obstacles) if links and obstacles is not None else -1)
+            if key not in memo:
+                pick_poses = pick_motion(pick, 0.15)
+                memo[key] = first_failure(follow, pick_poses, T_base_world, obstacles)
+            bad = memo[key]
         if bad is None:
             return r.name, pick, ""
         label, T, reason = bad
@@ -178,6 +198,7 @@ def make_steps(
     motion: Motion = None,
     *,
     motions: list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]] | None = None,
+    obstacles: StepObstacles | None = None,
 ) -> tuple[AssemblyStep, ...]:
     """One step per stud in ``order``: its world poses, operations and robot.
 
@@ -194,19 +215,27 @@ def make_steps(
         motion: ``follow(T_base_tcp_seq) -> (k, why)``, one for all robots or per robot
             name; where given it checks the step's motion instead of ``reach``.
         motions: :func:`step_motions` of these arguments, if already made.
+        obstacles: :func:`~timbertwin.design.obstacles.step_obstacles` of these
+            arguments, if already made: step ``k`` and its pick are checked among the
+            tables, the support blocks and the studs of steps ``0..k-1``.
     """
     studs = structure.studs
     T_stud_tcp = grasp(structure.height_m)
     if motions is None:
         motions = step_motions(structure, paths, order, T_world_truss, opt)
-    memo: dict[str, tuple[str, Pose, str] | None] = {}
+    if obstacles is None:
+        obstacles = step_obstacles(cell, structure, T_world_truss, records, order)
+    memo: dict[tuple[str, int], tuple[str, Pose, str] | None] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path, poses = motions[k]
-        robot, pick, why = _assign(cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo)
+        robot, pick, why = _assign(
+            cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo,
+            obstacles.of_step(k),
+        )  # fmt: skip
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         steps.append(
             AssemblyStep(
