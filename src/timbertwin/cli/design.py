@@ -37,7 +37,7 @@ from timbertwin.design.reciprocal import ReciprocalStructure, reciprocal_structu
 from timbertwin.design.structure import stress_check
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M
 from timbertwin.errors import ConfigurationError, DesignError, UnreachableError
-from timbertwin.spatial import FloatArray, Pose
+from timbertwin.spatial import Pose
 
 #: Per layout: size (depth / support radius) [m], fan angle [deg], subdivisions, stud
 #: offset [mm]. The Hencky default (18 studs, 2.8 m × 1.9 m) is the largest Hencky truss
@@ -229,8 +229,19 @@ def ur10e_motion(
     at every pose; a branch that does not is left for the next start, like one that
     leaves the joint limits, and ``why`` names the link and the obstacle.
     """
-    from timbertwin.robot.ur10e import HOME_JOINTS_RAD, JOINT_LIMITS_RAD, inverse_kinematics_all
-    from timbertwin.robot.ur10e_links import LINK_CLEARANCE_M, first_link_hit, ur10e_link_spheres
+    from timbertwin.robot.ur10e import (
+        HOME_JOINTS_RAD,
+        JOINT_LIMITS_RAD,
+        inverse_kinematics_all,
+        inverse_kinematics_nearest,
+    )
+    from timbertwin.robot.ur10e_links import (
+        LINK_CLEARANCE_M,
+        ArmPoses,
+        first_link_hit,
+        samples_clear,
+        ur10e_link_spheres,
+    )
 
     T_tcp_flange = Pose((0.0, 0.0, -tool_offset_m))
     lo, hi = JOINT_LIMITS_RAD[:, 0] + margin_rad, JOINT_LIMITS_RAD[:, 1] - margin_rad
@@ -245,29 +256,34 @@ def ur10e_motion(
         )
         return np.asarray(q[ok])
 
+    sin_margin = math.sin(margin_rad)
+
     def branch(poses: Sequence[Pose], q: np.ndarray) -> tuple[list[np.ndarray], str]:
-        """The joints of the poses followed from start ``q``, and why it stopped."""
+        """The joints of the poses followed from start ``q``, and why it stopped: at each
+        pose the solution nearest the previous joints (as ``solutions(...)[0]``)."""
         qs = [q]
         while len(qs) < len(poses):
-            sols = solutions(poses[len(qs)], q)
-            if len(sols) == 0:
+            nxt = inverse_kinematics_nearest(
+                poses[len(qs)] @ T_tcp_flange, q, lo, hi, min_abs_sin_elbow=sin_margin
+            )
+            if nxt is None:
                 return qs, no_ik
-            jump = np.abs(sols[0] - q)
+            jump = np.abs(nxt - q)
             if float(jump.max()) > max_step_rad:
                 j = int(np.argmax(jump))
                 return qs, (
                     f"joint {j + 1} would move {math.degrees(float(jump[j])):.0f} deg from "
                     f"the previous pose (a branch change)"
                 )
-            q = sols[0]
+            q = nxt
             qs.append(q)
         return qs, ""
 
     # per motion asked (by the poses' bytes), its IK starts and the branches followed
-    # from them so far (IK only: the same among any obstacles): a motion asked again
-    # among other obstacles redoes only the link check, and a branch is followed only
-    # when every earlier start has failed, as without the link check
-    kept: dict[bytes, tuple[FloatArray, list[tuple[FloatArray, str]]]] = {}
+    # from them so far, each posed once (IK and forward kinematics: the same among any
+    # obstacles): a motion asked again among other obstacles redoes only the link check,
+    # and a branch is followed only when every earlier start has failed, as without it
+    kept: dict[bytes, tuple[ArmPoses, list[tuple[ArmPoses, str] | None]]] = {}
 
     def follow_among(poses: Sequence[Pose], obstacles: BoxObstacles) -> tuple[int, str]:
         if not poses:
@@ -276,18 +292,28 @@ def ur10e_motion(
         if key not in kept:
             if len(kept) >= _KEPT_BRANCHES:
                 kept.clear()
-            kept[key] = (solutions(poses[0], HOME_JOINTS_RAD), [])
-        starts, followed = kept[key]
-        if len(starts) == 0:
+            starts = solutions(poses[0], HOME_JOINTS_RAD)
+            kept[key] = (ArmPoses.of(spheres, starts), [None] * len(starts))
+        at_start, followed = kept[key]
+        if len(followed) == 0:
             return 0, no_ik
         best, why = -1, ""
-        for i, q0 in enumerate(starts):
-            if i == len(followed):
+        # the starts whose arm is too close already at the first pose are not followed
+        clear0 = samples_clear(spheres, at_start, obstacles, clearance_m)
+        for i, q0 in enumerate(at_start.q):
+            if not clear0[i]:
+                if best < 0:
+                    hit0 = first_link_hit(spheres, q0, obstacles, clearance_m)
+                    best, why = 0, hit0.why() if hit0 is not None else ""
+                continue
+            if followed[i] is None:
                 qs_list, reason = branch(poses, q0)
-                followed.append((np.array(qs_list), reason))
-            qs, reason = followed[i]
-            k = len(qs)
-            hit = first_link_hit(spheres, qs, obstacles, clearance_m)
+                followed[i] = (ArmPoses.of(spheres, np.array(qs_list)), reason)
+            entry = followed[i]
+            assert entry is not None
+            arm, reason = entry
+            k = len(arm.q)
+            hit = first_link_hit(spheres, arm, obstacles, clearance_m)
             if hit is not None:
                 k, reason = hit.sample, hit.why()
             if k == len(poses):

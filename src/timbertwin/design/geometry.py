@@ -136,13 +136,13 @@ class BoxObstacles:
 
     @classmethod
     def from_boxes(
-        cls, boxes: Sequence[Box], kind: str, T_frame_part: Pose = Pose()
+        cls, boxes: Sequence[Box], kind: str, T_frame_part: Pose | None = None
     ) -> BoxObstacles:
         """Boxes of one ``kind`` given in a part frame, expressed in the frame
-        ``T_frame_part`` maps to."""
+        ``T_frame_part`` maps to (default: the part frame)."""
         if not boxes:
             return cls.empty()
-        M = T_frame_part.as_matrix()
+        M = np.eye(4) if T_frame_part is None else T_frame_part.as_matrix()
         P = np.stack([b.pose.as_matrix() for b in boxes])  # (B, 4, 4) T_part_box
         W = M @ P
         return cls(

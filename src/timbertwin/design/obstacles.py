@@ -25,8 +25,8 @@ import numpy as np
 
 from timbertwin.design.cell import ExecutionCellSpec
 from timbertwin.design.geometry import Box, BoxObstacles
-from timbertwin.design.records import StudRecord
 from timbertwin.design.reciprocal import ReciprocalStructure
+from timbertwin.design.records import StudRecord
 from timbertwin.design.table_check import support_blocks
 from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose

@@ -15,8 +15,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from timbertwin.design.cell import (
-    ExecutionCellSpec,
     ArmMotion,
+    ExecutionCellSpec,
     MotionCheck,
     ReachCheck,
     always_reachable,

@@ -210,6 +210,43 @@ def inverse_kinematics_all(T_base_flange: Pose, q_near: ArrayLike | None = None)
     return np.array(out, dtype=np.float64).reshape(-1, 6)
 
 
+def inverse_kinematics_nearest(
+    T_base_flange: Pose,
+    q_near: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    min_abs_sin_elbow: float = 0.0,
+) -> FloatArray | None:
+    """The first row of :func:`inverse_kinematics_all` (``T_base_flange``, ``q_near``)
+    that lies inside ``[lower, upper]`` (6,) [rad] with ``|sin q3| >= min_abs_sin_elbow``,
+    or None if no row does.
+
+    The same answer with fewer forward-kinematics checks: the candidates are wrapped
+    and sorted as there (a stable sort by the distance to ``q_near``), filtered by the
+    bounds, then FK-checked nearest first until one passes.
+    """
+    qn = check_joints(q_near, "q_near", limits=False)
+    T = T_base_flange.as_matrix()
+    rows = T.tolist()
+    sols = _ik.ik_all(UR10E_GEOMETRY, rows, q6_if_singular=float(qn[5]), singular_eps=1e-7)
+    qn_l = qn.tolist()
+    lo_l, hi_l = np.asarray(lower).tolist(), np.asarray(upper).tolist()
+    cands: list[list[float]] = []
+    for sol in sols:
+        w = _ik.wrap_near(sol, qn_l, _LOWER_L, _UPPER_L)
+        if w is not None:
+            cands.append(w)
+    cands.sort(key=lambda w: _squared_distance(w, qn_l))
+    for w in cands:
+        if not all(lo_l[j] <= w[j] <= hi_l[j] for j in range(6)):
+            continue
+        if abs(math.sin(w[2])) < min_abs_sin_elbow:
+            continue
+        if _fk_matches(w, rows, T):
+            return np.array(w, dtype=np.float64)
+    return None
+
+
 def _squared_distance(w: list[float], q: list[float]) -> float:
     """``sum((w - q) ** 2)`` over 6 joints, summed in order as ``numpy.sum`` does them."""
     d0, d1, d2 = w[0] - q[0], w[1] - q[1], w[2] - q[2]

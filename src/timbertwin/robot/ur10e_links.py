@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -37,6 +37,8 @@ from timbertwin.design.geometry import BoxObstacles
 from timbertwin.errors import ConfigurationError
 from timbertwin.robot import ur10e
 from timbertwin.spatial import FloatArray
+
+BoolArray = npt.NDArray[np.bool_]
 
 #: Clearance every link sphere keeps from every obstacle [m]. Chosen a priori, not
 #: tuned: cuRobo's UR10e configuration pads its collision spheres by 0.02 m
@@ -133,7 +135,7 @@ def cylinder_spheres(
 
 @dataclass(frozen=True, eq=False)
 class LinkSpheres:
-    """Spheres fixed in the DH frames of the arm.
+    """Spheres fixed in the DH frames of the arm, in groups (one per cylinder).
 
     Attributes:
         frame: (S,) DH frame (0..6) of each sphere.
@@ -141,6 +143,11 @@ class LinkSpheres:
         radius_m: (S,) radii [m].
         link: (S,) the link name of each sphere.
         ignores: (S,) the obstacle kinds each sphere is exempt from.
+        group_start: (G + 1,) group g holds spheres ``group_start[g]:group_start[g+1]``
+            (one frame, one link, one set of ignored kinds per group).
+
+    Per group, :attr:`bound_centre_m` (G, 3) and :attr:`bound_radius_m` (G,) give a
+    sphere round its spheres: the broad phase of :func:`first_link_hit`.
     """
 
     frame: npt.NDArray[np.intp]
@@ -148,12 +155,37 @@ class LinkSpheres:
     radius_m: FloatArray
     link: tuple[str, ...]
     ignores: tuple[frozenset[str], ...]
+    group_start: npt.NDArray[np.intp]
+    bound_centre_m: FloatArray = field(init=False, repr=False)
+    bound_radius_m: FloatArray = field(init=False, repr=False)
+    group_frame: npt.NDArray[np.intp] = field(init=False, repr=False)
+    exempt_kept: dict[tuple[str, ...], BoolArray | None] = field(
+        init=False, repr=False, default_factory=dict
+    )
+
+    def __post_init__(self) -> None:
+        st = np.asarray(self.group_start)
+        if st[0] != 0 or st[-1] != len(self.radius_m) or np.any(np.diff(st) <= 0):
+            raise ConfigurationError("group_start must run from 0 to S in increasing steps")
+        n = len(st) - 1
+        bc, br = np.zeros((n, 3)), np.zeros(n)
+        for g in range(n):
+            sl = slice(int(st[g]), int(st[g + 1]))
+            C, r = self.centre_m[sl], self.radius_m[sl]
+            if len(set(self.frame[sl].tolist())) != 1 or len(set(self.ignores[sl])) != 1:
+                raise ConfigurationError(f"group {g} mixes frames or ignored kinds")
+            bc[g] = 0.5 * (C.min(axis=0) + C.max(axis=0))
+            br[g] = float(np.max(np.linalg.norm(C - bc[g], axis=1) + r))
+        object.__setattr__(self, "bound_centre_m", bc)
+        object.__setattr__(self, "bound_radius_m", br)
+        object.__setattr__(self, "group_frame", np.asarray(self.frame)[st[:-1]])
 
     @classmethod
     def from_cylinders(
         cls, cylinders: Sequence[LinkCylinder], factor: float = SPHERE_RADIUS_FACTOR
     ) -> LinkSpheres:
-        frame, centre, radius, link, ignores = [], [], [], [], []
+        """Spheres of each cylinder (:func:`cylinder_spheres`), a group per cylinder."""
+        frame, centre, radius, link, ignores, start = [], [], [], [], [], [0]
         for c in cylinders:
             C, r = cylinder_spheres(c.p0_m, c.p1_m, c.radius_m, factor)
             frame += [c.frame] * len(r)
@@ -161,24 +193,29 @@ class LinkSpheres:
             radius.append(r)
             link += [c.name] * len(r)
             ignores += [c.ignores] * len(r)
+            start.append(start[-1] + len(r))
         return cls(
             np.array(frame, dtype=np.intp),
             np.concatenate(centre),
             np.concatenate(radius),
             tuple(link),
             tuple(ignores),
+            np.array(start, dtype=np.intp),
         )
 
     def centres_base(self, q: FloatArray) -> FloatArray:
         """(K, S, 3) sphere centres in the base frame for joints ``q`` (K, 6) [rad]."""
         T = link_frames(q)[:, self.frame]  # (K, S, 4, 4)
-        return np.einsum("ksij,sj->ksi", T[..., :3, :3], self.centre_m) + T[..., :3, 3]
-
+        return (T[..., :3, :3] @ self.centre_m[None, :, :, None])[..., 0] + T[..., :3, 3]
 
 
 def ur10e_link_spheres(gripper_spacing_m: float = 0.20) -> LinkSpheres:
     """The UR10e with the project's tool as spheres (module doc)."""
     return LinkSpheres.from_cylinders(UR10E_LINK_CYLINDERS + tool_cylinders(gripper_spacing_m))
+
+
+_CA = np.cos(ur10e.DH_ALPHA_RAD)
+_SA = np.sin(ur10e.DH_ALPHA_RAD)
 
 
 def link_frames(q: FloatArray) -> FloatArray:
@@ -189,19 +226,18 @@ def link_frames(q: FloatArray) -> FloatArray:
     """
     q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
     K = len(q)
+    c, s = np.cos(q), np.sin(q)
+    A = np.zeros((K, 6, 4, 4))
+    A[:, :, 0, 0], A[:, :, 0, 1], A[:, :, 0, 2] = c, -s * _CA, s * _SA
+    A[:, :, 1, 0], A[:, :, 1, 1], A[:, :, 1, 2] = s, c * _CA, -c * _SA
+    A[:, :, 0, 3], A[:, :, 1, 3] = ur10e.DH_A_M * c, ur10e.DH_A_M * s
+    A[:, :, 2, 1], A[:, :, 2, 2], A[:, :, 2, 3] = _SA, _CA, ur10e.DH_D_M
+    A[:, :, 3, 3] = 1.0
     out = np.empty((K, 7, 4, 4))
     out[:, 0] = np.eye(4)
-    ct, st = np.cos(q), np.sin(q)
-    for i in range(6):
-        a, d, al = ur10e.DH_A_M[i], ur10e.DH_D_M[i], ur10e.DH_ALPHA_RAD[i]
-        ca, sa = math.cos(al), math.sin(al)
-        A = np.zeros((K, 4, 4))
-        c, s = ct[:, i], st[:, i]
-        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = c, -s * ca, s * sa, a * c
-        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = s, c * ca, -c * sa, a * s
-        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, d
-        A[:, 3, 3] = 1.0
-        out[:, i + 1] = out[:, i] @ A
+    out[:, 1] = A[:, 0]
+    for i in range(1, 6):
+        out[:, i + 1] = out[:, i] @ A[:, i]
     return out
 
 
@@ -232,46 +268,150 @@ class LinkHit:
         return f"{self.link} meets {self.obstacle} ({how}; {need})"
 
 
-def first_link_hit(
-    spheres: LinkSpheres, q: FloatArray, obstacles: BoxObstacles, clearance_m: float
-) -> LinkHit | None:
-    """The first joint vector of ``q`` (K, 6) at which a sphere comes closer than
-    ``clearance_m`` to an obstacle (boxes in the base frame), or None.
+@dataclass(frozen=True, eq=False)
+class ArmPoses:
+    """The arm at joints ``q`` (K, 6) [rad], posed once for any number of checks.
 
-    All samples x spheres x boxes at once: the centres in every box frame by one matrix
-    product, the distance to a box from the excess over its half extents
-    (``max(|p| - h, 0)``, the clamp to the box). At the first such sample the pair with
-    the smallest gap is named; kinds a sphere ignores are skipped.
+    Attributes:
+        q: (K, 6) joints [rad].
+        T: (K, G, 4, 4) the DH frame of each sphere group (``T_base_frame``).
+        C: (K, G, 3) the groups' bounding-sphere centres in the base frame [m].
+        lo, hi: (3,) bounds of all the groups' bounding spheres over the K samples [m].
     """
+
+    q: FloatArray
+    T: FloatArray
+    C: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+    @classmethod
+    def of(cls, spheres: LinkSpheres, q: FloatArray) -> ArmPoses:
+        """Pose ``spheres`` at joints ``q`` (K, 6) [rad]."""
+        q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
+        T = link_frames(q)[:, spheres.group_frame]
+        C = (T[..., :3, :3] @ spheres.bound_centre_m[None, :, :, None])[..., 0] + T[..., :3, 3]
+        r = spheres.bound_radius_m[None, :, None]
+        if len(q) == 0:
+            return cls(q, T, C, np.zeros(3), np.zeros(3))
+        return cls(q, T, C, (C - r).min(axis=(0, 1)), (C + r).max(axis=(0, 1)))
+
+
+def _too_close(
+    spheres: LinkSpheres, q: FloatArray | ArmPoses, obstacles: BoxObstacles, clearance_m: float
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp], FloatArray]:
+    """Every (sample, sphere, box) closer than ``clearance_m``: their indices and gaps
+    [m] (sphere surface to box; negative inside), for joints ``q`` (K, 6) [rad].
+
+    All samples x spheres x boxes at once, in two phases with the same exact test:
+    first each group's bounding sphere against the boxes (those whose axis-aligned
+    bounds meet the motion's), then the spheres of the (sample, group, box) triples that
+    come too close. The distance from a centre to a box: the centre in the box frame,
+    clamped to the half extents, is the nearest point of the box. Kinds a sphere
+    ignores are skipped.
+    """
+    none = np.zeros(0, dtype=np.intp)
     B = len(obstacles)
-    q = np.asarray(q, dtype=np.float64).reshape(-1, 6)
-    if B == 0 or len(q) == 0:
+    arm = q if isinstance(q, ArmPoses) else ArmPoses.of(spheres, q)
+    if B == 0 or len(arm.q) == 0:
+        return none, none, none, np.zeros(0)
+    T, C = arm.T, arm.C
+    K, G = C.shape[:2]
+    # the boxes whose axis-aligned bounds meet those of the whole motion's groups
+    lo, hi = arm.lo - clearance_m, arm.hi + clearance_m
+    ext = (np.abs(obstacles.rotation) @ obstacles.half_m[:, :, None])[:, :, 0]  # (B, 3)
+    c_b = obstacles.centre_m
+    live = np.nonzero(np.all((c_b + ext > lo) & (c_b - ext < hi), axis=1))[0]
+    if len(live) == 0:
+        return none, none, none, np.zeros(0)
+    # broad phase: (K, G, B) by one product of the centres with every box's axes
+    R, c_b, h_b = obstacles.rotation[live], c_b[live], obstacles.half_m[live]
+    B = len(live)
+    off = np.einsum("bi,bij->bj", c_b, R).reshape(3 * B)
+    e = C.reshape(K * G, 3) @ R.transpose(1, 0, 2).reshape(3, 3 * B) - off
+    np.abs(e, out=e)
+    e -= h_b.reshape(3 * B)
+    np.maximum(e, 0.0, out=e)
+    e *= e
+    e3 = e.reshape(K, G, B, 3)
+    d2 = e3[..., 0] + e3[..., 1] + e3[..., 2]
+    lim = spheres.bound_radius_m + clearance_m
+    cand = d2 < (lim * lim)[None, :, None]
+    exempt = _exempt(spheres, obstacles)
+    if exempt is not None:
+        cand &= ~exempt[None][:, :, live]
+    k, g, bl = np.nonzero(cand)
+    if len(k) == 0:
+        return none, none, none, np.zeros(0)
+    # narrow phase: the spheres of each (k, g, b)
+    start = spheres.group_start
+    count = start[g + 1] - start[g]
+    rep = np.repeat(np.arange(len(k)), count)
+    s = start[g][rep] + (np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count))
+    k, g, bl = k[rep], g[rep], bl[rep]
+    Tk = T[k, g]  # (P, 4, 4)
+    P = (Tk[:, :3, :3] @ spheres.centre_m[s][:, :, None])[:, :, 0] + Tk[:, :3, 3]
+    local = (R[bl].transpose(0, 2, 1) @ (P - c_b[bl])[:, :, None])[:, :, 0]
+    inner = h_b[bl] - np.abs(local)
+    e = np.maximum(-inner, 0.0)
+    e *= e
+    dist = np.sqrt(e[:, 0] + e[:, 1] + e[:, 2])
+    depth = np.minimum(np.minimum(inner[:, 0], inner[:, 1]), inner[:, 2])
+    # a centre inside the box: the sphere is in it by its radius and the centre's depth
+    gap = np.where(depth > 0.0, -depth, dist) - spheres.radius_m[s]
+    near = gap < clearance_m
+    return k[near], s[near], live[bl[near]], gap[near]
+
+
+def samples_clear(
+    spheres: LinkSpheres, q: FloatArray | ArmPoses, obstacles: BoxObstacles, clearance_m: float
+) -> BoolArray:
+    """(K,) True where every sphere keeps ``clearance_m`` from every obstacle (boxes in
+    the base frame) at joints ``q`` (K, 6) [rad] (:func:`first_link_hit`'s test)."""
+    arm = q if isinstance(q, ArmPoses) else ArmPoses.of(spheres, q)
+    k, _, _, _ = _too_close(spheres, arm, obstacles, clearance_m)
+    out = np.ones(len(arm.q), dtype=bool)
+    out[k] = False
+    return out
+
+
+def first_link_hit(
+    spheres: LinkSpheres, q: FloatArray | ArmPoses, obstacles: BoxObstacles, clearance_m: float
+) -> LinkHit | None:
+    """The first joint vector of ``q`` (K, 6) [rad] (or :class:`ArmPoses`) at which a
+    sphere comes closer than ``clearance_m`` to an obstacle (boxes in the base frame),
+    or None; at that sample the sphere with the smallest gap (the deepest) is named.
+
+    All samples x spheres x boxes at once (:func:`_too_close`: a sphere-group broad
+    phase, then the distance of each centre to each box by clamping it in the box frame).
+    """
+    k, s, b, gap = _too_close(spheres, q, obstacles, clearance_m)
+    if len(k) == 0:
         return None
-    C = spheres.centres_base(q)  # (K, S, 3)
-    K, S = C.shape[:2]
-    R = obstacles.rotation  # (B, 3, 3), columns: box axes in the base frame
-    R_all = R.transpose(1, 0, 2).reshape(3, 3 * B)
-    offset = np.einsum("bi,bij->bj", obstacles.centre_m, R).reshape(3 * B)
-    local = (C.reshape(K * S, 3) @ R_all - offset).reshape(K, S, B, 3)
-    excess = np.maximum(np.abs(local) - obstacles.half_m, 0.0)
-    d2 = np.einsum("ksbi,ksbi->ksb", excess, excess)
-    reach = spheres.radius_m + clearance_m  # (S,)
-    near = d2 < (reach * reach)[None, :, None]
-    kinds = set(obstacles.kinds)
-    for kind in {k for ig in spheres.ignores for k in ig} & kinds:
-        exempt = np.array([kind in ig for ig in spheres.ignores])[:, None] & (
-            np.array(obstacles.kinds) == kind
-        )[None, :]
-        near &= ~exempt[None]
-    hit_k = np.nonzero(near.any(axis=(1, 2)))[0]
-    if len(hit_k) == 0:
+    k0 = int(k.min())
+    j = int(np.argmin(np.where(k == k0, gap, np.inf)))
+    return LinkHit(k0, spheres.link[s[j]], obstacles.names[b[j]], float(gap[j]), clearance_m)
+
+
+def _exempt(spheres: LinkSpheres, obstacles: BoxObstacles) -> BoolArray | None:
+    """(G, B) True where group g ignores the kind of box b; None if nowhere (kept per
+    sequence of kinds)."""
+    key = obstacles.kinds
+    if key not in spheres.exempt_kept:
+        if len(spheres.exempt_kept) > 256:
+            spheres.exempt_kept.clear()
+        spheres.exempt_kept[key] = _exempt_of(spheres, obstacles)
+    return spheres.exempt_kept[key]
+
+
+def _exempt_of(spheres: LinkSpheres, obstacles: BoxObstacles) -> BoolArray | None:
+    st = spheres.group_start[:-1]
+    group_ignores = [spheres.ignores[int(i)] for i in st]
+    kinds = {k for ig in group_ignores for k in ig} & set(obstacles.kinds)
+    if not kinds:
         return None
-    k = int(hit_k[0])
-    gap = np.sqrt(d2[k]) - spheres.radius_m[:, None]  # (S, B)
-    gap = np.where(near[k], gap, np.inf)
-    s, b = np.unravel_index(int(np.argmin(gap)), gap.shape)
-    inside = bool(np.all(np.abs(local[k, s, b]) <= obstacles.half_m[b]))
-    g = float(gap[s, b])
-    if inside:  # centre inside the box: the sphere is in it by at least its radius
-        g = -float(spheres.radius_m[s] + np.min(obstacles.half_m[b] - np.abs(local[k, s, b])))
-    return LinkHit(k, spheres.link[s], obstacles.names[b], g, clearance_m)
+    box_kind = np.array(obstacles.kinds)
+    out = np.zeros((len(st), len(box_kind)), dtype=bool)
+    for kind in kinds:
+        out |= np.array([kind in ig for ig in group_ignores])[:, None] & (box_kind == kind)
+    return out
