@@ -97,24 +97,35 @@ def test_the_link_cylinders_are_the_simulated_arms() -> None:
         assert cyl.radius_m == pytest.approx(size, abs=1e-12)
 
 
-def test_the_tool_cylinders_enclose_the_simulated_tool_boxes() -> None:
+def test_the_tool_cylinders_enclose_the_simulated_tool_boxes_closely() -> None:
     xml = mjcf.tool_xml(SimSceneSpec())
-    by_name = {c.name: c for c in tool_cylinders(SimSceneSpec().tool.gripper_spacing_m)}
+    cyls = tool_cylinders(SimSceneSpec().tool.gripper_spacing_m)
     for geom, name in (("tool_adapter", "tool adapter"), ("tool_beam", "tool beam")):
         m = re.search(rf'name="{geom}" type="box" size="([^"]+)" pos="([^"]+)"', xml)
         assert m is not None
         half = np.array([float(x) for x in m.group(1).split()])
         pos = np.array([float(x) for x in m.group(2).split()])
-        corners = pos + half * np.array(
-            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-        )
-        cyl = by_name[name]
-        a, b = np.array(cyl.p0_m), np.array(cyl.p1_m)
-        u = (b - a) / np.linalg.norm(b - a)
-        t = (corners - a) @ u
-        radial = np.linalg.norm(corners - a - t[:, None] * u, axis=1)
-        assert np.all(t >= -1e-12) and np.all(t <= np.linalg.norm(b - a) + 1e-12)
-        assert np.all(radial <= cyl.radius_m + 1e-12)
+        g = np.linspace(-1.0, 1.0, 21)
+        pts = pos + half * np.stack(np.meshgrid(g, g, g), -1).reshape(-1, 3)  # the whole box
+        inside = np.zeros(len(pts), dtype=bool)
+        mine = [c for c in cyls if c.name == name]
+        for cyl in mine:
+            a, b = np.array(cyl.p0_m), np.array(cyl.p1_m)
+            length = float(np.linalg.norm(b - a))
+            u = (b - a) / length
+            t = (pts - a) @ u
+            radial = np.linalg.norm(pts - a - t[:, None] * u, axis=1)
+            inside |= (t >= -1e-12) & (t <= length + 1e-12) & (radial <= cyl.radius_m + 1e-12)
+        assert inside.all(), name
+        # cells at most 30 mm wide: no cylinder reaches more than 7.1 mm past the box's faces
+        for cyl in mine:
+            ends = np.array([cyl.p0_m, cyl.p1_m])
+            lo = ends.min(axis=0) - cyl.radius_m
+            hi = ends.max(axis=0) + cyl.radius_m
+            axis = int(np.argmax(np.abs(ends[1] - ends[0])))
+            across = [j for j in range(3) if j != axis]
+            past = np.maximum(pos - half - lo, hi - pos - half)[across]
+            assert float(past.max()) < 0.0071, name
 
 
 def _reference_first_hit(

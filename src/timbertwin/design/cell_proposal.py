@@ -44,7 +44,7 @@ from timbertwin.design.cell import ArmMotion, ExecutionCellSpec, MotionCheck, Ro
 from timbertwin.design.geometry import BoxObstacles
 from timbertwin.design.obstacles import StepObstacles
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.steps import first_failure, pick_motion
+from timbertwin.design.steps import PickChecks, first_failure, pick_motion
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M, SCREEN_REACH_M, stud_gaps
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
@@ -269,6 +269,7 @@ def propose_cell(
     screened = slack >= 0.0
     known = np.zeros((M, K), dtype=np.int8)  # 1 follows, -1 does not, 0 not asked
     specs: dict[int, RobotSpec] = {}
+    picks: dict[int, PickChecks] = {}
     z = cell.table_height_m
 
     def spec(c: int) -> RobotSpec:
@@ -287,13 +288,14 @@ def propose_cell(
         steps = steps[np.argsort(slack[c, steps], kind="stable")]
         s = spec(c)
         T_base_world = s.T_world_base.inverse()
-        pick = pick_motion(s.T_world_feed @ T_stud_tcp, 0.15)
+        if c not in picks:
+            picks[c] = PickChecks(memo, s.T_world_feed @ T_stud_tcp, T_base_world)
         found: list[int] = []
         for j, k in enumerate(steps):
             if known[c, k] == 0:
                 ok = first_failure(memo, motions[k], T_base_world, of_step[k]) is None
-                if ok and of_step[k] is not None:  # the pick before step k, among its obstacles
-                    ok = first_failure(memo, pick, T_base_world, of_step[k]) is None
+                # and the pick before step k, among its obstacles
+                ok = ok and picks[c].clear(int(k), of_step[k])
                 known[c, k] = 1 if ok else -1
             if known[c, k] > 0:
                 found.append(int(k))

@@ -110,6 +110,53 @@ def first_failure(
     return motion[k][0], motion[k][1], why
 
 
+class PickChecks:
+    """One robot's pick at its feed (:func:`pick_motion`), before step after step.
+
+    Without a link model the answer is the same for every step (asked once). With one,
+    the pick before step k is checked among the obstacles of step k, and those of an
+    earlier step are a prefix of them: a pick clear among step k's is clear among any
+    earlier step's, one blocked among step k's is blocked among any later step's (a
+    branch clear of more boxes is clear of fewer). Answers are reused so; a failure
+    that is not known exactly is asked (its ``why`` is the one of that step).
+    """
+
+    def __init__(self, follow: MotionCheck, pick: Pose, T_base_world: Pose) -> None:
+        self._follow = follow
+        self._motion = pick_motion(pick, 0.15)
+        self._T_base_world = T_base_world
+        self._links = isinstance(follow, ArmMotion)
+        self._clear_upto = -1  # clear among the obstacles of every step <= this
+        self._blocked_from: int | None = None  # blocked for every step >= this
+        self._failures: dict[int, tuple[str, Pose, str] | None] = {}
+
+    def _ask(self, k: int, obstacles: BoxObstacles | None) -> tuple[str, Pose, str] | None:
+        key = k if self._links else -1
+        if key not in self._failures:
+            obs = obstacles if self._links else None
+            self._failures[key] = first_failure(self._follow, self._motion, self._T_base_world, obs)
+        bad = self._failures[key]
+        if bad is None:
+            self._clear_upto = max(self._clear_upto, k)
+        elif self._blocked_from is None or k < self._blocked_from:
+            self._blocked_from = k
+        return bad
+
+    def clear(self, k: int, obstacles: BoxObstacles | None) -> bool:
+        """Is the pick before step ``k`` (among ``obstacles``, step k's) clear?"""
+        if k <= self._clear_upto:
+            return True
+        if self._links and self._blocked_from is not None and k >= self._blocked_from:
+            return False
+        return self._ask(k, obstacles) is None
+
+    def failure(self, k: int, obstacles: BoxObstacles | None) -> tuple[str, Pose, str] | None:
+        """``(label, T_world_tcp, why)`` of the pick before step ``k``, or None if clear."""
+        if self.clear(k, obstacles):
+            return None
+        return self._ask(k, obstacles)
+
+
 def _assign(
     cell: ExecutionCellSpec,
     reach: Reach,
@@ -117,14 +164,14 @@ def _assign(
     step_poses: list[tuple[str, Pose]],
     T_world_stud: Pose,
     T_stud_tcp: Pose,
-    memo: dict[tuple[str, int], tuple[str, Pose, str] | None],
+    picks: dict[str, PickChecks],
+    k: int = 0,
     obstacles: BoxObstacles | None = None,
 ) -> tuple[str | None, Pose, str]:
-    """First robot (nearest base first) that follows the step's motion and its pick.
+    """First robot (nearest base first) that follows step ``k``'s motion and its pick.
 
     ``obstacles``: the step's, world frame (the pick, before the step, among the same).
-    ``memo`` keeps each robot's answer for its pick motion: the same for every step
-    without a link model, else for every step with as many obstacles."""
+    ``picks`` keeps each robot's pick answers (:class:`PickChecks`)."""
     robots = sorted(
         cell.robots,
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
@@ -137,12 +184,9 @@ def _assign(
         T_base_world = r.T_world_base.inverse()
         bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
-            links = isinstance(follow, ArmMotion) and obstacles is not None
-            key = (r.name, len(obstacles) if links and obstacles is not None else -1)
-            if key not in memo:
-                pick_poses = pick_motion(pick, 0.15)
-                memo[key] = first_failure(follow, pick_poses, T_base_world, obstacles)
-            bad = memo[key]
+            if r.name not in picks:
+                picks[r.name] = PickChecks(follow, pick, T_base_world)
+            bad = picks[r.name].failure(k, obstacles)
         if bad is None:
             return r.name, pick, ""
         label, T, reason = bad
@@ -225,7 +269,7 @@ def make_steps(
         motions = step_motions(structure, paths, order, T_world_truss, opt)
     if obstacles is None:
         obstacles = step_obstacles(cell, structure, T_world_truss, records, order)
-    memo: dict[tuple[str, int], tuple[str, Pose, str] | None] = {}
+    picks: dict[str, PickChecks] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
@@ -233,8 +277,8 @@ def make_steps(
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path, poses = motions[k]
         robot, pick, why = _assign(
-            cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo,
-            obstacles.of_step(k),
+            cell, reach, motion, poses, T_world_stud, T_stud_tcp, picks,
+            k, obstacles.of_step(k),
         )  # fmt: skip
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         steps.append(

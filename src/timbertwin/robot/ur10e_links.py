@@ -11,7 +11,8 @@ UR10e (``timbertwin.robot.sim.mjcf``: ``_LINK_GEOMS``, ``_LINK1_BODY_GEOM``, the
 housing; tube and housing diameters of the real arm's size: upper-arm tube 108 mm,
 forearm 90 mm, wrist housings 92-94 mm, shoulder 150 mm, base 190 mm), and of its tool
 (``tool_xml``: the flange adapter and the beam that carries the two grippers; a box is
-taken as the cylinder round it, the half-diagonal of its cross-section as radius). For
+split into cells at most :data:`TOOL_CELL_M` wide across it, each taken as the
+cylinder round it). For
 comparison, cuRobo's UR10e sphere set (NVlabs/curobo,
 ``src/curobo/content/configs/robot/spheres/ur10e.yml``) uses 0.05 m spheres on the
 upper-arm tube at 0.18 m from the DH plane and on the forearm at 0.03 m, where the
@@ -92,17 +93,49 @@ UR10E_LINK_CYLINDERS: tuple[LinkCylinder, ...] = (
 _TOOL_TOP_M = 0.13
 
 
+#: Widest cell [m] a tool box is split into across its long axis, each cell covered as
+#: the cylinder round it: the cylinders of the tool stand at most 7 mm proud of its
+#: faces (the beam's 50 x 30 mm cross-section as one cylinder: 14 mm), the spheres
+#: (:data:`SPHERE_RADIUS_FACTOR`) 2 mm more. Chosen from the geometry, to keep the
+#: model's excess well under :data:`LINK_CLEARANCE_M`; not tuned.
+TOOL_CELL_M = 0.03
+
+
+def box_cylinders(
+    name: str, frame: int, centre: Sequence[float], half: Sequence[float], axis: int
+) -> tuple[LinkCylinder, ...]:
+    """Cylinders along ``axis`` (0, 1, 2) whose union contains the box of half extents
+    ``half`` at ``centre`` (frame ``frame``): its cross-section split into a grid of
+    cells at most :data:`TOOL_CELL_M` wide, a cylinder round each cell."""
+    c, h = np.asarray(centre, dtype=np.float64), np.asarray(half, dtype=np.float64)
+    across = [j for j in range(3) if j != axis]
+    n = [max(1, math.ceil(2.0 * h[j] / TOOL_CELL_M - 1e-9)) for j in across]
+    cell = [h[j] / n[i] for i, j in enumerate(across)]  # half sizes of a cell
+    r = math.hypot(cell[0], cell[1])
+    out = []
+    for i0 in range(n[0]):
+        for i1 in range(n[1]):
+            p = c.copy()
+            p[across[0]] += -h[across[0]] + (2 * i0 + 1) * cell[0]
+            p[across[1]] += -h[across[1]] + (2 * i1 + 1) * cell[1]
+            p0, p1 = p.copy(), p.copy()
+            p0[axis] -= h[axis]
+            p1[axis] += h[axis]
+            a = (float(p0[0]), float(p0[1]), float(p0[2]))
+            b = (float(p1[0]), float(p1[1]), float(p1[2]))
+            out.append(LinkCylinder(name, frame, a, b, r))
+    return tuple(out)
+
+
 def tool_cylinders(gripper_spacing_m: float = 0.20) -> tuple[LinkCylinder, ...]:
     """The tool body in the flange frame (``tool_xml``): the adapter (a 60 mm square
     column from 10 to 130 mm) and the beam (``gripper_spacing_m + 0.08`` m long, 50 x 30
-    mm, from 130 to 160 mm), each as the cylinder round its box."""
+    mm, from 130 to 160 mm), as cylinders round their boxes (:func:`box_cylinders`)."""
     top = _TOOL_TOP_M
     half_x = 0.5 * gripper_spacing_m + 0.04
-    z = top + 0.015
-    return (
-        LinkCylinder("tool adapter", 6, (0, 0, 0.01), (0, 0, top), math.hypot(0.03, 0.03)),
-        LinkCylinder("tool beam", 6, (-half_x, 0, z), (half_x, 0, z), math.hypot(0.025, 0.015)),
-    )
+    adapter = box_cylinders("tool adapter", 6, (0, 0, 0.5 * (0.01 + top)), (0.03, 0.03, 0.06), 2)
+    beam = box_cylinders("tool beam", 6, (0, 0, top + 0.015), (half_x, 0.025, 0.015), 0)
+    return adapter + beam
 
 
 def cylinder_spheres(
