@@ -20,7 +20,8 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
 3. Greedy: each round the :data:`PROPOSE_TRIES` candidates that screen the most
    uncovered steps (ties: the larger summed slack, then the earlier candidate) go
    through the planner's own motion check (:func:`~timbertwin.design.steps.first_failure`
-   over the step's motion, as the assignment does); the one that follows the most
+   over the step's motion, and the pick before it, among the step's obstacles when the
+   check has a link model, as the assignment does); the one that follows the most
    uncovered steps is placed, and candidates within :data:`ROBOT_SPACING_M` of a placed
    base or feed are dropped. It stops when every step is covered or no candidate
    follows one more. No randomness: the same plan gives the same cell.
@@ -68,7 +69,8 @@ FEED_YAWS_DEG = (0.0, 45.0, -45.0)
 
 #: Least plan distance between the base or feed of one placed robot and the base or
 #: feed of another [m]: two UR10e (bases 0.19 m across) with their shelves do not stand
-#: in each other's place. Not a collision model (robot links are not checked).
+#: in each other's place. Not a collision model (robots are not checked against each
+#: other; each robot's links are checked against the tables, blocks and built studs).
 ROBOT_SPACING_M = 0.6
 
 #: Candidates checked by the motion check per round, best screened first.
