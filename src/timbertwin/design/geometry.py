@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -129,6 +130,30 @@ class BoxObstacles:
     def __len__(self) -> int:
         return len(self.names)
 
+    @cached_property
+    def aabb_half_m(self) -> FloatArray:
+        """(B, 3) half extents of each box's axis-aligned bounds in this frame [m]."""
+        return np.asarray((np.abs(self.rotation) @ self.half_m[:, :, None])[:, :, 0])
+
+    @classmethod
+    def _of_checked(
+        cls,
+        names: tuple[str, ...],
+        kinds: tuple[str, ...],
+        centre_m: FloatArray,
+        rotation: FloatArray,
+        half_m: FloatArray,
+    ) -> BoxObstacles:
+        """Boxes made from checked ones (a subset, a union, a frame change): not
+        checked again (read-only float64 arrays of the right shapes)."""
+        out = object.__new__(cls)
+        for name, v in (("names", names), ("kinds", kinds)):
+            object.__setattr__(out, name, v)
+        for name, a in (("centre_m", centre_m), ("rotation", rotation), ("half_m", half_m)):
+            a.setflags(write=False)
+            object.__setattr__(out, name, a)
+        return out
+
     @classmethod
     def empty(cls) -> BoxObstacles:
         """No obstacles."""
@@ -155,7 +180,7 @@ class BoxObstacles:
 
     def concat(self, other: BoxObstacles) -> BoxObstacles:
         """These boxes, then ``other``'s (same frame)."""
-        return BoxObstacles(
+        return BoxObstacles._of_checked(
             self.names + other.names,
             self.kinds + other.kinds,
             np.concatenate([self.centre_m, other.centre_m]),
@@ -165,7 +190,7 @@ class BoxObstacles:
 
     def first(self, n: int) -> BoxObstacles:
         """The first ``n`` boxes."""
-        return BoxObstacles(
+        return BoxObstacles._of_checked(
             self.names[:n], self.kinds[:n], self.centre_m[:n], self.rotation[:n], self.half_m[:n]
         )
 
@@ -175,7 +200,9 @@ class BoxObstacles:
             return self
         R, t = T_new_old.rotation_matrix, T_new_old.position
         rot = np.einsum("ij,bjk->bik", R, self.rotation)
-        return BoxObstacles(self.names, self.kinds, self.centre_m @ R.T + t, rot, self.half_m)
+        return BoxObstacles._of_checked(
+            self.names, self.kinds, self.centre_m @ R.T + t, rot, self.half_m
+        )
 
     def key(self) -> bytes:
         """The boxes as bytes (a memo key): equal bytes, equal obstacles."""

@@ -352,7 +352,7 @@ def _too_close(
     K, G = C.shape[:2]
     # the boxes whose axis-aligned bounds meet those of the whole motion's groups
     lo, hi = arm.lo - clearance_m, arm.hi + clearance_m
-    ext = (np.abs(obstacles.rotation) @ obstacles.half_m[:, :, None])[:, :, 0]  # (B, 3)
+    ext = obstacles.aabb_half_m  # (B, 3)
     c_b = obstacles.centre_m
     live = np.nonzero(np.all((c_b + ext > lo) & (c_b - ext < hi), axis=1))[0]
     if len(live) == 0:
