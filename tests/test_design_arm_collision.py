@@ -18,16 +18,14 @@ from timbertwin.design.obstacles import TABLE_TOP_THICKNESS_M, step_obstacles, t
 from timbertwin.design.planner import PlannedDesign
 from timbertwin.design.steps import first_failure
 from timbertwin.robot import ik, ur10e
+from timbertwin.robot.link_clearance import LINK_CLEARANCE_M, first_link_hit, samples_clear
 from timbertwin.robot.sim import SimSceneSpec, mjcf
 from timbertwin.robot.ur10e_links import (
-    LINK_CLEARANCE_M,
     UR10E_LINK_CYLINDERS,
     LinkCylinder,
     LinkSpheres,
     cylinder_spheres,
-    first_link_hit,
     link_frames,
-    samples_clear,
     tool_cylinders,
     ur10e_link_spheres,
 )

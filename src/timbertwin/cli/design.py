@@ -225,23 +225,23 @@ def ur10e_motion(
     As an :class:`~timbertwin.design.cell.ArmMotion`, asked with a step's obstacles
     (boxes in the base frame), a branch also has to keep every sphere of the arm and tool
     (:func:`timbertwin.robot.ur10e_links.ur10e_link_spheres`) ``link_clearance_m``
-    (default :data:`~timbertwin.robot.ur10e_links.LINK_CLEARANCE_M`) from every obstacle
+    (default :data:`~timbertwin.robot.link_clearance.LINK_CLEARANCE_M`) from every obstacle
     at every pose; a branch that does not is left for the next start, like one that
     leaves the joint limits, and ``why`` names the link and the obstacle.
     """
+    from timbertwin.robot.link_clearance import (
+        LINK_CLEARANCE_M,
+        ArmPoses,
+        first_link_hit,
+        samples_clear,
+    )
     from timbertwin.robot.ur10e import (
         HOME_JOINTS_RAD,
         JOINT_LIMITS_RAD,
         inverse_kinematics_all,
         inverse_kinematics_nearest,
     )
-    from timbertwin.robot.ur10e_links import (
-        LINK_CLEARANCE_M,
-        ArmPoses,
-        first_link_hit,
-        samples_clear,
-        ur10e_link_spheres,
-    )
+    from timbertwin.robot.ur10e_links import ur10e_link_spheres
 
     T_tcp_flange = Pose((0.0, 0.0, -tool_offset_m))
     lo, hi = JOINT_LIMITS_RAD[:, 0] + margin_rad, JOINT_LIMITS_RAD[:, 1] - margin_rad
