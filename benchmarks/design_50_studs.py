@@ -5,12 +5,14 @@ fan angle 50°, 4 subdivisions: 50 studs, 81 joints; ``timbertwin design --depth
 --fan-angle 50 --subdivisions 4 --offset-mm 55``), in the paper cell (slab on 100 mm
 supports, table plane and support blocks checked), timed phase by phase over
 ``--repeat`` runs; medians are reported. Reachability is the command's: each step's
-motion (path samples, retreat) on one UR10e IK branch with a 5° joint margin, unless
-``--no-robots``. ``--place auto`` (the default here) lets the planner search where the
-truss lies (``timbertwin design --place auto``); ``--place default`` centres it.
-``--propose-cell`` plans in the cell the planner proposes instead (``timbertwin design
---propose-cell``: the paper's tables and supports, the truss centred, as many UR10e as
-needed on or beside the table edges); the proposal is part of the plan's time.
+motion (path samples, retreat) and pick on one UR10e IK branch with a 5° joint margin,
+the arm's and tool's link spheres 20 mm clear of the step's tables, support blocks and
+built studs, unless ``--no-robots``. ``--place auto`` (the default here) lets the
+planner search where the truss lies (``timbertwin design --place auto``); ``--place
+default`` centres it. ``--propose-cell`` plans in the cell the planner proposes instead
+(``timbertwin design --propose-cell``: the paper's tables and supports, the truss
+centred, as many UR10e as needed on or beside the table edges); the proposal is part of
+the plan's time.
 
 Goals (issue 11): every step reachable in the paper cell with the truss placed by the
 planner, or in a cell the planner proposes; structure + plan under 2 s. Both are
