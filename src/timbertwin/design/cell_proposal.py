@@ -20,7 +20,8 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
 3. Greedy: each round the :data:`PROPOSE_TRIES` candidates that screen the most
    uncovered steps (ties: the larger summed slack, then the earlier candidate) go
    through the planner's own motion check (:func:`~timbertwin.design.steps.first_failure`
-   over the step's motion, as the assignment does); the one that follows the most
+   over the step's motion, and the pick before it, among the step's obstacles when the
+   check has a link model, as the assignment does); the one that follows the most
    uncovered steps is placed, and candidates within :data:`ROBOT_SPACING_M` of a placed
    base or feed are dropped. It stops when every step is covered or no candidate
    follows one more. No randomness: the same plan gives the same cell.
@@ -40,9 +41,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from timbertwin.design.cell import ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.cell import ArmMotion, ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.geometry import BoxObstacles
+from timbertwin.design.obstacles import StepObstacles
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.steps import first_failure, pick_motion
+from timbertwin.design.steps import PickChecks, first_failure, pick_motion
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M, SCREEN_REACH_M, stud_gaps
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
@@ -66,30 +69,40 @@ FEED_YAWS_DEG = (0.0, 45.0, -45.0)
 
 #: Least plan distance between the base or feed of one placed robot and the base or
 #: feed of another [m]: two UR10e (bases 0.19 m across) with their shelves do not stand
-#: in each other's place. Not a collision model (robot links are not checked).
+#: in each other's place. Not a collision model (robots are not checked against each
+#: other; each robot's links are checked against the tables, blocks and built studs).
 ROBOT_SPACING_M = 0.6
 
 #: Candidates checked by the motion check per round, best screened first.
 PROPOSE_TRIES = 3
 
 
-class MemoMotion:
-    """A motion check that keeps every answer (keyed by the exact poses asked).
+class MemoMotion(ArmMotion):
+    """A motion check that keeps every answer (keyed by the exact poses asked and, for a
+    check with a link model, the exact obstacles).
 
     The search asks for each candidate robot and step; the plan's assignment then asks
-    the placed robots again, with the same poses, and gets the kept answers."""
+    the placed robots again, with the same poses and obstacles, and gets the kept
+    answers. A ``follow`` without a link model (not an
+    :class:`~timbertwin.design.cell.ArmMotion`) is asked with the poses only, and its
+    answers are kept by the poses only."""
 
     def __init__(self, follow: MotionCheck) -> None:
+        super().__init__(self._ask)
         self._follow = follow
+        self._links = isinstance(follow, ArmMotion)
         self._memo: dict[bytes, tuple[int, str]] = {}
         self.calls = 0
 
-    def __call__(self, poses: Sequence[Pose]) -> tuple[int, str]:
+    def _ask(self, poses: Sequence[Pose], obstacles: BoxObstacles) -> tuple[int, str]:
         key = b"".join(p.position.tobytes() + p.quat_wxyz.tobytes() for p in poses)
+        if self._links:
+            key += b"|" + obstacles.key()
         hit = self._memo.get(key)
         if hit is None:
             self.calls += 1
-            hit = self._follow(poses)
+            f = self._follow
+            hit = f.follow_among(poses, obstacles) if isinstance(f, ArmMotion) else f(poses)
             self._memo[key] = hit
         return hit
 
@@ -196,6 +209,7 @@ def propose_cell(
     follow: MotionCheck,
     *,
     model: str = "UR10e",
+    obstacles: StepObstacles | None = None,
 ) -> CellProposal:
     """Robots for ``cell``'s tables so that the steps' motions are followed (module doc).
 
@@ -209,6 +223,11 @@ def propose_cell(
         T_stud_tcp: the grasp (for the pick at a feed).
         follow: the motion check of one robot of ``model`` (base frame), e.g. the UR10e's.
         model: the robots' model name.
+        obstacles: the steps' obstacles in the world
+            (:func:`~timbertwin.design.obstacles.step_obstacles`, in the order of
+            ``motions``): with a link-model ``follow`` a candidate's arm must keep clear
+            of step k's obstacles through step k and through its pick before it; None:
+            no obstacles.
 
     Raises:
         DesignError: the cell has no tables, or no candidate base follows any step.
@@ -218,6 +237,7 @@ def propose_cell(
         raise DesignError("proposing robots needs the cell's tables (tables_m is empty)")
     memo = MemoMotion(follow)
     K = len(motions)
+    of_step = [None if obstacles is None else obstacles.of_step(k) for k in range(K)]
     cand = _candidates(tables)
     T_truss_world = T_world_truss.inverse()
 
@@ -251,6 +271,7 @@ def propose_cell(
     screened = slack >= 0.0
     known = np.zeros((M, K), dtype=np.int8)  # 1 follows, -1 does not, 0 not asked
     specs: dict[int, RobotSpec] = {}
+    picks: dict[int, PickChecks] = {}
     z = cell.table_height_m
 
     def spec(c: int) -> RobotSpec:
@@ -267,11 +288,16 @@ def propose_cell(
         than ``need`` can be found."""
         steps = np.nonzero(open_c)[0]
         steps = steps[np.argsort(slack[c, steps], kind="stable")]
-        T_base_world = spec(c).T_world_base.inverse()
+        s = spec(c)
+        T_base_world = s.T_world_base.inverse()
+        if c not in picks:
+            picks[c] = PickChecks(memo, s.T_world_feed @ T_stud_tcp, T_base_world)
         found: list[int] = []
         for j, k in enumerate(steps):
             if known[c, k] == 0:
-                ok = first_failure(memo, motions[k], T_base_world) is None
+                ok = first_failure(memo, motions[k], T_base_world, of_step[k]) is None
+                # and the pick before step k, among its obstacles
+                ok = ok and picks[c].clear(int(k), of_step[k])
                 known[c, k] = 1 if ok else -1
             if known[c, k] > 0:
                 found.append(int(k))

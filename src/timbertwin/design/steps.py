@@ -3,7 +3,9 @@
 Each step goes to the first robot of the cell (nearest base first) whose reach check
 accepts every pose of the step (the pick at its stock feed, 0.15 m above it, and
 samples of the TCP path), or is reported unreachable with, per robot, the first pose
-it fails.
+it fails. A motion check with a link model (:class:`~timbertwin.design.cell.ArmMotion`)
+also keeps the robot's links clear of the step's obstacles
+(:mod:`timbertwin.design.obstacles`: tables, support blocks, the studs built before it).
 """
 
 from __future__ import annotations
@@ -13,12 +15,16 @@ from collections.abc import Mapping
 import numpy as np
 
 from timbertwin.design.cell import (
+    ArmMotion,
     ExecutionCellSpec,
     MotionCheck,
     ReachCheck,
     always_reachable,
+    motion_among,
     motion_from_reach,
 )
+from timbertwin.design.geometry import BoxObstacles
+from timbertwin.design.obstacles import StepObstacles, step_obstacles
 from timbertwin.design.options import PlanOptions
 from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
@@ -86,14 +92,69 @@ def pick_motion(pick: Pose, lift_m: float) -> list[tuple[str, Pose]]:
 
 
 def first_failure(
-    follow: MotionCheck, motion: list[tuple[str, Pose]], T_base_world: Pose
+    follow: MotionCheck,
+    motion: list[tuple[str, Pose]],
+    T_base_world: Pose,
+    obstacles: BoxObstacles | None = None,
 ) -> tuple[str, Pose, str] | None:
     """The first pose of ``motion`` (labelled world poses) that the robot whose base is
-    ``T_base_world.inverse()`` cannot follow: ``(label, T_world_tcp, why)``, or None."""
+    ``T_base_world.inverse()`` cannot follow: ``(label, T_world_tcp, why)``, or None.
+
+    ``obstacles`` (world frame), if given, go to the check in the base frame
+    (:func:`~timbertwin.design.cell.motion_among`): its links must keep clear of them."""
+    if obstacles is not None:
+        follow = motion_among(follow, obstacles.transformed(T_base_world))
     k, why = follow([T_base_world @ T for _, T in motion])
     if k < 0:
         return None
     return motion[k][0], motion[k][1], why
+
+
+class PickChecks:
+    """One robot's pick at its feed (:func:`pick_motion`), before step after step.
+
+    Without a link model the answer is the same for every step (asked once). With one,
+    the pick before step k is checked among the obstacles of step k, and those of an
+    earlier step are a prefix of them: a pick clear among step k's is clear among any
+    earlier step's, one blocked among step k's is blocked among any later step's (a
+    branch clear of more boxes is clear of fewer). Answers are reused so; a failure
+    that is not known exactly is asked (its ``why`` is the one of that step).
+    """
+
+    def __init__(self, follow: MotionCheck, pick: Pose, T_base_world: Pose) -> None:
+        self._follow = follow
+        self._motion = pick_motion(pick, 0.15)
+        self._T_base_world = T_base_world
+        self._links = isinstance(follow, ArmMotion)
+        self._clear_upto = -1  # clear among the obstacles of every step <= this
+        self._blocked_from: int | None = None  # blocked for every step >= this
+        self._failures: dict[int, tuple[str, Pose, str] | None] = {}
+
+    def _ask(self, k: int, obstacles: BoxObstacles | None) -> tuple[str, Pose, str] | None:
+        key = k if self._links else -1
+        if key not in self._failures:
+            obs = obstacles if self._links else None
+            self._failures[key] = first_failure(self._follow, self._motion, self._T_base_world, obs)
+        bad = self._failures[key]
+        if bad is None:
+            self._clear_upto = max(self._clear_upto, k)
+        elif self._blocked_from is None or k < self._blocked_from:
+            self._blocked_from = k
+        return bad
+
+    def clear(self, k: int, obstacles: BoxObstacles | None) -> bool:
+        """Is the pick before step ``k`` (among ``obstacles``, step k's) clear?"""
+        if k <= self._clear_upto:
+            return True
+        if self._links and self._blocked_from is not None and k >= self._blocked_from:
+            return False
+        return self._ask(k, obstacles) is None
+
+    def failure(self, k: int, obstacles: BoxObstacles | None) -> tuple[str, Pose, str] | None:
+        """``(label, T_world_tcp, why)`` of the pick before step ``k``, or None if clear."""
+        if self.clear(k, obstacles):
+            return None
+        return self._ask(k, obstacles)
 
 
 def _assign(
@@ -103,11 +164,14 @@ def _assign(
     step_poses: list[tuple[str, Pose]],
     T_world_stud: Pose,
     T_stud_tcp: Pose,
-    memo: dict[str, tuple[str, Pose, str] | None],
+    picks: dict[str, PickChecks],
+    k: int = 0,
+    obstacles: BoxObstacles | None = None,
 ) -> tuple[str | None, Pose, str]:
-    """First robot (nearest base first) that follows the step's motion and its pick.
+    """First robot (nearest base first) that follows step ``k``'s motion and its pick.
 
-    ``memo`` keeps each robot's answer for its pick motion (the same for every step)."""
+    ``obstacles``: the step's, world frame (the pick, before the step, among the same).
+    ``picks`` keeps each robot's pick answers (:class:`PickChecks`)."""
     robots = sorted(
         cell.robots,
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
@@ -118,11 +182,11 @@ def _assign(
         follow = _motion_for(reach, motion, r.name)
         pick = r.T_world_feed @ T_stud_tcp
         T_base_world = r.T_world_base.inverse()
-        bad = first_failure(follow, step_poses, T_base_world)
+        bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
-            if r.name not in memo:
-                memo[r.name] = first_failure(follow, pick_motion(pick, 0.15), T_base_world)
-            bad = memo[r.name]
+            if r.name not in picks:
+                picks[r.name] = PickChecks(follow, pick, T_base_world)
+            bad = picks[r.name].failure(k, obstacles)
         if bad is None:
             return r.name, pick, ""
         label, T, reason = bad
@@ -178,6 +242,7 @@ def make_steps(
     motion: Motion = None,
     *,
     motions: list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]] | None = None,
+    obstacles: StepObstacles | None = None,
 ) -> tuple[AssemblyStep, ...]:
     """One step per stud in ``order``: its world poses, operations and robot.
 
@@ -194,19 +259,27 @@ def make_steps(
         motion: ``follow(T_base_tcp_seq) -> (k, why)``, one for all robots or per robot
             name; where given it checks the step's motion instead of ``reach``.
         motions: :func:`step_motions` of these arguments, if already made.
+        obstacles: :func:`~timbertwin.design.obstacles.step_obstacles` of these
+            arguments, if already made: step ``k`` and its pick are checked among the
+            tables, the support blocks and the studs of steps ``0..k-1``.
     """
     studs = structure.studs
     T_stud_tcp = grasp(structure.height_m)
     if motions is None:
         motions = step_motions(structure, paths, order, T_world_truss, opt)
-    memo: dict[str, tuple[str, Pose, str] | None] = {}
+    if obstacles is None:
+        obstacles = step_obstacles(cell, structure, T_world_truss, records, order)
+    picks: dict[str, PickChecks] = {}
     steps = []
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path, poses = motions[k]
-        robot, pick, why = _assign(cell, reach, motion, poses, T_world_stud, T_stud_tcp, memo)
+        robot, pick, why = _assign(
+            cell, reach, motion, poses, T_world_stud, T_stud_tcp, picks,
+            k, obstacles.of_step(k),
+        )  # fmt: skip
         screws = tuple(jp.name for jp in mine if jp.kind == "layered") + records[i].supports
         steps.append(
             AssemblyStep(
