@@ -34,6 +34,8 @@ class Robot_:
 @dataclass(frozen=True)
 class Cell_:
     robots: tuple[Robot_, ...]
+    tables_m: tuple[tuple[float, float, float, float], ...] = ()
+    table_height_m: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -414,6 +414,7 @@ class SimAssemblyCell:
         #: step index -> per insertion attempt, the measured |F| [N] and |M| [N·m] over
         #: time [s] (downsampled), for the assembly report
         self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
+        self._link_spheres: Any = None
         self._traced: Any = None
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
@@ -617,6 +618,15 @@ class SimAssemblyCell:
         step = self._current
         if not resp.ok or step is None:
             return resp
+        hit = self._place_arm_contact(step, request)
+        if hit is not None:
+            self.robot_contacts.setdefault(int(step.index), []).append(
+                {"t": math.nan, "arm": hit.link, "other": hit.obstacle, "kinematic": True}
+            )
+            return ServiceResponse(
+                ok=False,
+                message=f"protective stop: at the {request.labels[hit.sample]} pose, {hit.why()}",
+            )
         d = self.profile.draw(self.rng)
         e = d.placement_error  # in the stud's frame: along, across, about the vertical
         T_true = step.T_world_stud_target @ e
@@ -625,6 +635,60 @@ class SimAssemblyCell:
         self.built[built.stud] = built
         ctx.emit("as_built", f"{step_label(step.index, step.stud)} placed", built.to_dict())
         return resp
+
+    def _place_arm_contact(self, step: Any, request: KinematicCheckRequest) -> Any:
+        """A place step's arm against the cell as it is (kinematic, no physics): the
+        UR10e's link spheres (:mod:`timbertwin.robot.ur10e_links`) at the step's poses,
+        on the first IK branch that keeps them out of the table tops and of every stud
+        built so far where it really lies (:attr:`built`, full boxes); None if a branch
+        does, else the contact of the branch nearest the ready pose (a
+        :class:`~timbertwin.robot.link_clearance.LinkHit`: it is a protective stop).
+        The held stud and the gripper are not part of the model; support blocks are not
+        obstacles here (the plan does not carry them)."""
+        from timbertwin.design.geometry import Box, BoxObstacles
+        from timbertwin.design.obstacles import table_boxes
+        from timbertwin.robot.link_clearance import first_link_hit
+        from timbertwin.robot.sim.cell import ToolSpec
+        from timbertwin.robot.ur10e import (
+            READY_JOINTS_RAD,
+            inverse_kinematics,
+            inverse_kinematics_all,
+        )
+        from timbertwin.robot.ur10e_links import ur10e_link_spheres
+
+        if self._link_spheres is None:
+            self._link_spheres = ur10e_link_spheres()
+        studs = {st.name: st for st in self.plan.studs}
+        boxes = [
+            Box(
+                0.5
+                * np.array([studs[b.stud].length_m, studs[b.stud].width_m, studs[b.stud].height_m]),
+                b.T_world_true,
+                name=f"stud {b.stud}",
+            )
+            for b in self.built.values()
+            if b.stud != str(step.stud) and b.stud in studs
+        ]
+        T_base_world = self._bases[step.robot].inverse()
+        world = table_boxes(self.plan.cell)
+        if boxes:
+            world = world.concat(BoxObstacles.from_boxes(boxes, "stud"))
+        obstacles = world.transformed(T_base_world)
+        T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
+        flanges = [T @ T_tcp_flange for T in request.poses_base]
+        first = None
+        for q0 in inverse_kinematics_all(flanges[0], READY_JOINTS_RAD):
+            qs = [q0]
+            try:
+                for T in flanges[1:]:
+                    qs.append(inverse_kinematics(T, qs[-1]))
+            except UnreachableError:
+                continue
+            hit = first_link_hit(self._link_spheres, np.array(qs), obstacles, 0.0)
+            if hit is None:
+                return None
+            first = first or hit
+        return first
 
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
