@@ -589,7 +589,6 @@ class SimAssemblyCell:
 
     def end_step(self, step: Any) -> dict[str, Any] | None:
         self._close_robot()
-        self._state = _StepState()
         record: dict[str, Any] = {}
         contacts = self.robot_contacts.get(int(step.index), [])
         traces = self.wrench_traces.get(int(step.index))

@@ -318,18 +318,11 @@ def open_joint_cell(
             replace(cell.cell, initial_joints=q), rng, sensor, wrench_limit, kwargs
         )
         contacts = robot.arm_contacts(grasp_stud=INSERTED_STUD)
-        dp, da = _pose_error(robot.get_tcp_pose(), start)
+        dp, da = robot.get_tcp_pose().distance(start)
         if not contacts and dp <= START_HOLD_TOLERANCE_M and da <= START_HOLD_TOLERANCE_RAD:
             return robot
         robot.disconnect()
     return _open_and_grasp(cell.cell, rng, sensor, wrench_limit, kwargs)
-
-
-def _pose_error(a: Pose, b: Pose) -> tuple[float, float]:
-    """(position [m], angle [rad]) between two poses."""
-    d = a.inverse() @ b
-    w = float(np.clip(abs(d.quat_wxyz[0]), 0.0, 1.0))
-    return float(np.linalg.norm(a.position - b.position)), 2.0 * math.acos(w)
 
 
 def _open_and_grasp(
