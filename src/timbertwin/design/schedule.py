@@ -41,7 +41,8 @@ class ScheduleConfig:
         tcp_speed_m_s: the TCP's speed between poses [m/s] (a quarter of the UR10e's
             1 m/s tool speed limit: a collaborative cell's moderate speed).
         gripper_s: one gripper closing or opening [s].
-        insert_s: the learned insertion's duration [s] (the taught skill's, 10.8 s).
+        insert_s: one learned insertion as executed [s]: the default skill with its
+            settling, press and hand-over (BENCHMARKS.md, "Simulated cell throughput").
         screw_s: one screw driven [s].
         lift_m: lift above the pick and the target before and after [m].
         zone_radius_m: half-width of a zone around its points [m]: the UR10e forearm's

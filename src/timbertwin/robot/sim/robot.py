@@ -174,6 +174,7 @@ class SimRobot(SceneMixin, Robot):
             for n, b in self._ids.stud_body.items()
         }
         self._discrete_dirty = True
+        self._arm_bodies: set[int] | None = None
         if self._arm_contact_hz is not None:
             ticks = 1.0 / (self._arm_contact_hz * self.control_period_s)
             self._contact_every = max(1, round(ticks))
@@ -546,9 +547,12 @@ class SimRobot(SceneMixin, Robot):
 
         d = self._need()
         m = self._model
-        arm = {int(m.body(n).id) for n in ("ur_base", "tool")}
-        arm |= {int(m.body(f"link{i}").id) for i in range(1, 7)}
-        tool = int(m.body("tool").id)
+        arm = self._arm_bodies
+        if arm is None:  # looked up once per connection
+            arm = {int(m.body(n).id) for n in ("ur_base", "tool")}
+            arm |= {int(m.body(f"link{i}").id) for i in range(1, 7)}
+            self._arm_bodies = arm
+        tool = self._ids.tool_body
         held = self._ids.stud_body.get(grasp_stud) if grasp_stud is not None else None
         out: set[tuple[str, str]] = set()
         for c in d.contact[: d.ncon]:
