@@ -323,3 +323,20 @@ def test_an_assembly_in_its_worker_process_is_paused_streamed_and_aborted(client
     rec = client.get(f"/api/assemblies/{st['assembly_id']}").json()
     assert rec["status"] == "failed" and rec["summary"]["failure"]["kind"] == "aborted"
     assert client.post("/api/assembly/pause").status_code == 422  # nothing runs
+
+
+def test_design_listing_is_cached_and_a_post_lists_at_once(client, files):
+    """The listing is read from the store once per max age; a posted plan clears it."""
+    cache = client.app.state.design_listing
+    assert client.get("/api/designs").json() == []
+    reads = cache.reads
+    for _ in range(5):
+        assert client.get("/api/designs").json() == []
+    assert cache.reads == reads  # served from the cache
+    r = client.post("/api/plans?name=listed", content=files[0].read_bytes())
+    assert r.status_code == 201
+    assert [d["name"] for d in client.get("/api/designs").json()] == ["listed"]
+    cache.max_age_s = 0.0  # a store written by another process: read again each time
+    n = cache.reads
+    client.get("/api/designs")
+    assert cache.reads == n + 1

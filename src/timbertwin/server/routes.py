@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
+from collections.abc import Callable
 from typing import Any, Literal
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import FastAPI, HTTPException, Request, Response
+from starlette.concurrency import run_in_threadpool
 from pydantic import BaseModel, ConfigDict, Field
 
 from timbertwin import __version__
@@ -19,6 +22,43 @@ from timbertwin.server.worker import AssemblyProcess
 
 #: the largest plan (and skill) accepted in one body [bytes]; the body limit applies too
 MAX_PLAN_BYTES = 4_000_000
+
+#: how long ``GET /api/designs`` serves its encoded listing before reading the store
+#: again [s]. A design posted to this server is listed at once (the post clears it); one
+#: stored by another process (``timbertwin design --db``) at most this late. Chosen a
+#: priori (a person would not notice a second), not tuned.
+LISTING_MAX_AGE_S = 1.0
+
+
+class ListingCache:
+    """A store listing, read and encoded once, then served as bytes for ``max_age_s``.
+
+    Under read load the listing was the server's dearest request (a SQLAlchemy session
+    and query in a worker thread, ~4 ms, BENCHMARKS.md "Server under load"); served
+    from here it costs the routing alone.
+    """
+
+    def __init__(self, read: Callable[[], Any], max_age_s: float = LISTING_MAX_AGE_S) -> None:
+        self._read = read
+        self.max_age_s = max_age_s
+        self._body: bytes | None = None
+        self._t = 0.0
+        self._generation = 0  # counts clears: a read begun before one is not kept
+        self.reads = 0  # times the store was read
+
+    def clear(self) -> None:
+        self._body = None
+        self._generation += 1
+
+    async def response(self) -> Response:
+        body = self._body
+        if body is None or time.monotonic() - self._t > self.max_age_s:
+            t, generation = time.monotonic(), self._generation
+            body = await run_in_threadpool(lambda: json.dumps(self._read()).encode())
+            self.reads += 1
+            if generation == self._generation:
+                self._body, self._t = body, t
+        return Response(body, media_type="application/json")
 
 
 class AssemblyStart(BaseModel):
@@ -146,18 +186,28 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
         return {"status": "reset"}
 
     # --- designs, skills, records -----------------------------------------------------
+    design_listing = ListingCache(
+        lambda: [record_json(d, drop=("plan",)) for d in st.store.designs(plans=False)]
+    )
+    app.state.design_listing = design_listing
+
     @app.post("/api/plans", tags=["store"], status_code=201)
     async def post_plan(request: Request, name: str = "posted-plan") -> dict[str, Any]:
         """Store a plan (schema ``timbertwin.assembly_plan``, see docs/design.md)."""
         plan = validate_plan(await json_body(request, "the plan"))
         data = json.loads(plan.to_json())
         design_id = st.store.add_design(name, data, dict(plan.design))
+        design_listing.clear()
         return {"design_id": design_id, "steps": len(plan.steps), "studs": len(plan.studs)}
 
-    @app.get("/api/designs", tags=["store"])
-    def designs() -> list[dict[str, Any]]:
-        """Stored designs without their plans (read one: ``/api/designs/{id}``)."""
-        return [record_json(d, drop=("plan",)) for d in st.store.designs(plans=False)]
+    @app.get("/api/designs", tags=["store"], response_model=list[dict[str, Any]])
+    async def designs() -> Response:
+        """Stored designs without their plans (read one: ``/api/designs/{id}``).
+
+        Served from a listing at most :data:`LISTING_MAX_AGE_S` old (a design posted
+        here is listed at once).
+        """
+        return await design_listing.response()
 
     @app.get("/api/designs/{design_id}", tags=["store"])
     def design(design_id: int) -> dict[str, Any]:
