@@ -194,11 +194,17 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
     @app.post("/api/plans", tags=["store"], status_code=201)
     async def post_plan(request: Request, name: str = "posted-plan") -> dict[str, Any]:
         """Store a plan (schema ``timbertwin.assembly_plan``, see docs/design.md)."""
-        plan = validate_plan(await json_body(request, "the plan"))
-        data = json.loads(plan.to_json())
-        design_id = st.store.add_design(name, data, dict(plan.design))
+        body = await json_body(request, "the plan")
+
+        def store() -> dict[str, Any]:  # off the event loop: the stream keeps its ticks
+            plan = validate_plan(body)
+            data = json.loads(plan.to_json())
+            design_id = st.store.add_design(name, data, dict(plan.design))
+            return {"design_id": design_id, "steps": len(plan.steps), "studs": len(plan.studs)}
+
+        out = await run_in_threadpool(store)
         design_listing.clear()
-        return {"design_id": design_id, "steps": len(plan.steps), "studs": len(plan.studs)}
+        return out
 
     @app.get("/api/designs", tags=["store"], response_model=list[dict[str, Any]])
     async def designs() -> Response:
@@ -219,11 +225,15 @@ def add_routes(app: FastAPI, st: ServerState) -> None:
         from timbertwin.twin.skill import Skill
 
         data = await json_body(request, "the skill")
-        try:
-            skill = Skill.from_dict(data, source="the posted skill")
-        except (KeyError, TypeError, ValueError) as e:
-            raise HTTPException(422, f"not a timbertwin skill: {e}") from None
-        return {"skill_id": st.resolver.store_skill(skill), "name": skill.name}
+
+        def store() -> dict[str, Any]:  # off the event loop
+            try:
+                skill = Skill.from_dict(data, source="the posted skill")
+            except (KeyError, TypeError, ValueError) as e:
+                raise HTTPException(422, f"not a timbertwin skill: {e}") from None
+            return {"skill_id": st.resolver.store_skill(skill), "name": skill.name}
+
+        return await run_in_threadpool(store)
 
     @app.get("/api/skills/{skill_id}", tags=["store"])
     def skill(skill_id: int) -> dict[str, Any]:
