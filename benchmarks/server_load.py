@@ -2,7 +2,7 @@
 
     python benchmarks/server_load.py PLAN SKILL [--clients 50] [--reads-per-s 200]
         [--duration-s 30] [--steps 4] [--worker process|thread] [--server-nice N]
-        [--generator raw|httpx] [--generator-nice 10] [--json]
+        [--generator raw|httpx] [--generator-nice 10] [--decode-every 10] [--json]
 
 Starts ``timbertwin serve`` on loopback in a process of its own (so that this load
 generator does not share the server's GIL), runs an assembly of PLAN's first
@@ -10,7 +10,9 @@ generator does not share the server's GIL), runs an assembly of PLAN's first
 1 s after the load starts (``--clients`` stream clients, ``--reads-per-s`` GET requests
 per second for ``--duration-s``), then once more without load.
 Reports the reads' latency p50/p99 [ms], the stream frames received and dropped (gaps
-in the frame counter; every frame is decoded as JSON), the simulation's slowdown (the
+in the frame counter, read from each frame's head; every ``--decode-every``-th frame of
+a client decoded as JSON, each checked to be one whole event), the bytes per frame,
+the simulation's slowdown (the
 loaded assembly's wall time against the mean of the two quiet ones), the CPU the server
 process and the load generator used, and whether the store's step records (index,
 status) of the three runs are equal (nothing lost).
@@ -18,7 +20,9 @@ status) of the three runs are equal (nothing lost).
 The load generator runs on the same machine and competes for its CPU: by default it
 uses raw asyncio connections (``--generator httpx``: the first version's client,
 several times the CPU) and lowers its own priority by ``--generator-nice`` once the
-server runs (a viewer on the network runs elsewhere).
+server runs (a viewer on the network runs elsewhere). Decoding every frame (``--decode-
+every 1``) saturated the generator's core in an 18-step run (the frames grow with the
+studs built): the load it then produced was its own limit, not the server's.
 """
 
 from __future__ import annotations
@@ -61,7 +65,12 @@ def _run_assembly(
 
 
 async def _load(
-    url: str, clients: int, reads_per_s: float, duration_s: float, generator: str
+    url: str,
+    clients: int,
+    reads_per_s: float,
+    duration_s: float,
+    generator: str,
+    decode_every: int = 10,
 ) -> dict[str, Any]:
     """The load, from one asyncio loop: ``clients`` streams and ``reads_per_s`` GETs."""
     lat: list[float] = []
@@ -72,7 +81,10 @@ async def _load(
     t_start = time.perf_counter()
     stop = t_start + duration_s
 
-    def on_frame(i: int, f: int, last: int | None) -> None:
+    nbytes = [0]
+
+    def on_frame(i: int, f: int, last: int | None, size: int) -> None:
+        nbytes[0] += size
         if not frames[i]:
             first[i] = time.perf_counter()
         frames[i] += 1
@@ -82,7 +94,7 @@ async def _load(
     if generator == "httpx":
         stream, get, close = _httpx_client(url, on_frame, stop)
     else:
-        stream, get, close = _raw_client(url, on_frame, stop)
+        stream, get, close = _raw_client(url, on_frame, stop, decode_every)
 
     async def reads() -> None:
         period = 1.0 / reads_per_s
@@ -129,6 +141,7 @@ async def _load(
         "frames_received": sum(frames),
         "frames_dropped": sum(dropped),
         "frames_per_s_per_client": sum(frames) / max(1, clients) / duration_s,
+        "bytes_per_frame": nbytes[0] / max(1, sum(frames)),
         "frames_per_s_min_client": min(frames, default=0) / duration_s,
         # from each client's first frame to the end: the stream's rate once connected
         "stream_hz_per_client_connected": sum(
@@ -142,7 +155,15 @@ async def _load(
 Client = tuple[Callable[[int], Awaitable[None]], Callable[[str], Awaitable[bool]], Any]
 
 
-def _raw_client(url: str, on_frame: Callable[..., None], stop: float) -> Client:
+def _frame_number(event: bytes) -> int:
+    """The frame counter from an event's head (``data: {"frame":N,...}``, stream.py)."""
+    assert event.startswith(b'data: {"frame":') and event.endswith(b"}"), event[:80]
+    return int(event[15 : event.index(b",", 15)])
+
+
+def _raw_client(
+    url: str, on_frame: Callable[..., None], stop: float, decode_every: int = 10
+) -> Client:
     """Streams and reads on raw asyncio connections (HTTP/1.1, keep-alive): the load
     generator shares the machine with the server, so it should cost little."""
     host, port = url.removeprefix("http://").split(":")
@@ -174,9 +195,11 @@ def _raw_client(url: str, on_frame: Callable[..., None], stop: float) -> Client:
                 event = bytes(buf[:end])
                 del buf[: end + 2]
                 if event.startswith(b"data: "):
-                    f = json.loads(event[6:])["frame"]  # every frame decoded: complete JSON
+                    f = _frame_number(event)
+                    if f % decode_every == 0:
+                        assert json.loads(event[6:])["frame"] == f  # complete JSON
                     if time.perf_counter() < stop:
-                        on_frame(i, f, last)
+                        on_frame(i, f, last, len(event))
                     last = f
 
     async def get(path: str) -> bool:
@@ -223,7 +246,7 @@ def _httpx_client(url: str, on_frame: Callable[..., None], stop: float) -> Clien
                 if line.startswith("data: "):
                     f = json.loads(line[6:])["frame"]
                     if time.perf_counter() < stop:
-                        on_frame(i, f, last)
+                        on_frame(i, f, last, len(line))
                     last = f
                 if time.perf_counter() > stop:
                     return
@@ -296,6 +319,12 @@ def main() -> int:
         help="nice increment of this process (the load generator) once the server runs; "
         "it is not the system under test and on a real network runs elsewhere",
     )
+    p.add_argument(
+        "--decode-every",
+        type=int,
+        default=10,
+        help="decode every N-th frame of a client as JSON (all are checked whole)",
+    )
     p.add_argument("--json", action="store_true")
     a = p.parse_args()
     with tempfile.TemporaryDirectory() as d:
@@ -312,7 +341,14 @@ def main() -> int:
             def load() -> None:
                 result.update(
                     loop.run_until_complete(
-                        _load(url, a.clients, a.reads_per_s, a.duration_s, a.generator)
+                        _load(
+                            url,
+                            a.clients,
+                            a.reads_per_s,
+                            a.duration_s,
+                            a.generator,
+                            a.decode_every,
+                        )
                     )
                 )
 
@@ -335,6 +371,7 @@ def main() -> int:
         "worker": a.worker,
         "generator": a.generator,
         "generator_nice": a.generator_nice,
+        "decode_every": a.decode_every,
         "server_nice": a.server_nice,
         "load_average_1_5_15": load_avg,
         "clients": a.clients,
