@@ -9,8 +9,8 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 from fastapi import FastAPI, HTTPException, Request, Response
-from starlette.concurrency import run_in_threadpool
 from pydantic import BaseModel, ConfigDict, Field
+from starlette.concurrency import run_in_threadpool
 
 from timbertwin import __version__
 from timbertwin.errors import ConfigurationError, DesignError

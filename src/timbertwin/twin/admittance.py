@@ -271,3 +271,40 @@ def desired_from_replay(demo: Demonstration, cdmp: CartesianDMP) -> DesiredWrenc
     w = np.asarray(demo.wrench, dtype=np.float64)
     rotated = np.concatenate([w[:, :3] @ R.T, w[:, 3:] @ R.T], axis=1)
     return DesiredWrench(np.asarray(demo.t) - float(demo.t[0]), rotated)
+
+
+class PathAdmittance:
+    """A translational admittance about a path followed in position control.
+
+    Each control period ``step(f)`` integrates ``M ë + D ė + K e = f_b`` (semi-implicit
+    Euler) and returns the deviation ``e`` [m] to add to the path's next position: ``f``
+    is the measured force (world frame), low-passed at ``cutoff_hz`` and less the dead
+    band (``f_b``), and ``|e|`` is kept within ``max_yield_m``. The constants are an
+    :class:`AdaptationConfig`'s, so the motion yields as the execution it belongs to
+    does (used by the back-out, :class:`~timbertwin.twin.skill_services.BackOutService`).
+    """
+
+    def __init__(self, config: AdaptationConfig, dt: float) -> None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ConfigurationError(f"PathAdmittance: dt must be > 0, got {dt}")
+        self.config = config
+        self.dt = dt
+        self._alpha = 1.0 - math.exp(-2.0 * math.pi * config.cutoff_hz * dt)
+        self.e = np.zeros(3)
+        self._v = np.zeros(3)
+        self._f = np.zeros(3)
+
+    def step(self, force: FloatArray) -> FloatArray:
+        c, dt = self.config, self.dt
+        self._f += self._alpha * (np.asarray(force, dtype=np.float64)[:3] - self._f)
+        n = float(np.linalg.norm(self._f))
+        band = c.dead_band_force_n
+        f_b = self._f * (1.0 - band / n) if n > band else np.zeros(3)
+        acc = (f_b - c.damping_n_s_m * self._v - c.stiffness_n_m * self.e) / c.mass_kg
+        self._v += acc * dt
+        self.e += self._v * dt
+        e_n = float(np.linalg.norm(self.e))
+        if e_n > c.max_yield_m:
+            self.e *= c.max_yield_m / e_n
+            self._v[:] = 0.0
+        return self.e.copy()

@@ -4,8 +4,11 @@
   design (rigid modulation, eqs. 9–15), executed with the PI force coupling
   (eqs. 16–17), judged by the evaluation of section 6.2. Its response carries the
   executed positional and dynamic signals and the verdict.
-* ``back_out``: the last execution's commanded path replayed backwards in position
-  control (the retry of section 6.2 starts by backing out along the reversed path).
+* ``back_out``: the last execution's *measured* path replayed backwards, relative to
+  where the TCP is now, yielding to contact forces with the execution's own admittance
+  (the retry of section 6.2 starts by backing out along the reversed path; the joint
+  "leaves no margin for the studs to be moved or removed unless the reversed trajectory
+  is applied", section 3).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from timbertwin.dmp.cartesian import Method
 from timbertwin.errors import ProtectiveStopError, RobotError
 from timbertwin.robot.base import Robot
 from timbertwin.spatial import Pose
-from timbertwin.twin.admittance import AdaptationConfig
+from timbertwin.twin.admittance import AdaptationConfig, PathAdmittance
 from timbertwin.twin.evaluation import (
     EvaluationThresholds,
     Outcome,
@@ -30,7 +33,7 @@ from timbertwin.twin.evaluation import (
 )
 from timbertwin.twin.execution import ExecutionResult, StartPoseError, execute_skill
 from timbertwin.twin.learning import LearnedSkill, Preprocessing, learn_skill
-from timbertwin.twin.phases import Payload, Press
+from timbertwin.twin.phases import GravityCompensation, Payload, Press
 from timbertwin.twin.probe import ProbeConfig, ProbeResult, extraction_probe
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 from timbertwin.twin.skill import Skill, joint_of, tcp_goal_for_joint
@@ -113,9 +116,11 @@ class InsertSkillService:
 
     def __init__(self) -> None:
         self.last_result: ExecutionResult | None = None
+        self.last_request: InsertSkillRequest | None = None
 
     def __call__(self, ctx: ServiceContext, request: InsertSkillRequest) -> InsertSkillResponse:
         robot = ctx.require_robot()
+        self.last_request = request
         t0 = robot.get_time()
         joint = joint_of(request.skill)
         goal = tcp_goal_for_joint(joint, request.T_world_joint)
@@ -198,14 +203,57 @@ class InsertSkillService:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class BackOutRequest:
-    """Replay ``result``'s commanded path backwards (every ``stride``-th sample)."""
+    """Replay ``result``'s measured path backwards (every ``stride``-th sample).
+
+    Attributes:
+        result: the execution to back out of (None: the insert service's last one).
+        stride: replay every ``stride``-th sample.
+        compliant: yield to the contact forces as the execution did
+            (:class:`~timbertwin.twin.admittance.PathAdmittance` with the execution's
+            :class:`AdaptationConfig` and payload); an execution in pure position
+            control is backed out of in position control, and so is every one when
+            False.
+    """
 
     result: ExecutionResult | None
     stride: int = 1
+    compliant: bool = True
+
+
+def back_out_path(result: ExecutionResult, T_world_tcp_now: Pose, stride: int = 1) -> list[Pose]:
+    """The poses of a back-out: the measured path reversed, carried to where the TCP is.
+
+    Sample ``k`` is ``T_now · M_end⁻¹ · M_k`` (``M``: the measured TCP poses), so the
+    stud retraces, in its own frame, the motion by which it went in. Why the measured
+    path and not the commanded one: under contact the commanded path runs ahead of the
+    stud (the force coupling and the press command it into the wood, a position
+    controller lags by a millimetre under load), so reversed it rotates the stud about
+    an axis up to a millimetre from the neck it sits on; with 0.5 mm of clearance a
+    seated, turned stud then jams before it is un-turned (BENCHMARKS.md, "Whole
+    truss"). The measured path went through the joint; retraced from the stud's pose it
+    un-turns about the hole's own axis, then slides out along the channel.
+    """
+    n = result.measured_position.shape[0]
+    ks = range(n - 1, -1, -max(1, stride))
+    if (n - 1) % max(1, stride):
+        ks = [*ks, 0]
+    M_end_inv = Pose(result.measured_position[-1], result.measured_quat_wxyz[-1]).inverse()
+    L = T_world_tcp_now @ M_end_inv
+    return [L @ Pose(result.measured_position[k], result.measured_quat_wxyz[k]) for k in ks]
 
 
 class BackOutService:
-    """``back_out``: along the reversed path, in position control, sensor re-zeroed after."""
+    """``back_out``: along the reversed measured path (:func:`back_out_path`), yielding
+    to the contact forces with the execution's own admittance (translation only).
+
+    Why it yields: retraced in position control, a seated, turned stud was pulled up
+    against the neck while still turned (its path had been measured under the
+    insertion's own contact forces, which now push the other way) and the joint held
+    it down until the 150 N protective stop (BENCHMARKS.md, "Whole truss"). The force
+    is the measured ``wrench_ext`` with the sensor's zero of the execution kept (taken
+    at its start, the stud in free space) and the payload's weight change removed, so
+    it reads zero again once the stud is free.
+    """
 
     name = "back_out"
 
@@ -217,14 +265,27 @@ class BackOutService:
         result = request.result or (self.insert.last_result if self.insert else None)
         if result is None or result.n_samples == 0:
             return ServiceResponse(ok=True, message="nothing to back out of")
+        ins = self.insert
+        last = ins.last_request if ins is not None and result is ins.last_result else None
+        adaptation = last.adaptation if (request.compliant and last is not None) else None
         t0 = robot.get_time()
         if robot.get_safety_status().protective_stop:
             robot.reset_protective_stop()
-        p = result.commanded_position[::-1][:: max(1, request.stride)]
-        q = result.commanded_quat_wxyz[::-1][:: max(1, request.stride)]
+        admittance = gravity = None
+        if adaptation is not None:
+            admittance = PathAdmittance(adaptation, float(robot.control_period_s))
+            if last is not None and last.payload is not None:
+                R_zero = Pose(result.measured_position[0], result.measured_quat_wxyz[0])
+                gravity = GravityCompensation(last.payload, R_zero.rotation_matrix)
         try:
-            for k in range(len(p)):
-                robot.servo_cartesian(Pose(p[k], q[k]))
+            for T in back_out_path(result, robot.get_tcp_pose(), request.stride):
+                if admittance is None:
+                    robot.servo_cartesian(T)
+                    continue
+                w = robot.get_wrench_ext()
+                if gravity is not None:
+                    w = gravity.remove(w, robot.get_tcp_matrix()[:3, :3])
+                robot.servo_cartesian(Pose(T.position + admittance.step(w), T.quat_wxyz))
         except (RobotError, ProtectiveStopError) as e:
             return ServiceResponse(ok=False, message=f"back out failed: {e}")
         return ServiceResponse(ok=True, duration_s=robot.get_time() - t0)
