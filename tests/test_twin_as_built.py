@@ -104,27 +104,33 @@ def _cell(targets: str) -> Any:
     from timbertwin.twin.localization import LocalizationConfig
 
     cell.localization = LocalizationConfig()
+    cell.joint_look_rng = np.random.default_rng(0)
     return cell
 
 
 def test_as_built_targets_leave_only_the_measurement_error_nominal_ones_the_whole_deviation():
+    """The as-built target is the joint on R as a look at the joint puts it: what is
+    left is that look's noise (0.3 mm, 0.1°), whatever the lever from R's centre."""
     J = DESIGN_R @ Pose((0.4, 0.0, 0.0))  # the joint 0.4 m along R from its centre
     step = SimpleNamespace(T_world_joints=(J,), receiving=("R",))
     true = Pose(DESIGN_R.position, _yaw(0.4 + math.radians(0.5)))
     measured = Pose(true.position + np.array([0.0002, 0.0001, 0.0]), _yaw(0.4 + math.radians(0.55)))
     drawn = SimpleNamespace(placement_error=Pose((0.0, 0.001, 0.0)))
-    errs = {}
+    errs: dict[str, list[tuple[float, float]]] = {}
     for targets in ("as_built", "nominal"):
         cell = _cell(targets)
         # not built in this run: the design with the profile's drawn error
         target, err, name = cell._joint_target(step, 0, drawn)
         assert name == "R" and target.distance(J)[0] == 0 and err is drawn.placement_error
         cell.built["R"] = BuiltStud("R", 0, "drawn", true, measured)
-        target, err, _ = cell._joint_target(step, 0, drawn)
-        errs[targets] = err.distance(Pose())
-    # 0.5 deg of yaw at 0.4 m is 3.5 mm at the joint; the localization leaves < 0.6 mm
-    assert errs["nominal"][0] > 3e-3 and errs["as_built"][0] < 0.6e-3
-    assert errs["as_built"][1] < math.radians(0.06) < errs["nominal"][1]
+        errs[targets] = [cell._joint_target(step, 0, drawn)[1].distance(Pose()) for _ in range(200)]
+    pos = np.array([e[0] for e in errs["as_built"]])
+    ang = np.array([e[1] for e in errs["as_built"]])
+    # 0.5 deg of yaw at 0.4 m is 3.5 mm at the joint; the look leaves its own noise
+    assert min(e[0] for e in errs["nominal"]) > 3e-3
+    assert np.median(pos) < 0.6e-3 and np.max(pos) < 1.5e-3
+    assert np.median(ang) < math.radians(0.15) < math.radians(0.5) - 1e-9
+    assert min(e[1] for e in errs["nominal"]) > math.radians(0.49)
 
 
 def test_the_height_correction_is_the_measured_height_only_beyond_three_sigma():
