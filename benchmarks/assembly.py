@@ -21,8 +21,10 @@ and true) in assembly order.
 
 Seeds: ``TUNING_SEEDS`` (1-3) are the ones failures may be diagnosed on; seeds 11-20
 were reported on 2026-12-16 and their failures then diagnosed (the receiving stud
-through the robot at step 14), so they are ``SEEN_SEEDS``; the default, ``REPORT_SEEDS``
-(21-30), chose nothing. The script warns when asked to report on the others. Robot
+through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their failures
+(seeds 25, 26, step 18: the back-out's jam, the depth false reject) diagnosed, so they
+are ``SEEN_SEEDS``; the default, ``REPORT_SEEDS`` (31-40), chose nothing. The script
+warns when asked to report on the others. Robot
 contacts: the arm's contacts in the interlocking steps' physics cells (each a
 protective stop); the place steps have no physics. Simulated time: those cells' time;
 RTF = simulated time / wall time. One core per build (the builds run one after the other).
@@ -44,8 +46,8 @@ ARMS = {
     "nominal": {"targets": "nominal", "collaboration": True},
 }
 TUNING_SEEDS = (1, 2, 3)
-SEEN_SEEDS = tuple(range(11, 21))
-REPORT_SEEDS = tuple(range(21, 31))
+SEEN_SEEDS = tuple(range(11, 31))
+REPORT_SEEDS = tuple(range(31, 41))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -74,7 +76,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default 11-20)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 31-40)")
     ap.add_argument("--arms", default=",".join(ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))

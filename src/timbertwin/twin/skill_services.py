@@ -234,9 +234,11 @@ def back_out_path(result: ExecutionResult, T_world_tcp_now: Pose, stride: int = 
     un-turns about the hole's own axis, then slides out along the channel.
     """
     n = result.measured_position.shape[0]
-    ks = range(n - 1, -1, -max(1, stride))
-    if (n - 1) % max(1, stride):
-        ks = [*ks, 0]
+    if n == 0:
+        return []
+    ks = list(range(n - 1, -1, -max(1, stride)))
+    if ks[-1] != 0:
+        ks.append(0)  # the path ends where the execution began
     M_end_inv = Pose(result.measured_position[-1], result.measured_quat_wxyz[-1]).inverse()
     L = T_world_tcp_now @ M_end_inv
     return [L @ Pose(result.measured_position[k], result.measured_quat_wxyz[k]) for k in ks]
