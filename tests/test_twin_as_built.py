@@ -133,25 +133,22 @@ def test_as_built_targets_leave_only_the_measurement_error_nominal_ones_the_whol
     assert min(e[1] for e in errs["nominal"]) > math.radians(0.49)
 
 
-def test_the_height_correction_is_the_measured_height_only_beyond_three_sigma():
-    from timbertwin.twin.localization import LocalizationConfig
-    from timbertwin.twin.sim.assembly import height_correction
-
-    loc = LocalizationConfig()  # 0.3 mm, 0.1°, 3 sigma
-    J = Pose((0.3, 0.0, 0.0))  # a joint 0.3 m along the stud
-    sigma = math.hypot(0.3e-3, 0.3 * math.radians(0.1))  # 0.61 mm
-    # a stud measured 0.5 mm low at the joint: noise, the design's height is kept
-    low = DESIGN_R @ Pose((0.0, 0.0, -0.5e-3))
-    assert height_correction(DESIGN_R, low, J, loc) == 0.0
-    # 2.5 mm low (beyond 3 sigma = 1.84 mm): taken as measured
-    lower = DESIGN_R @ Pose((0.0, 0.0, -2.5e-3))
-    assert height_correction(DESIGN_R, lower, J, loc) == pytest.approx(-2.5e-3)
-    assert 3 * sigma < 2.5e-3
-    # a sag by tilt: 0.4° about the stud's y axis lowers the joint 0.3 m away by 2.1 mm
-    tilt = DESIGN_R @ Pose(
-        (0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 1.0, 0.0), math.radians(0.4))
-    )
-    dz = height_correction(DESIGN_R, tilt, J, loc)
-    assert dz == pytest.approx(-0.3 * math.sin(math.radians(0.4)), abs=1e-9)
-    # at the stud's centre the same tilt is no height change at all
-    assert height_correction(DESIGN_R, tilt, Pose(), loc) == 0.0
+def test_as_built_targets_take_the_joint_height_as_looked_at():
+    """A receiving stud 1.5 mm low at the joint (it sagged): the as-built target is at
+    its height within the look's noise; the nominal one keeps the design's."""
+    J = DESIGN_R @ Pose((0.3, 0.0, 0.0))
+    step = SimpleNamespace(T_world_joints=(J,), receiving=("R",))
+    tilt = quat_wxyz_from_axis_angle((0.0, 1.0, 0.0), math.asin(1.5e-3 / 0.3))
+    true = DESIGN_R @ Pose((0.0, 0.0, 0.0), tilt)  # the joint 0.3 m away 1.5 mm lower
+    drawn = SimpleNamespace(placement_error=Pose())
+    dz: dict[str, list[float]] = {}
+    for targets in ("as_built", "nominal"):
+        cell = _cell(targets)
+        cell.built["R"] = BuiltStud("R", 0, "interlocking", true, true)
+        dz[targets] = [
+            float(cell._joint_target(step, 0, drawn)[0].position[2] - J.position[2])
+            for _ in range(200)
+        ]
+    assert dz["nominal"] == [0.0] * 200
+    assert np.median(dz["as_built"]) == pytest.approx(-1.5e-3, abs=0.1e-3)
+    assert np.std(dz["as_built"]) == pytest.approx(0.3e-3, rel=0.25)  # the look's noise

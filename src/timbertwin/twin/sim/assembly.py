@@ -271,37 +271,6 @@ def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
     return Pose((float(d[0]), float(d[1]), 0.0)) @ about
 
 
-def height_correction(
-    T_design: Pose,
-    T_measured: Pose,
-    T_stud_point: Pose,
-    localization: LocalizationConfig,
-    *,
-    lever_m: float | None = None,
-) -> float:
-    """How much higher [m] a point on a localized stud (``T_stud_point``, in the stud's
-    design frame, e.g. a joint's) lies than in the design, if the localization shows it:
-    the measured height difference at that point when it exceeds
-    ``localization.guard_sigmas`` standard deviations of its measurement noise, else 0.
-
-    A stud placed on its supports lies at its design height, and its measured height
-    there is noise (the position's 1 σ, plus the measured tilt's 1 σ times the point's
-    horizontal distance from the stud's centre); an interlocking stud that settled
-    lower in its seats, or sags towards a crossing it does not rest on, is seen. The
-    guard is the localization check's own (3 σ): nothing here is tuned. ``lever_m``:
-    the point's distance from where the stud was measured, if not its centre (0: the
-    stud was looked at there, :meth:`SimAssemblyCell._joint_target`).
-    """
-    T_d = T_design @ T_stud_point
-    T_m = T_measured @ T_stud_point
-    dz = float(T_m.position[2] - T_d.position[2])
-    lever = float(np.hypot(*(T_d.position[:2] - T_design.position[:2])))
-    if lever_m is not None:  # measured elsewhere than at the stud's centre (0: at the point)
-        lever = lever_m
-    sigma = math.hypot(localization.noise_position_m, lever * localization.noise_angle_rad)
-    return dz if abs(dz) > localization.guard_sigmas * sigma else 0.0
-
-
 #: What an interlocking step targets: the design's joint frame (``"nominal"``) or the
 #: joint frame on the receiving stud as localized after it was built (``"as_built"``).
 TARGETS = ("as_built", "nominal")
@@ -509,9 +478,8 @@ class SimAssemblyCell:
 
         The receiving stud lies as it was built (:attr:`built`); the twin aims at the
         joint frame on it as localized at the joint just before the step
-        (``targets="as_built"``: :func:`planar_correction`, and :func:`height_correction`
-        where the measured height differs beyond its noise) or as designed
-        (``"nominal"``). A receiving stud not built in this run lies at its
+        (``targets="as_built"``: :func:`planar_correction` and the height measured
+        there) or as designed (``"nominal"``). A receiving stud not built in this run lies at its
         design pose with the profile's drawn placement error ``d`` (the joint cell's own
         model).
         """
@@ -527,12 +495,15 @@ class SimAssemblyCell:
         target = T_world_joint
         if self.targets == "as_built":
             # the receiving stud localized at the joint just before the insertion: one
-            # look at the crossing, the localization's stated noise there (measured at
-            # the stud's centre, 0.1° of tilt over a 0.5 m lever would be 0.9 mm)
+            # look at the crossing, the localization's stated noise there (from the
+            # stud's centre, 0.1° of tilt over a 0.5 m lever would be 0.9 mm of height)
             T_look = measure_pose(T_true_joint, self.localization, self.joint_look_rng)
             T_look_r = T_look @ T_r_j.inverse()  # the receiving stud as that look puts it
             target = planar_correction(T_design_r, T_look_r) @ T_world_joint
-            dz = height_correction(T_design_r, T_look_r, T_r_j, self.localization, lever_m=0.0)
+            # and the joint's height as seen there (0.3 mm of noise: an interlocking
+            # stud settles lower in its seats, or sags towards a crossing it does not
+            # rest on, by more than that)
+            dz = float(T_look.position[2] - T_world_joint.position[2])
             target = Pose((0.0, 0.0, dz)) @ target
         return target, target.inverse() @ T_true_joint, receiving
 
