@@ -21,6 +21,7 @@ from timbertwin.twin.sim.joint_cell import (
     joint_cell_spec,
     open_joint_cell,
     start_branches,
+    weight_support_wrench,
 )
 
 pytestmark = pytest.mark.sim
@@ -97,3 +98,23 @@ def test_a_receiving_stud_off_the_joint_axis_is_refused():
     plan, step, _ = _step(T_joint @ Pose([0.3, 0.05, 0.0]))
     with pytest.raises(DesignError, match="does not lie along the x axis"):
         receiving_as_planned(CrossLapJoint(), plan, step)
+
+
+def test_the_fingers_opening_from_their_stud_are_not_an_arm_contact():
+    """A re-grasp (open, the stud put back, close) with the arm's contacts read at 25 Hz,
+    each a protective stop, while the released stud is pushed up against the tool (seed
+    31's collaboration re-grasp): the fingers on the stud they let go of are the grasp."""
+    spec = joint_cell_spec(CrossLapJoint(), Pose([-0.75, 0.0, 0.15]))
+    with open_joint_cell(spec, arm_contact_hz=25.0, stop_on_arm_contact=True) as robot:
+        held = robot.stud_pose(INSERTED_STUD)
+        up = weight_support_wrench(robot, INSERTED_STUD) + np.array([0, 0, 30.0, 0, 0, 0])
+        robot.apply_stud_wrench(INSERTED_STUD, up)
+        robot.set_gripper(False)
+        assert robot.grasped_stud() is None
+        robot.set_stud_pose(INSERTED_STUD, held)
+        robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
+        robot.set_gripper(True)
+        robot.apply_stud_wrench(INSERTED_STUD, np.zeros(6))
+        assert robot.grasped_stud() == INSERTED_STUD
+        assert robot.arm_contact_log == []
+        assert not robot.get_safety_status().protective_stop

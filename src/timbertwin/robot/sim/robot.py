@@ -263,7 +263,7 @@ class SimRobot(SceneMixin, Robot):
                 self._read_arm_contacts()
 
     def _read_arm_contacts(self) -> None:
-        hits = self.arm_contacts(grasp_stud=self._grasped)
+        hits = self.arm_contacts(grasp_stud=self._grasped or self._gripping)
         if not hits:
             return
         t = float(self._data.time)

@@ -54,6 +54,9 @@ class SceneMixin:
 
     def _init_scene(self) -> None:
         self._finger_half_gap = self.cell.tool.finger_open_half_gap_m
+        #: the stud the fingers are closing on or opening from while they move: their
+        #: contact with it is the grasp, not a collision
+        self._gripping: str | None = None
         self._operator_on = False
 
     # --- applied wrenches -------------------------------------------------------------
@@ -200,7 +203,11 @@ class SceneMixin:
             if self._grasped is not None:
                 return
             found = self._stud_under_tcp()
-            self._move_fingers(found[1] if found else 0.005)
+            self._gripping = found[0] if found else None
+            try:
+                self._move_fingers(found[1] if found else 0.005)
+            finally:
+                self._gripping = None
             if found is None:
                 return
             name = found[0]
@@ -215,8 +222,13 @@ class SceneMixin:
             self._grasped = name
             self._discrete_dirty = True
         else:
-            if self._grasped is not None:
-                d.eq_active[ids.weld[self._grasped]] = 0
+            released = self._grasped
+            if released is not None:
+                d.eq_active[ids.weld[released]] = 0
                 self._grasped = None
                 self._discrete_dirty = True
-            self._move_fingers(self.cell.tool.finger_open_half_gap_m)
+            self._gripping = released
+            try:
+                self._move_fingers(self.cell.tool.finger_open_half_gap_m)
+            finally:
+                self._gripping = None
