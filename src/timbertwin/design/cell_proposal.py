@@ -6,12 +6,13 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
 
 1. Candidates: base positions every :data:`PROPOSE_GRID_M` along every table edge,
    :data:`PROPOSE_OFFSETS_M` outside it (0.05 m: clamped to the edge, as in the paper
-   cell; farther: on a stand beside the table), none on a table, each base axis
+   cell; farther: on a stand beside the table), none on a table, every base on a
+   riser :data:`PROPOSE_RISER_M` above the table, each base axis
    :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan
    (the rule the paper cell and the placement search keep). A base faces its table
    (its y axis along the edge's inward normal, as the paper's robots) and has the
    paper's stock feed (:data:`FEED_IN_BASE_M`: 0.7 m to one side, 0.45 m outwards, at
-   table height + 0.03 m), on the first side, then turned by :data:`FEED_YAWS_DEG`
+   the base's height + 0.03 m), on the first side, then turned by :data:`FEED_YAWS_DEG`
    (base and feed together), whose pick the robot reaches and whose pick point is
    clear of the studs as well (the gripper comes down from above).
 2. Screening, only to order the candidates: a step counts for a candidate if every TCP
@@ -75,6 +76,14 @@ ROBOT_SPACING_M = 0.6
 
 #: Candidates checked by the motion check per round, best screened first.
 PROPOSE_TRIES = 3
+
+#: Height of the riser every proposed base stands on, above the table [m]. On the
+#: table's level the UR10e's shoulder housing (its underside 0.11 m above the base, the
+#: link model) sweeps through studs built near its base (slab tops up to 0.16 m above
+#: the table, kept 20 mm clear): on the 50-stud design three steps were unreachable
+#: for that alone. Chosen on that design (0.075 m left two steps unreached; 0.10, 0.15
+#: and 0.30 m none; BENCHMARKS.md, "Design"): not an out-of-sample value.
+PROPOSE_RISER_M = 0.10
 
 
 class MemoMotion(ArmMotion):
@@ -272,7 +281,7 @@ def propose_cell(
     known = np.zeros((M, K), dtype=np.int8)  # 1 follows, -1 does not, 0 not asked
     specs: dict[int, RobotSpec] = {}
     picks: dict[int, PickChecks] = {}
-    z = cell.table_height_m
+    z = cell.table_height_m + PROPOSE_RISER_M
 
     def spec(c: int) -> RobotSpec:
         if c not in specs:
@@ -343,7 +352,8 @@ def propose_cell(
             f"{robots[-1].name} at ({cand.xy[c, 0]:.2f}, {cand.xy[c, 1]:.2f}) m, yaw "
             f"{math.degrees(math.remainder(float(yaw[c]), 2.0 * math.pi)):.0f} deg, {side} "
             f"the table edge {cand.edge[c]} "
-            f"({d:.2f} m outside it), feed at ({feed_xy[c, 0]:.2f}, {feed_xy[c, 1]:.2f}) m; "
+            f"({d:.2f} m outside it), on a {PROPOSE_RISER_M:.2f} m riser, "
+            f"feed at ({feed_xy[c, 0]:.2f}, {feed_xy[c, 1]:.2f}) m; "
             f"{len(cov)} steps first covered"
         )
     if not robots:
