@@ -224,14 +224,12 @@ def back_out_path(result: ExecutionResult, T_world_tcp_now: Pose, stride: int = 
     """The poses of a back-out: the measured path reversed, carried to where the TCP is.
 
     Sample ``k`` is ``T_now · M_end⁻¹ · M_k`` (``M``: the measured TCP poses), so the
-    stud retraces, in its own frame, the motion by which it went in. Why the measured
-    path and not the commanded one: under contact the commanded path runs ahead of the
-    stud (the force coupling and the press command it into the wood, a position
-    controller lags by a millimetre under load), so reversed it rotates the stud about
-    an axis up to a millimetre from the neck it sits on; with 0.5 mm of clearance a
-    seated, turned stud then jams before it is un-turned (BENCHMARKS.md, "Whole
-    truss"). The measured path went through the joint; retraced from the stud's pose it
-    un-turns about the hole's own axis, then slides out along the channel.
+    stud retraces, in its own frame, the motion by which it went in, from wherever it
+    is now. The measured path, not the commanded one: under contact the commanded path
+    runs ahead of the stud (the force coupling and the press command it into the wood,
+    and a position controller lags by a millimetre under load). Followed stiffly, the
+    measured path still jammed a seated, turned stud like the commanded one (BENCHMARKS.md,
+    "Whole truss"); :class:`BackOutService` yields along it.
     """
     n = result.measured_position.shape[0]
     if n == 0:
