@@ -2,13 +2,15 @@
 
     python benchmarks/server_load.py PLAN SKILL [--clients 50] [--reads-per-s 200]
         [--duration-s 30] [--steps 4] [--worker process|thread] [--server-nice N]
-        [--generator raw|httpx] [--generator-nice 10] [--decode-every 10] [--json]
+        [--generator raw|httpx] [--generator-nice 10] [--decode-every 10]
+        [--start-after-s 1] [--json]
 
 Starts ``timbertwin serve`` on loopback in a process of its own (so that this load
 generator does not share the server's GIL), runs an assembly of PLAN's first
 ``--steps`` steps with SKILL (operator: simulated) without load, then the same again
-1 s after the load starts (``--clients`` stream clients, ``--reads-per-s`` GET requests
-per second for ``--duration-s``), then once more without load.
+``--start-after-s`` (1 s) after the load starts (``--clients`` stream clients,
+``--reads-per-s`` GET requests per second for ``--duration-s``), then once more
+without load.
 Reports the reads' latency p50/p99 [ms], the stream frames received and dropped (gaps
 in the frame counter, read from each frame's head; every ``--decode-every``-th frame of
 a client decoded as JSON, each checked to be one whole event), the bytes per frame,
@@ -320,6 +322,12 @@ def main() -> int:
         "it is not the system under test and on a real network runs elsewhere",
     )
     p.add_argument(
+        "--start-after-s",
+        type=float,
+        default=1.0,
+        help="start the loaded assembly this long after the load [s]",
+    )
+    p.add_argument(
         "--decode-every",
         type=int,
         default=10,
@@ -355,7 +363,7 @@ def main() -> int:
             cpu0, t0 = _cpu_s(server.pid), time.perf_counter()
             th = threading.Thread(target=load)
             th.start()
-            time.sleep(1.0)
+            time.sleep(a.start_after_s)
             loaded, st_loaded = _run_assembly(url, a.plan, a.skill, a.steps, "loaded")
             th.join()
             server_cpu = 100.0 * (_cpu_s(server.pid) - cpu0) / (time.perf_counter() - t0)
@@ -372,6 +380,7 @@ def main() -> int:
         "generator": a.generator,
         "generator_nice": a.generator_nice,
         "decode_every": a.decode_every,
+        "start_after_s": a.start_after_s,
         "server_nice": a.server_nice,
         "load_average_1_5_15": load_avg,
         "clients": a.clients,
