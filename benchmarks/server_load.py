@@ -3,14 +3,15 @@
     python benchmarks/server_load.py PLAN SKILL [--clients 50] [--reads-per-s 200]
         [--duration-s 30] [--steps 4] [--worker process|thread] [--server-nice N]
         [--generator raw|httpx] [--generator-nice 10] [--decode-every 10]
-        [--start-after-s 1] [--json]
+        [--start-after-s 1] [--pairs 1] [--json]
 
 Starts ``timbertwin serve`` on loopback in a process of its own (so that this load
 generator does not share the server's GIL), runs an assembly of PLAN's first
 ``--steps`` steps with SKILL (operator: simulated) without load, then the same again
 ``--start-after-s`` (1 s) after the load starts (``--clients`` stream clients,
 ``--reads-per-s`` GET requests per second for ``--duration-s``), then once more
-without load.
+without load; ``--pairs N`` repeats the loaded and the quiet run N times (the quiet
+runs vary by 10-20 % on the development machine, one pair cannot show 5 %).
 Reports the reads' latency p50/p99 [ms], the stream frames received and dropped (gaps
 in the frame counter, read from each frame's head; every ``--decode-every``-th frame of
 a client decoded as JSON, each checked to be one whole event), the bytes per frame,
@@ -33,6 +34,7 @@ import argparse
 import asyncio
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -210,10 +212,11 @@ def _raw_client(
         writer.write(request(path))
         try:
             head = await reader.readuntil(b"\r\n\r\n")
-        except asyncio.IncompleteReadError as e:
-            if not (reused and not e.partial):
+        except (asyncio.IncompleteReadError, ConnectionResetError) as e:
+            if not reused or (isinstance(e, asyncio.IncompleteReadError) and e.partial):
                 raise
-            # the server closed this idle keep-alive connection: once more on a new one
+            # the server closed (or reset) this idle keep-alive connection before it got
+            # the request: once more on a new one, as HTTP clients do for a GET
             reader, writer = await connect()
             writer.write(request(path))
             head = await reader.readuntil(b"\r\n\r\n")
@@ -322,6 +325,13 @@ def main() -> int:
         "it is not the system under test and on a real network runs elsewhere",
     )
     p.add_argument(
+        "--pairs",
+        type=int,
+        default=1,
+        help="loaded runs, each followed by a quiet one; the slowdown is then the ratio "
+        "of the medians",
+    )
+    p.add_argument(
         "--start-after-s",
         type=float,
         default=1.0,
@@ -343,39 +353,46 @@ def main() -> int:
             os.nice(a.generator_nice)  # this thread and the load's thread (started below)
         try:
             quiet, st_quiet = _run_assembly(url, a.plan, a.skill, a.steps, "quiet")
-            loop = asyncio.new_event_loop()
-            result: dict[str, Any] = {}
+            quiets, loadeds, pairs = [quiet], [], []
+            stored = [st_quiet["stored_steps"]]
+            for i in range(a.pairs):
+                loop = asyncio.new_event_loop()
+                result: dict[str, Any] = {}
 
-            def load() -> None:
-                result.update(
-                    loop.run_until_complete(
-                        _load(
-                            url,
-                            a.clients,
-                            a.reads_per_s,
-                            a.duration_s,
-                            a.generator,
-                            a.decode_every,
+                def load(loop: asyncio.AbstractEventLoop = loop, result: dict = result) -> None:
+                    result.update(
+                        loop.run_until_complete(
+                            _load(
+                                url,
+                                a.clients,
+                                a.reads_per_s,
+                                a.duration_s,
+                                a.generator,
+                                a.decode_every,
+                            )
                         )
                     )
-                )
 
-            cpu0, t0 = _cpu_s(server.pid), time.perf_counter()
-            th = threading.Thread(target=load)
-            th.start()
-            time.sleep(a.start_after_s)
-            loaded, st_loaded = _run_assembly(url, a.plan, a.skill, a.steps, "loaded")
-            th.join()
-            server_cpu = 100.0 * (_cpu_s(server.pid) - cpu0) / (time.perf_counter() - t0)
-            load_avg = [round(x, 2) for x in os.getloadavg()]
-            quiet_after, st_after = _run_assembly(url, a.plan, a.skill, a.steps, "quiet-after")
+                cpu0, t0 = _cpu_s(server.pid), time.perf_counter()
+                th = threading.Thread(target=load)
+                th.start()
+                time.sleep(a.start_after_s)
+                loaded, st_loaded = _run_assembly(url, a.plan, a.skill, a.steps, f"loaded-{i}")
+                th.join()
+                result["server_cpu_percent"] = (
+                    100.0 * (_cpu_s(server.pid) - cpu0) / (time.perf_counter() - t0)
+                )
+                load_avg = [round(x, 2) for x in os.getloadavg()]
+                quiet_after, st_after = _run_assembly(url, a.plan, a.skill, a.steps, f"quiet-{i}")
+                loadeds.append(loaded)
+                quiets.append(quiet_after)
+                pairs.append({**result, "assembly_wall_s_loaded": loaded})
+                stored += [st_loaded["stored_steps"], st_after["stored_steps"]]
         finally:
             server.terminate()
             server.wait(30)
-    quiet_mean = 0.5 * (quiet + quiet_after)
     out = {
-        **result,
-        "server_cpu_percent": server_cpu,
+        **pairs[-1],
         "worker": a.worker,
         "generator": a.generator,
         "generator_nice": a.generator_nice,
@@ -386,17 +403,29 @@ def main() -> int:
         "clients": a.clients,
         "reads_per_s": a.reads_per_s,
         "duration_s": a.duration_s,
-        "assembly_wall_s_quiet_before_after": [quiet, quiet_after],
-        "assembly_wall_s_loaded": loaded,
-        "sim_slowdown_percent": 100.0 * (loaded / quiet_mean - 1.0),
+        "pairs": len(pairs),
+        "assembly_wall_s_quiet": quiets,
+        "assembly_wall_s_loaded": loadeds,
+        # one pair: against the mean of the quiet runs before and after; more: medians
+        "sim_slowdown_percent": 100.0
+        * (
+            (loadeds[0] / (0.5 * (quiets[0] + quiets[1])))
+            if len(pairs) == 1
+            else statistics.median(loadeds) / statistics.median(quiets)
+        )
+        - 100.0,
         "steps_completed_quiet_loaded": [
             st_quiet["summary"]["steps_completed"],
             st_loaded["summary"]["steps_completed"],
         ],
-        "steps_recorded_equal": st_quiet["stored_steps"]
-        == st_loaded["stored_steps"]
-        == st_after["stored_steps"],
+        "steps_recorded_equal": all(x == stored[0] for x in stored),
     }
+    if len(pairs) > 1:
+        keys = ("frames_per_s_per_client", "frames_dropped", "latency_p50_ms", "latency_p99_ms")
+        out["per_pair"] = [{k: q.get(k) for k in (*keys, "read_errors")} for q in pairs]
+        out["frames_dropped"] = sum(q["frames_dropped"] for q in pairs)
+        out["frames_received"] = sum(q["frames_received"] for q in pairs)
+        out["read_errors"] = sum(q["read_errors"] for q in pairs)
     if a.json:
         print(json.dumps(out))
     else:
