@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from support.fake_robot import FakeRobot
+from support.fake_robot import FakeRobot, constant_contact
 from timbertwin.design.joint import CrossLapJoint
 from timbertwin.dmp import CartesianDMP
 from timbertwin.errors import ConfigurationError
@@ -41,13 +41,6 @@ def _turning_skill() -> CartesianDMP:
         pos.append(axis_point + R @ (p - axis_point))
         quat.append(q)
     return CartesianDMP.fit(t, np.array(pos), np.array(quat), n_basis=40)
-
-
-def _constant(wrench: FloatArray):  # type: ignore[no-untyped-def]
-    def contact(T: Pose, v: FloatArray) -> FloatArray:
-        return wrench.copy()
-
-    return contact
 
 
 def test_the_path_is_the_measured_one_reversed_and_carried_to_the_tcp() -> None:
@@ -113,7 +106,7 @@ def test_back_out_yields_as_the_execution_did(
             orig(T)
 
         robot.servo_cartesian = spy  # type: ignore[method-assign]
-        robot.contact = _constant(np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0]))
+        robot.contact = constant_contact(np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0]))
         request = BackOutRequest(result=None, compliant=compliant)
         resp = BackOutService(insert)(ServiceContext(robot), request)
     assert resp.ok, resp.message

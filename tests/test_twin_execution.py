@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from support.fake_robot import FakeRobot, PegInHole
+from support.fake_robot import FakeRobot, PegInHole, constant_contact
 from timbertwin.dmp import CartesianDMP, ForceCoupling
 from timbertwin.errors import ConfigurationError, SkillError
 from timbertwin.spatial import FloatArray, Pose, quat_error
@@ -57,13 +57,6 @@ def test_coupling_is_silent_in_free_space(insertion: CartesianDMP) -> None:
     np.testing.assert_allclose(res.coupling[during], 0.0, atol=1e-12)
 
 
-def _constant(wrench: FloatArray):  # type: ignore[no-untyped-def]
-    def contact(T: Pose, v: FloatArray) -> FloatArray:
-        return wrench.copy()
-
-    return contact
-
-
 def _hold_skill() -> CartesianDMP:
     """A skill that barely moves: its deviation under a wrench is the admittance's."""
     return _line_skill(np.zeros(3), np.array([0.0, 0.0, 1e-4]), 2.0)
@@ -84,9 +77,9 @@ def test_force_is_yielded_to_as_the_admittance() -> None:
     skill = _hold_skill()
     f = np.array([6.0, -8.0, 0.0])  # 10 N
     w = np.concatenate([f, np.zeros(3)])
-    with FakeRobot(skill.start, contact=_constant(w), cutoff_hz=240.0) as robot:
+    with FakeRobot(skill.start, contact=constant_contact(w), cutoff_hz=240.0) as robot:
         free = execute_skill(robot, skill, None, settle_s=1.0)
-    with FakeRobot(skill.start, contact=_constant(w), cutoff_hz=240.0) as robot:
+    with FakeRobot(skill.start, contact=constant_contact(w), cutoff_hz=240.0) as robot:
         res = execute_skill(robot, skill, cfg.make_coupling(skill), settle_s=1.0)
     dev = res.commanded_position - free.commanded_position
     along = dev @ (f / 10.0)
@@ -105,7 +98,7 @@ def test_torque_is_yielded_to() -> None:
     cfg = AdaptationConfig()
     skill = _hold_skill()
     w = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5])
-    with FakeRobot(skill.start, contact=_constant(w)) as robot:
+    with FakeRobot(skill.start, contact=constant_contact(w)) as robot:
         res = execute_skill(robot, skill, cfg.make_coupling(skill), settle_s=2.0)
     rot = quat_error(res.commanded_quat_wxyz[-1], skill.goal.quat_wxyz)
     expect = (0.5 - cfg.dead_band_torque_nm) / cfg.stiffness_nm_rad

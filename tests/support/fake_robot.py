@@ -27,6 +27,15 @@ from timbertwin.spatial import FloatArray, Pose, quat_exp, quat_mul, quat_normal
 ContactModel = Callable[[Pose, FloatArray], FloatArray]
 
 
+def constant_contact(wrench: FloatArray) -> ContactModel:
+    """A contact model that always gives ``wrench`` (6,) as the true ``wrench_ext``."""
+
+    def contact(T: Pose, v: FloatArray) -> FloatArray:
+        return np.array(wrench, dtype=np.float64)
+
+    return contact
+
+
 @dataclass
 class PegInHole:
     """A round peg (the TCP point) entering a vertical hole with a 45° chamfer.

@@ -80,9 +80,8 @@ PROPOSE_TRIES = 3
 #: Height of the riser every proposed base stands on, above the table [m]. On the
 #: table's level the UR10e's shoulder housing (its underside 0.11 m above the base, the
 #: link model) sweeps through studs built near its base (slab tops up to 0.16 m above
-#: the table, kept 20 mm clear): on the 50-stud design three steps were unreachable
-#: for that alone. Chosen on that design (0.075 m left two steps unreached; 0.10, 0.15
-#: and 0.30 m none; BENCHMARKS.md, "Design"): not an out-of-sample value.
+#: the table, kept 20 mm clear). Chosen on the 50-stud design, the one reported
+#: (BENCHMARKS.md, "The proposed bases on risers"): not an out-of-sample value.
 PROPOSE_RISER_M = 0.10
 
 

@@ -34,8 +34,8 @@ class ListingCache:
     """A store listing, read and encoded once, then served as bytes for ``max_age_s``.
 
     Under read load the listing was the server's dearest request (a SQLAlchemy session
-    and query in a worker thread, ~4 ms, BENCHMARKS.md "Server under load"); served
-    from here it costs the routing alone.
+    and query in a worker thread; BENCHMARKS.md, "Server under load"); served from here
+    it costs the routing alone.
     """
 
     def __init__(self, read: Callable[[], Any], max_age_s: float = LISTING_MAX_AGE_S) -> None:

@@ -45,7 +45,7 @@ from timbertwin.spatial import FloatArray
 if TYPE_CHECKING:
     from timbertwin.demo import Demonstration
 
-__all__ = ["AdaptationConfig", "AdmittanceCoupling", "desired_from_replay"]
+__all__ = ["AdaptationConfig", "AdmittanceCoupling", "PathAdmittance", "desired_from_replay"]
 
 
 class AdmittanceCoupling(ForceCoupling):

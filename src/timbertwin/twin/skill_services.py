@@ -227,9 +227,9 @@ def back_out_path(result: ExecutionResult, T_world_tcp_now: Pose, stride: int = 
     stud retraces, in its own frame, the motion by which it went in, from wherever it
     is now. The measured path, not the commanded one: under contact the commanded path
     runs ahead of the stud (the force coupling and the press command it into the wood,
-    and a position controller lags by a millimetre under load). Followed stiffly, the
-    measured path still jammed a seated, turned stud like the commanded one (BENCHMARKS.md,
-    "Whole truss"); :class:`BackOutService` yields along it.
+    and a position controller lags under load). Followed stiffly, the measured path
+    still jammed a seated, turned stud like the commanded one (BENCHMARKS.md, "Whole
+    truss"); :class:`BackOutService` yields along it.
     """
     n = result.measured_position.shape[0]
     if n == 0:

@@ -479,9 +479,9 @@ class SimAssemblyCell:
         The receiving stud lies as it was built (:attr:`built`); the twin aims at the
         joint frame on it as localized at the joint just before the step
         (``targets="as_built"``: :func:`planar_correction` and the height measured
-        there) or as designed (``"nominal"``). A receiving stud not built in this run lies at its
-        design pose with the profile's drawn placement error ``d`` (the joint cell's own
-        model).
+        there) or as designed (``"nominal"``). A receiving stud not built in this run
+        lies at its design pose with the profile's drawn placement error ``d`` (the
+        joint cell's own model).
         """
         T_world_joint = step.T_world_joints[k]
         # aligned with step.joints
