@@ -24,9 +24,9 @@ were reported on 2026-12-16 and their failures then diagnosed (the receiving stu
 through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their failures
 (seeds 25, 26, step 18: the back-out's jam, the depth false reject) diagnosed, so they
 are ``SEEN_SEEDS``; the default, ``REPORT_SEEDS`` (31-40), chose nothing. The script
-warns when asked to report on the others. Robot
-contacts: the arm's contacts in the interlocking steps' physics cells (each a
-protective stop); the place steps have no physics. Simulated time: those cells' time;
+warns when asked to report on the others. Robot contacts: the arm's contacts in the
+interlocking steps' physics cells, and those the link model finds in the place steps
+(no physics there), each a protective stop. Simulated time: the physics cells' time;
 RTF = simulated time / wall time. One core per build (the builds run one after the other).
 """
 

@@ -224,7 +224,8 @@ def run(args: argparse.Namespace) -> int:
         )
         sched = summary.get("schedule")
         print(
-            f"robot contacts (interlocking steps' cells): {summary.get('robot_contacts', 0)}; "
+            "robot contacts (physics in interlocking steps, the link model in place steps): "
+            f"{summary.get('robot_contacts', 0)}; "
             f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
             + (
                 f"; on two robots at once the plan takes {sched['two_robots_s']:.0f} s against "

@@ -217,7 +217,8 @@ def write_assembly_report(
     if contacts is not None:
         where = summary.get("robot_contact_steps") or []
         gantt += (
-            f"<p>Robot contacts (interlocking steps' cells, each a protective stop): "
+            "<p>Robot contacts (physics in interlocking steps, the link model in place "
+            "steps; each a protective stop): "
             f"<b>{int(contacts)}</b>{' at steps ' + html.escape(str(where)) if where else ''}"
             f"; simulated time {float(summary.get('sim_time_s', float('nan'))):.0f} s.</p>"
         )

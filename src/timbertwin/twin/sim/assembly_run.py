@@ -244,8 +244,9 @@ def _schedule(plan: Any) -> dict[str, Any] | None:
 
 
 def _robot_contacts(steps: list[Any]) -> dict[str, Any]:
-    """``robot_contacts``: the arm contacts read in the physics cells of the assembly's
-    stored steps (every run of it), and ``robot_contact_steps``: the steps (numbered
+    """``robot_contacts``: the arm contacts of the assembly's stored steps (every run of
+    it: read in the physics of interlocking steps, found by the link model in place
+    steps), and ``robot_contact_steps``: the steps (numbered
     from 1) that had any."""
     total, where = 0, []
     for r in sorted(steps, key=lambda r: int(r.step_index)):
