@@ -2,6 +2,7 @@
 
     python benchmarks/server_load.py PLAN SKILL [--clients 50] [--reads-per-s 200]
         [--duration-s 30] [--steps 4] [--worker process|thread] [--server-nice N]
+        [--worker-cpus auto|none|LIST] [--generator-cpus server|any]
         [--generator raw|httpx] [--generator-nice 10] [--decode-every 10]
         [--start-after-s 1] [--pairs 1] [--json]
 
@@ -268,13 +269,16 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _serve(db: str, port: int, worker: str, nice: int | None) -> subprocess.Popen[bytes]:
+def _serve(
+    db: str, port: int, worker: str, nice: int | None, worker_cpus: str | None
+) -> subprocess.Popen[bytes]:
     """``timbertwin serve`` in a process of its own; returns once it answers."""
     import httpx
 
     env = {**os.environ, "TIMBERTWIN_SERVE_WORKER": worker}
     cmd = [sys.executable, "-m", "timbertwin", "serve", "--db", db, "--port", str(port)]
     cmd += [] if nice is None else ["--nice", str(nice)]
+    cmd += [] if worker_cpus is None else ["--worker-cpus", worker_cpus]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)
     t_end = time.time() + 60
     while True:
@@ -325,6 +329,19 @@ def main() -> int:
         "it is not the system under test and on a real network runs elsewhere",
     )
     p.add_argument(
+        "--worker-cpus",
+        default=None,
+        help="the server's --worker-cpus (default: the server's own, auto)",
+    )
+    p.add_argument(
+        "--generator-cpus",
+        choices=("server", "any"),
+        default="server",
+        help="server: keep this process (the load generator) on the CPUs the server keeps "
+        "for itself, off the assembly worker's (a viewer on the network runs elsewhere); "
+        "any: wherever the OS puts it",
+    )
+    p.add_argument(
         "--pairs",
         type=int,
         default=1,
@@ -348,7 +365,15 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         port = free_port()
         url = f"http://127.0.0.1:{port}"
-        server = _serve(f"sqlite:///{d}/load.db", port, a.worker, a.server_nice)
+        server = _serve(f"sqlite:///{d}/load.db", port, a.worker, a.server_nice, a.worker_cpus)
+        generator_cpus = None
+        if a.generator_cpus == "server":
+            from timbertwin.server.priority import available_cpus, resolve_worker_cpus
+
+            worker_cpus = resolve_worker_cpus(a.worker_cpus)
+            if worker_cpus is not None:
+                generator_cpus = sorted(available_cpus() - worker_cpus)
+                os.sched_setaffinity(0, generator_cpus)  # the load's thread inherits it
         if a.generator_nice:
             os.nice(a.generator_nice)  # this thread and the load's thread (started below)
         try:
@@ -399,6 +424,8 @@ def main() -> int:
         "decode_every": a.decode_every,
         "start_after_s": a.start_after_s,
         "server_nice": a.server_nice,
+        "worker_cpus": a.worker_cpus or "auto",
+        "generator_cpus": generator_cpus,
         "load_average_1_5_15": load_avg,
         "clients": a.clients,
         "reads_per_s": a.reads_per_s,

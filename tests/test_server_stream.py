@@ -214,6 +214,71 @@ if __name__ == "__main__":
     assert launcher == start and worker == start  # the control loop first
 
 
+@pytest.mark.skipif(
+    not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+    reason="CPU affinity: Linux, two CPUs or more",
+)
+def test_the_worker_has_a_cpu_of_its_own_from_its_start_and_the_server_keeps_off_it(tmp_path):
+    # in a process of its own: pinning the test process's threads would outlive the test
+    code = """
+import multiprocessing, os, threading
+from timbertwin.server.priority import available_cpus, pin_threads, resolve_worker_cpus, started_on
+
+AT_IMPORT = sorted(os.sched_getaffinity(0))  # in the worker: before its target runs
+
+def child_cpus(q):
+    q.put((AT_IMPORT, sorted(os.sched_getaffinity(0))))
+
+if __name__ == "__main__":
+    earlier = threading.Thread(target=threading.Event().wait, daemon=True)
+    earlier.start()
+    worker = resolve_worker_cpus("auto")
+    pin_threads(available_cpus() - worker)
+    server = sorted(os.sched_getaffinity(0))
+    ctx = multiprocessing.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=child_cpus, args=(q,))
+    started_on(worker, p.start)()
+    at_import, in_target = q.get(timeout=60)
+    p.join()
+    print(sorted(worker), server, sorted(os.sched_getaffinity(earlier.native_id)),
+          sorted(os.sched_getaffinity(0)), at_import, in_target, sep=";")
+"""
+    script = tmp_path / "cpus_check.py"  # a file: spawn imports the main module
+    script.write_text(code)
+    out = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=True
+    )
+    worker, server, earlier, after, at_import, in_target = (
+        json.loads(x) for x in out.stdout.strip().split(";")
+    )
+    everything = sorted(os.sched_getaffinity(0))
+    assert worker == [everything[-1]]  # auto: the last CPU
+    assert server == earlier == after == everything[:-1]  # every thread, and restored
+    assert at_import == in_target == worker  # the worker from its first import
+
+
+def test_worker_cpus_are_checked_with_a_message_that_says_what_is_wrong():
+    from timbertwin.errors import ConfigurationError
+    from timbertwin.server import ServerConfig
+    from timbertwin.server.priority import available_cpus, resolve_worker_cpus
+
+    have = sorted(available_cpus())
+    assert resolve_worker_cpus("none") is None
+    if hasattr(os, "sched_setaffinity") and len(have) >= 2:
+        assert resolve_worker_cpus(None) == resolve_worker_cpus("auto") == {have[-1]}
+        assert resolve_worker_cpus(f" {have[0]}, ") == {have[0]}
+        with pytest.raises(ValueError, match="leaves no CPU for the server"):
+            resolve_worker_cpus(",".join(map(str, have)))
+    if hasattr(os, "sched_setaffinity"):
+        with pytest.raises(ValueError, match="may only use CPUs"):
+            resolve_worker_cpus(str(max(have) + 1))
+        with pytest.raises(ValueError, match="names no CPU"):
+            resolve_worker_cpus(",")
+        with pytest.raises(ConfigurationError, match="auto, none or CPU numbers"):
+            ServerConfig(worker_cpus="last")
+
+
 def test_a_negative_nice_is_refused():
     from timbertwin.errors import ConfigurationError
     from timbertwin.server import ServerConfig

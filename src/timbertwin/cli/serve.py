@@ -56,6 +56,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "default 10); its worker processes, the simulation's control loop, keep the "
         "priority it was started with",
     )
+    p.add_argument(
+        "--worker-cpus",
+        default=None,
+        help="CPUs an assembly's worker process (the control loop) runs on, the server's "
+        "threads kept off them: auto (default: the last CPU, if there are two or more), "
+        "none, or numbers like 1 or 2,3",
+    )
     return p
 
 
@@ -73,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         max_body_bytes=int(args.max_body_mb * 1e6),
         stream_hz=args.stream_hz,
         worker=args.worker,
+        worker_cpus=args.worker_cpus,
         **({} if args.nice is None else {"nice": args.nice}),
     )
     shown = f"[{args.host}]" if ":" in args.host else args.host

@@ -14,7 +14,7 @@ import secrets
 from dataclasses import dataclass
 
 from timbertwin.errors import ConfigurationError
-from timbertwin.server.priority import DEFAULT_SERVER_NICE
+from timbertwin.server.priority import DEFAULT_SERVER_NICE, resolve_worker_cpus
 
 #: largest request body accepted [bytes] (a plan of a large truss is ~1 MB)
 DEFAULT_MAX_BODY_BYTES = 4_000_000
@@ -61,6 +61,11 @@ class ServerConfig:
             "Under load") or ``"thread"`` (a thread of the server: for debugging, and
             for tests that replace a service in their own process). None:
             ``$TIMBERTWIN_SERVE_WORKER``, else ``"process"``.
+        worker_cpus: the CPUs :func:`~timbertwin.server.serve` keeps an assembly's
+            worker process on, the server's threads kept off them: ``"auto"`` (None
+            means it too: the last CPU, on a machine with two or more), ``"none"``, or
+            CPU numbers ``"1"``, ``"2,3"``
+            (:func:`~timbertwin.server.priority.resolve_worker_cpus`).
     """
 
     host: str = "127.0.0.1"
@@ -72,6 +77,7 @@ class ServerConfig:
     stream_hz: float = 30.0
     worker: str | None = None
     nice: int = DEFAULT_SERVER_NICE
+    worker_cpus: str | None = None
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
@@ -86,6 +92,10 @@ class ServerConfig:
             raise ConfigurationError(f"--nice must be 0-19, got {self.nice}")
         if self.worker is not None and self.worker not in WORKER_MODES:
             raise ConfigurationError(f"--worker must be process or thread, got {self.worker!r}")
+        try:
+            resolve_worker_cpus(self.worker_cpus)
+        except ValueError as e:
+            raise ConfigurationError(str(e)) from None
         check_bind(self.host, self.token)
 
     def worker_mode(self) -> str:

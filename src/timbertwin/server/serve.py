@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from timbertwin.server.app import create_app
 from timbertwin.server.config import ServerConfig
-from timbertwin.server.priority import lower_server_priority
+from timbertwin.server.priority import (
+    available_cpus,
+    lower_server_priority,
+    pin_threads,
+    resolve_worker_cpus,
+)
 
 
 def serve(config: ServerConfig, *, log_level: str = "warning") -> None:
@@ -19,7 +24,14 @@ def serve(config: ServerConfig, *, log_level: str = "warning") -> None:
 
     app = create_app(config)
     # the control loop first: this process's threads below its workers (priority.py)
-    app.state.twin.launcher = lower_server_priority(config.nice)
+    twin = app.state.twin
+    twin.launcher = lower_server_priority(config.nice)
+    # and a CPU of its own, the server's threads (the launcher's too) off it
+    cpus = resolve_worker_cpus(config.worker_cpus)
+    if cpus is not None:
+        everything = available_cpus()
+        pin_threads(everything - cpus)
+        twin.worker_cpus, twin.campaign_cpus = cpus, everything
     # what is loaded by now (the app, numpy, MuJoCo, SQLAlchemy) lives as long as the
     # server: out of the collector's sight, a full collection does not walk it and
     # does not hold up the stream's ticks

@@ -112,6 +112,10 @@ class ServerState:
         self.closing = False
         #: starts worker processes at the server's starting priority (set by ``serve``)
         self.launcher: Launcher | None = None
+        #: the CPUs of an assembly's worker, and of a campaign's (set by ``serve``;
+        #: None: not pinned)
+        self.worker_cpus: frozenset[int] | None = None
+        self.campaign_cpus: frozenset[int] | None = None
         self.live.publish(assembly=None, robots={}, moving=None, wrench_ext=None)
 
     def call_service(self, name: str, request: Any) -> Any:
@@ -137,6 +141,7 @@ class ServerState:
             live=self.live,
             db=self.db,
             launch=self.launch,
+            cpus=self.worker_cpus,
             **kwargs,
         )
 
@@ -144,7 +149,9 @@ class ServerState:
         """A campaign run, in a worker process or a thread (``config.worker_mode()``)."""
         if self.config.worker_mode() == "thread":
             return CampaignRun(skill=skill, db=self.db, options=options)
-        return CampaignProcess(skill=skill, db=self.db, options=options, launch=self.launch)
+        return CampaignProcess(
+            skill=skill, db=self.db, options=options, launch=self.launch, cpus=self.campaign_cpus
+        )
 
     def launch(self, start: Callable[[], None]) -> None:
         """Start a worker process: from the launcher if there is one (its priority)."""

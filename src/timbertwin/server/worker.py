@@ -37,6 +37,7 @@ from typing import Any
 
 from timbertwin.errors import ConfigurationError
 from timbertwin.server.live import LiveState, ready_robots
+from timbertwin.server.priority import started_on
 from timbertwin.server.progress import CampaignProgress
 
 #: statuses after which an assembly does nothing more
@@ -232,6 +233,7 @@ class AssemblyProcess:
         options: dict[str, Any],
         web_human: bool = True,
         launch: Launch | None = None,
+        cpus: frozenset[int] | None = None,
     ) -> None:
         self.plan = plan
         self._launch = launch or _call
@@ -265,13 +267,14 @@ class AssemblyProcess:
         self._ended = False
         self._reader = threading.Thread(target=self._read, name=f"reader-{name}", daemon=True)
         self._robots = ready_robots(plan)
+        self._cpus = cpus
 
     @property
     def status(self) -> str:
         return str(self._state["status"])
 
     def start(self) -> None:
-        self._launch(self._proc.start)
+        self._launch(started_on(self._cpus, self._proc.start))
         self._ctl_recv.close()  # the worker's ends
         self._out_send.close()
         self._reader.start()
@@ -403,6 +406,7 @@ class CampaignProcess(CampaignProgress):
         db: str | None,
         options: dict[str, Any],
         launch: Launch | None = None,
+        cpus: frozenset[int] | None = None,
     ) -> None:
         super().__init__(options)
         self._launch = launch or _call
@@ -422,9 +426,10 @@ class CampaignProcess(CampaignProgress):
             name=f"campaign-{options.get('name')}",
         )
         self._reader = threading.Thread(target=self._read, name="campaign-reader", daemon=True)
+        self._cpus = cpus
 
     def start(self) -> None:
-        self._launch(self._proc.start)
+        self._launch(started_on(self._cpus, self._proc.start))
         self._ctl_recv.close()
         self._out_send.close()
         self._reader.start()
