@@ -19,6 +19,15 @@ planner, or in a cell the planner proposes; structure + plan under 2 s. Both are
 reported (``goal_*``), met or not. Wall and CPU times (``time.process_time``, this
 process) are both reported: on a loaded machine the CPU time is the fairer one.
 Prints a table, or one JSON object with ``--json``.
+
+``--held-out``: the cell proposal's one tuned constant, ``PROPOSE_RISER_M`` (0.10 m),
+was chosen on the design above, so its reachability there is not out of sample. The
+held-out designs, declared here before they were first run (2026-12-22) and used to
+choose nothing, are the Hencky nets with 4 subdivisions at depth 2.0 and 2.4 m and fan
+angle 45 and 55° (offset 55 mm, the design's other defaults): each is designed and
+planned in the cell the planner proposes (``--propose-cell``), and the table gives
+whether it is a valid design (else the designer's reason), its studs, robots and
+unreached steps.
 """
 
 from __future__ import annotations
@@ -33,10 +42,20 @@ import time
 from pathlib import Path
 from typing import Literal
 
+#: the held-out designs of ``--held-out``: (depth [m], fan angle [deg]), 4 subdivisions
+HELD_OUT = ((2.0, 45.0), (2.0, 55.0), (2.4, 45.0), (2.4, 55.0))
 
-def run_once(out: Path, robots: bool, place: str, propose: bool = False) -> dict[str, float]:
-    """One run; phase times [s] (wall, and CPU for design + plan), the number of
-    unreachable steps, feasible placements and robots in the cell."""
+
+def run_once(
+    out: Path,
+    robots: bool,
+    place: str,
+    propose: bool = False,
+    net: tuple[float, float, int] = (2.2, 50.0, 4),
+) -> dict[str, float]:
+    """One run of the Hencky net ``net`` (depth [m], fan angle [deg], subdivisions);
+    phase times [s] (wall, and CPU for design + plan), the number of studs, unreachable
+    steps, feasible placements and robots in the cell."""
     from timbertwin.cli.design import ur10e_motion
     from timbertwin.design.drawing import draw_truss
     from timbertwin.design.fabrication import write_fabrication_table, write_meshes
@@ -46,7 +65,7 @@ def run_once(out: Path, robots: bool, place: str, propose: bool = False) -> dict
 
     t = [time.perf_counter()]
     cpu0 = time.process_time()
-    rs = reciprocal_structure(hencky_net(2.2, math.radians(50), 4))
+    rs = reciprocal_structure(hencky_net(net[0], math.radians(net[1]), net[2]))
     t.append(time.perf_counter())
     where: Literal["default", "auto"] = "auto" if place == "auto" else "default"
     motion = ur10e_motion() if robots else None
@@ -59,7 +78,7 @@ def run_once(out: Path, robots: bool, place: str, propose: bool = False) -> dict
     t.append(time.perf_counter())
     draw_truss(pd, [out / "truss.png", out / "truss.svg"])
     t.append(time.perf_counter())
-    assert len(rs.studs) == 50 and m["watertight"]
+    assert m["watertight"]
     return {
         "structure_s": t[1] - t[0],
         "plan_s": t[2] - t[1],
@@ -68,10 +87,56 @@ def run_once(out: Path, robots: bool, place: str, propose: bool = False) -> dict
         "total_s": t[4] - t[0],
         "design_plan_s": t[2] - t[0],
         "design_plan_cpu_s": cpu,
+        "studs": float(len(rs.studs)),
         "unreachable_steps": float(len(pd.plan.unreachable_steps)),
         "feasible_placements": float(pd.plan.design.get("placement", {}).get("feasible", -1)),
         "robots": float(len(pd.plan.cell.robots)),
     }
+
+
+def held_out(repeat: int, as_json: bool) -> None:
+    """Each held-out design in the proposed cell: valid or why not, studs, robots,
+    unreached steps, design + plan median [s]."""
+    from timbertwin.errors import DesignError
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for depth, fan in HELD_OUT:
+            row: dict[str, object] = {"depth_m": depth, "fan_angle_deg": fan, "subdivisions": 4}
+            try:
+                runs = [
+                    run_once(Path(tmp), True, "default", True, (depth, fan, 4))
+                    for _ in range(repeat)
+                ]
+            except DesignError as e:
+                row.update(valid=False, reason=str(e))
+            else:
+                row.update(
+                    valid=True,
+                    studs=int(runs[0]["studs"]),
+                    robots_in_cell=int(runs[0]["robots"]),
+                    unreachable_steps=int(runs[0]["unreachable_steps"]),
+                    median_design_plan_s=round(
+                        statistics.median(r["design_plan_s"] for r in runs), 3
+                    ),
+                )
+            rows.append(row)
+            if not as_json:
+                print(row, flush=True)
+    valid = [r for r in rows if r["valid"]]
+    summary = {
+        "held_out": rows,
+        "valid": len(valid),
+        "fully_reachable": sum(r["unreachable_steps"] == 0 for r in valid),
+        "designs": len(rows),
+    }
+    if as_json:
+        print(json.dumps(summary))
+    else:
+        print(
+            f"held-out designs valid {summary['valid']} of {len(rows)}, fully reachable in "
+            f"the proposed cell {summary['fully_reachable']} of {summary['valid']}"
+        )
 
 
 def main() -> None:
@@ -82,8 +147,16 @@ def main() -> None:
     ap.add_argument(
         "--propose-cell", action="store_true", help="plan in the cell the planner proposes"
     )
+    ap.add_argument(
+        "--held-out",
+        action="store_true",
+        help="the held-out designs (HELD_OUT), each in the cell the planner proposes",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if args.held_out:
+        held_out(args.repeat, args.json)
+        return
     if args.propose_cell and (args.no_robots or args.place == "auto"):
         ap.error("--propose-cell needs the reach check and the centred truss (--place default)")
     if args.place is None:
@@ -99,12 +172,12 @@ def main() -> None:
         for _ in range(args.repeat):
             runs.append(run_once(Path(tmp), not args.no_robots, args.place, args.propose_cell))
     counts = [
-        tuple(r.pop(k) for k in ("unreachable_steps", "feasible_placements", "robots"))
+        tuple(r.pop(k) for k in ("unreachable_steps", "feasible_placements", "robots", "studs"))
         for r in runs
     ]
     if len(set(counts)) != 1:
         raise SystemExit(f"runs differ in their counts (not deterministic): {counts}")
-    unreachable, feasible, n_robots = (int(v) for v in counts[0])
+    unreachable, feasible, n_robots, _ = (int(v) for v in counts[0])
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     result = {
         "studs": 50,
