@@ -27,7 +27,11 @@ choose nothing, are the Hencky nets with 4 subdivisions at depth 2.0 and 2.4 m a
 angle 45 and 55° (offset 55 mm, the design's other defaults): each is designed and
 planned in the cell the planner proposes (``--propose-cell``), and the table gives
 whether it is a valid design (else the designer's reason), its studs, robots and
-unreached steps.
+unreached steps. Only one of those four is a valid design (the others are refused: two
+self-intersect, one has a stud longer than the gripper takes), so a second set was
+declared the same day, after the first set's run and before its own, nearer the valid
+band through the reported design: depth 2.0, 2.1, 2.3 m at 50°, 2.1 m at 55° and 2.2 m
+at 55° (``HELD_OUT_2``; ``--held-out`` runs both).
 """
 
 from __future__ import annotations
@@ -44,6 +48,8 @@ from typing import Literal
 
 #: the held-out designs of ``--held-out``: (depth [m], fan angle [deg]), 4 subdivisions
 HELD_OUT = ((2.0, 45.0), (2.0, 55.0), (2.4, 45.0), (2.4, 55.0))
+#: the second held-out set (declared after the first's run, before its own)
+HELD_OUT_2 = ((2.0, 50.0), (2.1, 50.0), (2.3, 50.0), (2.1, 55.0), (2.2, 55.0))
 
 
 def run_once(
@@ -101,8 +107,13 @@ def held_out(repeat: int, as_json: bool) -> None:
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for depth, fan in HELD_OUT:
-            row: dict[str, object] = {"depth_m": depth, "fan_angle_deg": fan, "subdivisions": 4}
+        for held_set, (depth, fan) in [(1, d) for d in HELD_OUT] + [(2, d) for d in HELD_OUT_2]:
+            row: dict[str, object] = {
+                "set": held_set,
+                "depth_m": depth,
+                "fan_angle_deg": fan,
+                "subdivisions": 4,
+            }
             try:
                 runs = [
                     run_once(Path(tmp), True, "default", True, (depth, fan, 4))
