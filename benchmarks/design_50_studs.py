@@ -31,7 +31,11 @@ unreached steps. Only one of those four is a valid design (the others are refuse
 self-intersect, one has a stud longer than the gripper takes), so a second set was
 declared the same day, after the first set's run and before its own, nearer the valid
 band through the reported design: depth 2.0, 2.1, 2.3 m at 50°, 2.1 m at 55° and 2.2 m
-at 55° (``HELD_OUT_2``; ``--held-out`` runs both).
+at 55° (``HELD_OUT_2``). Three of its five left 1-2 steps unreached, and both sets
+were then used to look for the cause: from then on they are tuning designs. A third
+set, ``HELD_OUT_3``, was declared before any change made on them and is run only to
+report (``--held-out-sets 3``): depth 2.05, 2.15, 2.25 and 2.35 m at 52.5° and 2.2 m at
+47.5°. ``--held-out`` runs the sets of ``--held-out-sets`` (default 1,2).
 """
 
 from __future__ import annotations
@@ -50,6 +54,9 @@ from typing import Literal
 HELD_OUT = ((2.0, 45.0), (2.0, 55.0), (2.4, 45.0), (2.4, 55.0))
 #: the second held-out set (declared after the first's run, before its own)
 HELD_OUT_2 = ((2.0, 50.0), (2.1, 50.0), (2.3, 50.0), (2.1, 55.0), (2.2, 55.0))
+#: the third, declared before any change made on the first two; run only to report
+HELD_OUT_3 = ((2.05, 52.5), (2.15, 52.5), (2.25, 52.5), (2.35, 52.5), (2.2, 47.5))
+HELD_OUT_SETS = {1: HELD_OUT, 2: HELD_OUT_2, 3: HELD_OUT_3}
 
 
 def run_once(
@@ -100,14 +107,14 @@ def run_once(
     }
 
 
-def held_out(repeat: int, as_json: bool) -> None:
+def held_out(repeat: int, as_json: bool, sets: list[int]) -> None:
     """Each held-out design in the proposed cell: valid or why not, studs, robots,
     unreached steps, design + plan median [s]."""
     from timbertwin.errors import DesignError
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for held_set, (depth, fan) in [(1, d) for d in HELD_OUT] + [(2, d) for d in HELD_OUT_2]:
+        for held_set, (depth, fan) in [(k, d) for k in sets for d in HELD_OUT_SETS[k]]:
             row: dict[str, object] = {
                 "set": held_set,
                 "depth_m": depth,
@@ -163,10 +170,18 @@ def main() -> None:
         action="store_true",
         help="the held-out designs (HELD_OUT), each in the cell the planner proposes",
     )
+    ap.add_argument(
+        "--held-out-sets",
+        default="1,2",
+        help="which held-out sets --held-out runs (1, 2: tuning by now; 3: to report)",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if args.held_out:
-        held_out(args.repeat, args.json)
+        sets = [int(v) for v in args.held_out_sets.split(",")]
+        if not set(sets) <= set(HELD_OUT_SETS):
+            ap.error(f"--held-out-sets: the sets are {sorted(HELD_OUT_SETS)}")
+        held_out(args.repeat, args.json, sets)
         return
     if args.propose_cell and (args.no_robots or args.place == "auto"):
         ap.error("--propose-cell needs the reach check and the centred truss (--place default)")
