@@ -173,6 +173,29 @@ def _candidates(tables: FloatArray) -> _Candidates:
     return _Candidates(P[keep], Y[keep], tuple(edge[k] for k in keep), O[keep])
 
 
+def _table_candidates(tables: FloatArray, centre_xy: FloatArray) -> _Candidates:
+    """Positions every :data:`PROPOSE_GRID_M` on the tables (their edges included), in a
+    fixed order (table, x, y), each base's y axis towards ``centre_xy`` (the truss's plan
+    centre; yaw 0 at the centre itself). ``edge`` names the table, ``offset_m`` is 0."""
+    xy, which = [], []
+    for t, (x0, y0, x1, y1) in enumerate(tables):
+        xs = x0 + np.arange(0.0, x1 - x0 + 1e-9, PROPOSE_GRID_M)
+        ys = y0 + np.arange(0.0, y1 - y0 + 1e-9, PROPOSE_GRID_M)
+        g = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
+        xy.append(np.round(g, 6))
+        which += [t] * len(g)
+    P = np.concatenate(xy)
+    _, first = np.unique(P, axis=0, return_index=True)
+    keep = np.sort(first)
+    P = P[keep]
+    v = centre_xy[None] - P
+    towards = np.arctan2(v[:, 1], v[:, 0]) - 0.5 * math.pi  # base y axis to the centre
+    yaw = np.where(np.hypot(v[:, 0], v[:, 1]) > 1e-9, towards, 0.0)
+    yaw = np.where(yaw <= -math.pi + 1e-9, yaw + 2.0 * math.pi, yaw)
+    names = tuple(f"table {which[k] + 1}" for k in keep)
+    return _Candidates(P, yaw, names, np.zeros(len(P)))
+
+
 def _inside_any(p: FloatArray, tables: FloatArray) -> BoolArray:
     """(M,) True where a plan point (M, 2) lies on a table (its edges included)."""
     eps = 1e-9
@@ -254,29 +277,37 @@ def propose_cell(
         return stud_gaps(T_truss_world.transform_points(p)[:, :2], structure)
 
     n_all = len(cand.xy)
-    clear = gaps(cand.xy) >= BASE_CLEARANCE_M
     # the pick, in the base frame, is the same for every base with the same feed
     pick_ok = [
         first_failure(memo, pick_motion(Pose(f) @ T_stud_tcp, 0.15), Pose()) is None
         for f in FEED_IN_BASE_M
     ]
     options = [(dy, j) for dy in FEED_YAWS_DEG for j, f in enumerate(FEED_IN_BASE_M) if pick_ok[j]]
-    M = n_all
-    yaw = cand.yaw_rad.copy()
-    feed_of = np.full(M, -1)
-    feed_xy = np.zeros((M, 2))
-    for dy, j in options:
-        todo = np.nonzero((feed_of < 0) & clear)[0]
-        y = cand.yaw_rad[todo] + math.radians(dy)
-        f = cand.xy[todo] + np.einsum("mij,j->mi", _rot(y), np.array(FEED_IN_BASE_M[j][:2]))
-        ok = gaps(f) >= BASE_CLEARANCE_M
-        feed_of[todo[ok]], yaw[todo[ok]], feed_xy[todo[ok]] = j, y[ok], f[ok]
+
+    def admit(c: _Candidates) -> tuple[FloatArray, npt.NDArray[np.int_], FloatArray, FloatArray]:
+        """Per candidate: its yaw, feed (-1: none clear: not a candidate), feed position and
+        screening slack per step (M, K)."""
+        m = len(c.xy)
+        clear = gaps(c.xy) >= BASE_CLEARANCE_M
+        yaw = c.yaw_rad.copy()
+        feed_of = np.full(m, -1)
+        feed_xy = np.zeros((m, 2))
+        for dy, j in options:
+            todo = np.nonzero((feed_of < 0) & clear)[0]
+            y = c.yaw_rad[todo] + math.radians(dy)
+            f = c.xy[todo] + np.einsum("mij,j->mi", _rot(y), np.array(FEED_IN_BASE_M[j][:2]))
+            ok = gaps(f) >= BASE_CLEARANCE_M
+            feed_of[todo[ok]], yaw[todo[ok]], feed_xy[todo[ok]] = j, y[ok], f[ok]
+        slack = np.full((m, K), -np.inf)
+        if K and (feed_of >= 0).any():
+            slack[feed_of >= 0] = _screen_slack(c.xy[feed_of >= 0], motions)
+        return yaw, feed_of, feed_xy, slack
+
+    yaw, feed_of, feed_xy, slack = admit(cand)
     alive = feed_of >= 0
     n_clear = int(alive.sum())
-    slack = np.full((M, K), -np.inf)
-    if K:
-        slack[alive] = _screen_slack(cand.xy[alive], motions)
-    screened = slack >= 0.0
+    n_screened = int((slack >= 0.0).any(axis=0).sum())
+    M = n_all
     known = np.zeros((M, K), dtype=np.int8)  # 1 follows, -1 does not, 0 not asked
     specs: dict[int, RobotSpec] = {}
     picks: dict[int, PickChecks] = {}
@@ -313,14 +344,45 @@ def propose_cell(
                 break
         return found
 
+    def spaced(xy: FloatArray, fxy: FloatArray) -> BoolArray:
+        """(M,) True where a base and its feed stand ROBOT_SPACING_M from every placed
+        robot's base and feed."""
+        ok = np.ones(len(xy), dtype=bool)
+        for c, _ in chosen:
+            for p in (cand.xy[c], feed_xy[c]):
+                ok &= np.linalg.norm(xy - p, axis=1) >= ROBOT_SPACING_M
+                ok &= np.linalg.norm(fxy - p, axis=1) >= ROBOT_SPACING_M
+        return ok
+
     uncovered = np.ones(K, dtype=bool)
     chosen: list[tuple[int, list[int]]] = []
     checked: set[int] = set()
+    n_on_tables = -1  # candidates on the tables: -1 until the fallback adds them
     while uncovered.any():
-        open_ = screened & uncovered[None] & (known >= 0) & alive[:, None]
+        open_ = slack >= 0.0
+        open_ &= uncovered[None] & (known >= 0) & alive[:, None]
         count = open_.sum(axis=1)
         if M == 0 or count.max() == 0:
-            break
+            if n_on_tables >= 0:
+                break
+            # the candidates beside the tables follow no more: those on the tables, clear
+            # of the studs, for the steps left (module doc, step 4)
+            on = _table_candidates(tables, T_world_truss.position[:2])
+            y2, f2, fxy2, s2 = admit(on)
+            a2 = (f2 >= 0) & spaced(on.xy, fxy2)
+            n_on_tables = int((f2 >= 0).sum())
+            cand = _Candidates(
+                np.concatenate([cand.xy, on.xy]),
+                np.concatenate([cand.yaw_rad, on.yaw_rad]),
+                cand.edge + on.edge,
+                np.concatenate([cand.offset_m, on.offset_m]),
+            )
+            yaw, feed_of = np.concatenate([yaw, y2]), np.concatenate([feed_of, f2])
+            feed_xy, slack = np.concatenate([feed_xy, fxy2]), np.concatenate([slack, s2])
+            alive = np.concatenate([alive, a2])
+            known = np.concatenate([known, np.zeros((len(on.xy), K), dtype=np.int8)])
+            M = len(cand.xy)
+            continue
         total = np.where(open_, slack, 0.0).sum(axis=1)
         order = np.lexsort((np.arange(M), -total, -count))
         best, best_cov = -1, list[int]()
@@ -335,10 +397,7 @@ def propose_cell(
             continue  # the tried candidates follow none of their open steps: now known
         chosen.append((best, best_cov))
         uncovered[best_cov] = False
-        for p in (cand.xy[best], feed_xy[best]):
-            near_base = np.linalg.norm(cand.xy - p, axis=1) < ROBOT_SPACING_M
-            near_feed = np.linalg.norm(feed_xy - p, axis=1) < ROBOT_SPACING_M
-            alive &= ~(near_base | near_feed)
+        alive &= spaced(cand.xy, feed_xy)
     robots = []
     where = []
     name_of = model.lower().replace("-", "_")
@@ -346,12 +405,15 @@ def propose_cell(
         s = spec(c)
         robots.append(RobotSpec(f"{name_of}_{n}", s.T_world_base, s.T_world_feed, model))
         d = float(cand.offset_m[c])
-        side = "clamped to" if d <= PROPOSE_OFFSETS_M[0] + 1e-9 else "on a stand beside"
+        if c >= n_all:
+            side = f"on {cand.edge[c]} (where no stud lies)"
+        else:
+            side = "clamped to" if d <= PROPOSE_OFFSETS_M[0] + 1e-9 else "on a stand beside"
+            side += f" the table edge {cand.edge[c]} ({d:.2f} m outside it)"
         where.append(
             f"{robots[-1].name} at ({cand.xy[c, 0]:.2f}, {cand.xy[c, 1]:.2f}) m, yaw "
-            f"{math.degrees(math.remainder(float(yaw[c]), 2.0 * math.pi)):.0f} deg, {side} "
-            f"the table edge {cand.edge[c]} "
-            f"({d:.2f} m outside it), on a {PROPOSE_RISER_M:.2f} m riser, "
+            f"{math.degrees(math.remainder(float(yaw[c]), 2.0 * math.pi)):.0f} deg, {side}, "
+            f"on a {PROPOSE_RISER_M:.2f} m riser, "
             f"feed at ({feed_xy[c, 0]:.2f}, {feed_xy[c, 1]:.2f}) m; "
             f"{len(cov)} steps first covered"
         )
@@ -381,8 +443,10 @@ def propose_cell(
         "candidates": int(n_all),
         "candidates_clear": n_clear,
         "candidates_checked": len(checked),
-        "screened_steps": int(screened.any(axis=0).sum()),
+        "screened_steps": n_screened,
         "motion_checks": memo.calls,
         "supports_off_tables": off_tables,
     }
+    if n_on_tables >= 0:
+        info["candidates_on_tables"] = n_on_tables
     return CellProposal(new_cell, memo, unreached, tuple(where), info)
