@@ -87,7 +87,8 @@ def test_every_step_planned_in_the_proposed_cell_is_reachable(
 def test_the_bases_and_feeds_stand_off_the_tables_clear_of_the_studs_and_apart(
     proposed: tuple[Path, dict[str, Any]],
 ) -> None:
-    out, _ = proposed
+    out, summary = proposed
+    assert "candidates_on_tables" not in summary["cell_proposal"]  # no fallback needed
     pd = build(build_parser().parse_args([*SMALL, *QUIET, "--cell", str(out / "cell.json")]))
     plan = pd.plan
     T_truss_world = plan.T_world_truss.inverse()
@@ -153,6 +154,43 @@ def test_steps_no_candidate_reaches_are_named() -> None:
     assert summary["cell_proposal"]["supports_off_tables"] == ["support A", "support B"]
     for step in pd.plan.unreachable_steps:
         assert "ur10e_1 cannot reach" in step.unreachable
+
+
+def test_steps_no_base_beside_the_tables_follows_are_given_a_base_on_a_table() -> None:
+    # a 4 m x 4 m table with the small truss in its middle: the truss's far side is out
+    # of reach of every base beside the table (which alone left 4 of 8 steps unreached)
+    structure = build(build_parser().parse_args([*SMALL, *QUIET, "--no-robots"])).structure
+    table = (0.0, 0.0, 4.0, 4.0)
+    cell = ExecutionCellSpec(robots=paper_cell().robots, tables_m=(table,), support_height_m=0.10)
+    Tw = Pose((2.0, 2.0, 0.10))
+    pd = plan_design(
+        structure, cell=cell, T_world_truss=Tw, motion=ur10e_motion(), propose_robots=True
+    )
+    plan = pd.plan
+    assert plan.unreachable_steps == [] and plan.design["cell_proposal"]["unreached_steps"] == []
+    assert plan.design["cell_proposal"]["candidates_on_tables"] > 0
+    x0, y0, x1, y1 = table
+    bases = [r.T_world_base.position for r in plan.cell.robots]
+    on = [bool(x0 <= b[0] <= x1 and y0 <= b[1] <= y1) for b in bases]
+    assert not on[0] and any(on)  # beside the table first, then on it
+    where = pd.extras["cell_proposal"].where
+    assert all(("on table 1" in w) == o for w, o in zip(where, on, strict=True))
+    T_truss_world = plan.T_world_truss.inverse()
+    spots = []
+    for r in plan.cell.robots:
+        for T in (r.T_world_base, r.T_world_feed):
+            truss = T_truss_world.transform_points(T.position[None])[:, :2]
+            assert stud_gaps(truss, pd.structure)[0] >= BASE_CLEARANCE_M, r.name
+            spots.append((r.name, T.position[:2]))
+    for i, (a, p) in enumerate(spots):
+        for b, q in spots[i + 1 :]:
+            if a != b:
+                assert float(np.linalg.norm(p - q)) >= ROBOT_SPACING_M - 1e-9, (a, b)
+    # the same cell again
+    again = plan_design(
+        structure, cell=cell, T_world_truss=Tw, motion=ur10e_motion(), propose_robots=True
+    )
+    assert cell_to_json(again.plan.cell) == cell_to_json(plan.cell)
 
 
 @pytest.mark.parametrize(

@@ -587,11 +587,13 @@ def run(args: argparse.Namespace) -> int:
 def _print_proposal(cp: dict[str, Any]) -> None:
     """The proposed cell: how many robots, where, and what no robot reaches."""
     robots = cp["robots"]
+    n_on = cp.get("candidates_on_tables")
+    on_tables = "" if n_on is None else f", then {n_on} on the tables for the steps left"
     print(
         f"  cell proposed by the planner: {len(robots)} UR10e on or beside the tables' edges "
         f"({cp['candidates']} candidate bases, {cp['candidates_clear']} clear of the studs "
-        f"with a feed; {cp['candidates_checked']} checked by the UR10e motion check) -> "
-        f"{cp['file']}"
+        f"with a feed{on_tables}; {cp['candidates_checked']} checked by the UR10e motion "
+        f"check) -> {cp['file']}"
     )
     for r in robots:
         print(f"    {r['where']}; assigned {len(r['steps'])}: {', '.join(r['steps'])}")

@@ -6,8 +6,8 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
 
 1. Candidates: base positions every :data:`PROPOSE_GRID_M` along every table edge,
    :data:`PROPOSE_OFFSETS_M` outside it (0.05 m: clamped to the edge, as in the paper
-   cell; farther: on a stand beside the table), none on a table, every base on a
-   riser :data:`PROPOSE_RISER_M` above the table, each base axis
+   cell; farther: on a stand beside the table), none on a table (but see item 4), every
+   base on a riser :data:`PROPOSE_RISER_M` above the table, each base axis
    :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan
    (the rule the paper cell and the placement search keep). A base faces its table
    (its y axis along the edge's inward normal, as the paper's robots) and has the
@@ -24,8 +24,17 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
    over the step's motion, and the pick before it, among the step's obstacles when the
    check has a link model, as the assignment does); the one that follows the most
    uncovered steps is placed, and candidates within :data:`ROBOT_SPACING_M` of a placed
-   base or feed are dropped. It stops when every step is covered or no candidate
-   follows one more. No randomness: the same plan gives the same cell.
+   base or feed are dropped. No randomness: the same plan gives the same cell.
+4. When no candidate beside the tables follows one more step and steps are left, bases
+   on the tables are tried for them, once: every :data:`PROPOSE_GRID_M` over each
+   table, kept by the rules of item 1 (on the riser, the base axis and its feed
+   :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan,
+   the pick reached), each base facing the truss's plan centre; the greedy of item 3
+   goes on over them (spaced from the robots already placed) until every step is
+   covered or none follows one more. Such a base stands where the truss leaves the
+   table free, which may be an opening inside the truss: the robot is then ringed by
+   studs once they are built (it leaves the cell upwards). A plan that the candidates
+   beside the tables cover never reaches this item (its cell is as before).
 
 The assignment of the steps to the placed robots is then the planner's
 (:func:`~timbertwin.design.steps.make_steps`, nearest base first), on a motion check that
@@ -122,7 +131,8 @@ class CellProposal:
     Attributes:
         cell: the given cell's tables, heights and extras with the proposed robots.
         motion: the motion check with the search's answers kept (for the assignment).
-        unreached: indices of the steps (in plan order) that no candidate reaches.
+        unreached: indices of the steps (in plan order) that no candidate reaches, beside
+            the tables or on them.
         where: per robot, a sentence saying where it stands.
         info: counts of the search (recorded in the plan's ``design["cell_proposal"]``).
     """
@@ -421,7 +431,8 @@ def propose_cell(
         raise DesignError(
             f"no robot base proposed: of {n_all} candidate bases along the table edges, "
             f"{n_clear} stand {BASE_CLEARANCE_M} m clear of the studs with a feed, and none "
-            "follows the motion of any step (are the tables under the truss?)"
+            f"(nor any of {max(n_on_tables, 0)} on the tables) follows the motion of any "
+            "step (are the tables under the truss?)"
         )
     new_cell = ExecutionCellSpec(
         robots=tuple(robots),
