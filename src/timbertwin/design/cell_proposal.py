@@ -377,20 +377,20 @@ def propose_cell(
                 break
             # the candidates beside the tables follow no more: those on the tables, clear
             # of the studs, for the steps left (module doc, step 4)
-            on = _table_candidates(tables, T_world_truss.position[:2])
-            y2, f2, fxy2, s2 = admit(on)
-            a2 = (f2 >= 0) & spaced(on.xy, fxy2)
+            more = _table_candidates(tables, T_world_truss.position[:2])
+            y2, f2, fxy2, s2 = admit(more)
+            a2 = (f2 >= 0) & spaced(more.xy, fxy2)
             n_on_tables = int((f2 >= 0).sum())
             cand = _Candidates(
-                np.concatenate([cand.xy, on.xy]),
-                np.concatenate([cand.yaw_rad, on.yaw_rad]),
-                cand.edge + on.edge,
-                np.concatenate([cand.offset_m, on.offset_m]),
+                np.concatenate([cand.xy, more.xy]),
+                np.concatenate([cand.yaw_rad, more.yaw_rad]),
+                cand.edge + more.edge,
+                np.concatenate([cand.offset_m, more.offset_m]),
             )
             yaw, feed_of = np.concatenate([yaw, y2]), np.concatenate([feed_of, f2])
             feed_xy, slack = np.concatenate([feed_xy, fxy2]), np.concatenate([slack, s2])
             alive = np.concatenate([alive, a2])
-            known = np.concatenate([known, np.zeros((len(on.xy), K), dtype=np.int8)])
+            known = np.concatenate([known, np.zeros((len(more.xy), K), dtype=np.int8)])
             M = len(cand.xy)
             continue
         total = np.where(open_, slack, 0.0).sum(axis=1)
