@@ -176,6 +176,15 @@ def test_steps_no_base_beside_the_tables_follows_are_given_a_base_on_a_table() -
     where = pd.extras["cell_proposal"].where
     assert all(("on table 1" in w) == o for w, o in zip(where, on, strict=True))
     T_truss_world = plan.T_world_truss.inverse()
+    # a base inside the studs' outline is said to be (it is ringed once they are built)
+    from scipy.spatial import ConvexHull
+
+    st = pd.structure.studs
+    ends = np.array([e for s in st for e in (s.start_m, s.start_m + s.length_m * s.direction)])
+    eq = ConvexHull(ends).equations
+    for w, b in zip(where, bases, strict=True):
+        q = T_truss_world.transform_points(b[None])[0, :2]
+        assert ("inside the truss's outline" in w) == bool(np.all(eq[:, :2] @ q + eq[:, 2] <= 0))
     spots = []
     for r in plan.cell.robots:
         for T in (r.T_world_base, r.T_world_feed):
@@ -191,6 +200,15 @@ def test_steps_no_base_beside_the_tables_follows_are_given_a_base_on_a_table() -
         structure, cell=cell, T_world_truss=Tw, motion=ur10e_motion(), propose_robots=True
     )
     assert cell_to_json(again.plan.cell) == cell_to_json(plan.cell)
+
+
+def test_a_base_in_an_opening_of_the_truss_is_named_as_such(tmp_path: Path) -> None:
+    # the 50-stud net at depth 2.0 m, fan 50 deg (a tuning design of the proposal): its
+    # middle is out of reach of every base beside the tables (docs/design.md)
+    argv = ["design", "--depth", "2.0", "--fan-angle", "50", "--subdivisions", "4"]
+    code, out, _ = _run([*argv, *QUIET, "--propose-cell", "--out", str(tmp_path)])
+    assert code == 0 and "every step reachable" in out, out
+    assert "or on a table" in out and "inside the truss's outline" in out, out
 
 
 @pytest.mark.parametrize(

@@ -589,8 +589,9 @@ def _print_proposal(cp: dict[str, Any]) -> None:
     robots = cp["robots"]
     n_on = cp.get("candidates_on_tables")
     on_tables = "" if n_on is None else f", then {n_on} on the tables for the steps left"
+    where = "on or beside the tables' edges" + ("" if n_on is None else ", or on a table")
     print(
-        f"  cell proposed by the planner: {len(robots)} UR10e on or beside the tables' edges "
+        f"  cell proposed by the planner: {len(robots)} UR10e {where} "
         f"({cp['candidates']} candidate bases, {cp['candidates_clear']} clear of the studs "
         f"with a feed{on_tables}; {cp['candidates_checked']} checked by the UR10e motion "
         f"check) -> {cp['file']}"

@@ -286,6 +286,17 @@ def propose_cell(
         p = np.column_stack([xy, np.zeros(len(xy))])
         return stud_gaps(T_truss_world.transform_points(p)[:, :2], structure)
 
+    def inside_outline(xy: FloatArray) -> bool:
+        """Whether a plan point lies inside the convex hull of the studs' ends."""
+        from scipy.spatial import Delaunay
+
+        a = np.array([s.start_m for s in structure.studs])
+        d = np.array([s.direction for s in structure.studs])
+        L = np.array([s.length_m for s in structure.studs])
+        hull = Delaunay(np.concatenate([a, a + L[:, None] * d]))
+        q = T_truss_world.transform_points(np.array([[xy[0], xy[1], 0.0]]))[:, :2]
+        return bool(hull.find_simplex(q)[0] >= 0)
+
     n_all = len(cand.xy)
     # the pick, in the base frame, is the same for every base with the same feed
     pick_ok = [
@@ -417,6 +428,11 @@ def propose_cell(
         d = float(cand.offset_m[c])
         if c >= n_all:
             side = f"on {cand.edge[c]} (where no stud lies)"
+            if inside_outline(cand.xy[c]):
+                side += (
+                    ", inside the truss's outline: ringed by studs once they are built, "
+                    "it leaves the cell upwards"
+                )
         else:
             side = "clamped to" if d <= PROPOSE_OFFSETS_M[0] + 1e-9 else "on a stand beside"
             side += f" the table edge {cand.edge[c]} ({d:.2f} m outside it)"
