@@ -453,6 +453,9 @@ def main() -> int:
         out["frames_dropped"] = sum(q["frames_dropped"] for q in pairs)
         out["frames_received"] = sum(q["frames_received"] for q in pairs)
         out["read_errors"] = sum(q["read_errors"] for q in pairs)
+        # the top-level rate and latencies are the last pair's; the worst pair's too
+        out["frames_per_s_per_client_worst_pair"] = min(q["frames_per_s_per_client"] for q in pairs)
+        out["latency_p99_ms_worst_pair"] = max(q["latency_p99_ms"] or 0.0 for q in pairs)
     if a.json:
         print(json.dumps(out))
     else:
