@@ -4,9 +4,9 @@
 the cell's tables, table height, supports and tool, and where the truss lies, and
 replaces its robots by UR10e chosen by a greedy set cover over candidate base poses:
 
-1. Candidates: base positions every :data:`PROPOSE_GRID_M` along every table edge,
-   :data:`PROPOSE_OFFSETS_M` outside it (0.05 m: clamped to the edge, as in the paper
-   cell; farther: on a stand beside the table), none on a table (but see item 4), every
+1. Candidates (:mod:`.cell_candidates`): base positions every ``PROPOSE_GRID_M`` along
+   every table edge, ``PROPOSE_OFFSETS_M`` outside it (0.05 m: clamped to the edge, as in
+   the paper cell; farther: on a stand beside the table), none on a table (but see item 4), every
    base on a riser :data:`PROPOSE_RISER_M` above the table, each base axis
    :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan
    (the rule the paper cell and the placement search keep). A base faces its table
@@ -26,7 +26,7 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
    uncovered steps is placed, and candidates within :data:`ROBOT_SPACING_M` of a placed
    base or feed are dropped. No randomness: the same plan gives the same cell.
 4. When no candidate beside the tables follows one more step and steps are left, bases
-   on the tables are tried for them, once: every :data:`PROPOSE_GRID_M` over each
+   on the tables are tried for them, once: every ``PROPOSE_GRID_M`` over each
    table, kept by the rules of item 1 (on the riser, the base axis and its feed
    :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan,
    the pick reached), each base facing the truss's plan centre; the greedy of item 3
@@ -52,22 +52,23 @@ import numpy as np
 import numpy.typing as npt
 
 from timbertwin.design.cell import ArmMotion, ExecutionCellSpec, MotionCheck, RobotSpec
+from timbertwin.design.cell_candidates import (
+    PROPOSE_OFFSETS_M,
+    BoolArray,
+    Candidates,
+    edge_candidates,
+    inside_any,
+    rot,
+    screen_slack,
+    table_candidates,
+)
 from timbertwin.design.geometry import BoxObstacles
 from timbertwin.design.obstacles import StepObstacles
 from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.steps import PickChecks, first_failure, pick_motion
-from timbertwin.design.truss_pose import BASE_CLEARANCE_M, SCREEN_REACH_M, stud_gaps
+from timbertwin.design.truss_pose import BASE_CLEARANCE_M, stud_gaps
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
-
-BoolArray = npt.NDArray[np.bool_]
-
-#: Spacing of the candidate base positions along the table edges and outwards [m].
-PROPOSE_GRID_M = 0.05
-
-#: Distances of the candidate bases outside a table edge [m]: from 0.05 m (clamped to
-#: the edge, the paper cell's) to 0.85 m (beside the table, still reaching 0.4 m in).
-PROPOSE_OFFSETS_M = tuple(round(0.05 + PROPOSE_GRID_M * k, 6) for k in range(17))
 
 #: The paper cell's stock feed in its robot's base frame [m] (x along the edge, y into
 #: the table): 0.7 m to the side, 0.45 m outwards, 0.03 m up; and mirrored.
@@ -144,103 +145,6 @@ class CellProposal:
     info: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class _Candidates:
-    """Candidate bases (M,): plan position, yaw facing the table, the edge and offset."""
-
-    xy: FloatArray  # (M, 2) [m]
-    yaw_rad: FloatArray  # (M,)
-    edge: tuple[str, ...]  # "y = 0.000": the table edge's line
-    offset_m: FloatArray  # (M,)
-
-
-def _candidates(tables: FloatArray) -> _Candidates:
-    """Positions along every table edge, outside it and off every table, in a fixed order
-    (table, edge counterclockwise from the lower one, along the edge, outwards)."""
-    xy, yaw, edge, off = [], [], [], []
-    d = np.array(PROPOSE_OFFSETS_M)
-    for x0, y0, x1, y1 in tables:
-        corners = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])  # counterclockwise
-        for e in range(4):
-            a, b = corners[e], corners[(e + 1) % 4]
-            length = float(np.linalg.norm(b - a))
-            u = (b - a) / length
-            n_out = np.array([u[1], -u[0]])
-            facing = math.atan2(-n_out[1], -n_out[0]) - 0.5 * math.pi  # base y axis inwards
-            if facing <= -math.pi + 1e-9:
-                facing += 2.0 * math.pi
-            s = np.arange(0.0, length + 1e-9, PROPOSE_GRID_M)
-            P = a + s[:, None, None] * u + d[None, :, None] * n_out  # (S, D, 2)
-            xy.append(np.round(P.reshape(-1, 2), 6))
-            yaw.append(np.full(len(s) * len(d), facing))
-            line = f"x = {a[0]:.3f}" if abs(u[0]) < 0.5 else f"y = {a[1]:.3f}"
-            edge += [line] * (len(s) * len(d))
-            off.append(np.tile(d, len(s)))
-    P, Y, O = np.concatenate(xy), np.concatenate(yaw), np.concatenate(off)
-    _, first = np.unique(P, axis=0, return_index=True)
-    keep = np.sort(first)
-    keep = keep[~_inside_any(P[keep], tables)]
-    return _Candidates(P[keep], Y[keep], tuple(edge[k] for k in keep), O[keep])
-
-
-def _table_candidates(tables: FloatArray, centre_xy: FloatArray) -> _Candidates:
-    """Positions every :data:`PROPOSE_GRID_M` on the tables (their edges included), in a
-    fixed order (table, x, y), each base's y axis towards ``centre_xy`` (the truss's plan
-    centre; yaw 0 at the centre itself). ``edge`` names the table, ``offset_m`` is 0."""
-    xy, which = [], []
-    for t, (x0, y0, x1, y1) in enumerate(tables):
-        xs = x0 + np.arange(0.0, x1 - x0 + 1e-9, PROPOSE_GRID_M)
-        ys = y0 + np.arange(0.0, y1 - y0 + 1e-9, PROPOSE_GRID_M)
-        g = np.stack(np.meshgrid(xs, ys, indexing="ij"), -1).reshape(-1, 2)
-        xy.append(np.round(g, 6))
-        which += [t] * len(g)
-    P = np.concatenate(xy)
-    _, first = np.unique(P, axis=0, return_index=True)
-    keep = np.sort(first)
-    P = P[keep]
-    v = centre_xy[None] - P
-    towards = np.arctan2(v[:, 1], v[:, 0]) - 0.5 * math.pi  # base y axis to the centre
-    yaw = np.where(np.hypot(v[:, 0], v[:, 1]) > 1e-9, towards, 0.0)
-    yaw = np.where(yaw <= -math.pi + 1e-9, yaw + 2.0 * math.pi, yaw)
-    names = tuple(f"table {which[k] + 1}" for k in keep)
-    return _Candidates(P, yaw, names, np.zeros(len(P)))
-
-
-def _inside_any(p: FloatArray, tables: FloatArray) -> BoolArray:
-    """(M,) True where a plan point (M, 2) lies on a table (its edges included)."""
-    eps = 1e-9
-    on = np.zeros(len(p), dtype=bool)
-    for x0, y0, x1, y1 in tables:
-        in_x = (p[:, 0] > x0 - eps) & (p[:, 0] < x1 + eps)
-        on |= in_x & (p[:, 1] > y0 - eps) & (p[:, 1] < y1 + eps)
-    return on
-
-
-def _rot(yaw: FloatArray) -> FloatArray:
-    """(M, 2, 2) plan rotations."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-
-
-def _screen_slack(cand_xy: FloatArray, motions: list[list[tuple[str, Pose]]]) -> FloatArray:
-    """(M, K) least slack of step k's TCP positions in the screening annulus of
-    candidate m [m]; >= 0: the step passes the screen."""
-    pts = [np.array([T.position[:2] for _, T in m]) for m in motions]
-    sizes = [len(p) for p in pts]
-    P = np.concatenate(pts)  # (N, 2)
-    r_lo, r_hi = SCREEN_REACH_M
-    # min over a step of min(r_hi - d, d - r_lo) = min(r_hi - max d, min d - r_lo): the
-    # extremes of the squared distances per step, one square root each (the same numbers
-    # as from the distances themselves: the root and the subtraction are monotonic)
-    dx = P[None, :, 0] - cand_xy[:, None, 0]
-    dy = P[None, :, 1] - cand_xy[:, None, 1]
-    d2 = dx * dx + dy * dy  # (M, N)
-    starts = np.cumsum([0, *sizes[:-1]])
-    d_max = np.sqrt(np.maximum.reduceat(d2, starts, axis=1))
-    d_min = np.sqrt(np.minimum.reduceat(d2, starts, axis=1))
-    return np.asarray(np.minimum(r_hi - d_max, d_min - r_lo))
-
-
 def propose_cell(
     cell: ExecutionCellSpec,
     structure: ReciprocalStructure,
@@ -279,7 +183,7 @@ def propose_cell(
     memo = MemoMotion(follow)
     K = len(motions)
     of_step = [None if obstacles is None else obstacles.of_step(k) for k in range(K)]
-    cand = _candidates(tables)
+    cand = edge_candidates(tables)
     T_truss_world = T_world_truss.inverse()
 
     def gaps(xy: FloatArray) -> FloatArray:
@@ -305,7 +209,7 @@ def propose_cell(
     ]
     options = [(dy, j) for dy in FEED_YAWS_DEG for j, f in enumerate(FEED_IN_BASE_M) if pick_ok[j]]
 
-    def admit(c: _Candidates) -> tuple[FloatArray, npt.NDArray[np.int_], FloatArray, FloatArray]:
+    def admit(c: Candidates) -> tuple[FloatArray, npt.NDArray[np.int_], FloatArray, FloatArray]:
         """Per candidate: its yaw, feed (-1: none clear: not a candidate), feed position and
         screening slack per step (M, K)."""
         m = len(c.xy)
@@ -316,12 +220,12 @@ def propose_cell(
         for dy, j in options:
             todo = np.nonzero((feed_of < 0) & clear)[0]
             y = c.yaw_rad[todo] + math.radians(dy)
-            f = c.xy[todo] + np.einsum("mij,j->mi", _rot(y), np.array(FEED_IN_BASE_M[j][:2]))
+            f = c.xy[todo] + np.einsum("mij,j->mi", rot(y), np.array(FEED_IN_BASE_M[j][:2]))
             ok = gaps(f) >= BASE_CLEARANCE_M
             feed_of[todo[ok]], yaw[todo[ok]], feed_xy[todo[ok]] = j, y[ok], f[ok]
         slack = np.full((m, K), -np.inf)
         if K and (feed_of >= 0).any():
-            slack[feed_of >= 0] = _screen_slack(c.xy[feed_of >= 0], motions)
+            slack[feed_of >= 0] = screen_slack(c.xy[feed_of >= 0], motions)
         return yaw, feed_of, feed_xy, slack
 
     yaw, feed_of, feed_xy, slack = admit(cand)
@@ -388,11 +292,11 @@ def propose_cell(
                 break
             # the candidates beside the tables follow no more: those on the tables, clear
             # of the studs, for the steps left (module doc, step 4)
-            more = _table_candidates(tables, T_world_truss.position[:2])
+            more = table_candidates(tables, T_world_truss.position[:2])
             y2, f2, fxy2, s2 = admit(more)
             a2 = (f2 >= 0) & spaced(more.xy, fxy2)
             n_on_tables = int((f2 >= 0).sum())
-            cand = _Candidates(
+            cand = Candidates(
                 np.concatenate([cand.xy, more.xy]),
                 np.concatenate([cand.yaw_rad, more.yaw_rad]),
                 cand.edge + more.edge,
@@ -462,7 +366,7 @@ def propose_cell(
     sup = T_world_truss.transform_points(
         np.column_stack([net.nodes_m[net.supports], np.zeros(len(net.supports))])
     )[:, :2]
-    on = _inside_any(sup, tables)
+    on = inside_any(sup, tables)
     off_tables = [f"support {net.labels[k]}" for j, k in enumerate(net.supports) if not on[j]]
     info: dict[str, Any] = {
         "method": "greedy set cover over candidate base poses",
