@@ -72,6 +72,26 @@ def test_a_frame_is_the_snapshot_with_its_number_and_rate_first():
     assert list(frame)[:2] == ["frame", "hz"]
 
 
+def test_a_frame_keeps_six_decimals_of_every_number_and_the_rest_as_it_is():
+    from timbertwin.server.live import STREAM_DECIMALS
+    from timbertwin.spatial import Pose
+
+    live = LiveState()
+    pose = Pose([1.7247323228120472, 0.2431086469245477, 0.13017353344002802])
+    live.publish(
+        assembly={"steps": {"0": {"state": "done", "T": pose, "attempts": 2}}, "x": None},
+        wrench_ext=[1e-9, -9.806650000001, 12.5],
+    )
+    frame = json.loads(live.latest_json())
+    assert STREAM_DECIMALS == 6
+    step = frame["assembly"]["steps"]["0"]
+    assert step["T"]["position"] == [1.724732, 0.243109, 0.130174]
+    assert step["T"]["quat_wxyz"] == [1.0, 0.0, 0.0, 0.0]
+    assert step["state"] == "done" and step["attempts"] == 2 and frame["assembly"]["x"] is None
+    assert frame["wrench_ext"] == [0.0, -9.80665, 12.5]
+    assert abs(frame["t_wall"] - time.time()) < 60  # the wall clock, to the microsecond
+
+
 def test_each_frame_is_encoded_once_and_the_same_bytes_go_to_every_client():
     async def main() -> tuple[StreamHub, list[_Viewer], int]:
         hub = StreamHub(LiveState())

@@ -22,6 +22,22 @@ from timbertwin.robot.ur10e import DH_A_M, DH_ALPHA_RAD, DH_D_M, READY_JOINTS_RA
 from timbertwin.server.jsonio import to_jsonable
 from timbertwin.spatial import Pose
 
+#: Decimals the stream's numbers keep (1 µm, 1e-6 rad, 1e-6 N): what a viewer can show,
+#: in about half the bytes of a float's shortest repr (17 significant digits).
+STREAM_DECIMALS = 6
+
+
+def rounded(obj: Any, decimals: int = STREAM_DECIMALS) -> Any:
+    """JSON data (dicts, lists, numbers, strings) with every float rounded to
+    ``decimals`` places; the rest as it is."""
+    if isinstance(obj, float):
+        return round(obj, decimals)
+    if isinstance(obj, dict):
+        return {k: rounded(v, decimals) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [rounded(v, decimals) for v in obj]
+    return obj
+
 
 class LiveState:
     """The latest snapshot of the twin (a plain JSON-able dict) and its sequence number."""
@@ -47,11 +63,13 @@ class LiveState:
         return self._snap
 
     def latest_json(self) -> str:
-        """The current snapshot as strict JSON text, serialised once per snapshot."""
+        """The current snapshot as strict JSON text, serialised once per snapshot, its
+        floats to :data:`STREAM_DECIMALS` places (:func:`rounded`)."""
         snap = self._snap
         seq, text = self._json
         if seq != snap["seq"]:
-            text = json.dumps(to_jsonable(snap), separators=(",", ":"), allow_nan=False)
+            data = rounded(to_jsonable(snap))
+            text = json.dumps(data, separators=(",", ":"), allow_nan=False)
             self._json = (snap["seq"], text)
         return text
 
