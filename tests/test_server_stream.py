@@ -92,6 +92,27 @@ def test_a_frame_keeps_six_decimals_of_every_number_and_the_rest_as_it_is():
     assert abs(frame["t_wall"] - time.time()) < 60  # the wall clock, to the microsecond
 
 
+def test_a_field_published_again_as_the_same_object_is_not_serialised_again(monkeypatch):
+    import timbertwin.server.live as live_mod
+
+    calls: list[object] = []
+    real = live_mod.to_jsonable
+    monkeypatch.setattr(live_mod, "to_jsonable", lambda v: calls.append(v) or real(v))
+    live = LiveState()
+    assembly = {"status": "running", "steps": {"0": {"state": "done"}}}
+    live.publish(assembly=assembly, wrench_ext=[0.0] * 6)
+    first = json.loads(live.latest_json())
+    live.publish(wrench_ext=[1.0] * 6)  # a sample: the assembly's state is the same object
+    calls.clear()
+    second = json.loads(live.latest_json())
+    assert assembly not in calls and [1.0] * 6 in calls  # only what changed
+    assert second["assembly"] == first["assembly"] == assembly
+    assert second["wrench_ext"] == [1.0] * 6 and second["seq"] == first["seq"] + 1
+    live.publish(assembly={**assembly, "status": "finished"})
+    assert json.loads(live.latest_json())["assembly"]["status"] == "finished"
+    assert live.latest_json() == live.latest_json()  # once per snapshot
+
+
 def test_each_frame_is_encoded_once_and_the_same_bytes_go_to_every_client():
     async def main() -> tuple[StreamHub, list[_Viewer], int]:
         hub = StreamHub(LiveState())

@@ -47,6 +47,8 @@ class LiveState:
         self._seq = 0
         self._snap: dict[str, Any] = {"seq": 0, "t_wall": time.time()}
         self._json: tuple[int, str] = (-1, "{}")
+        #: per field, the value last serialised and its JSON text
+        self._field_json: dict[str, tuple[Any, str]] = {}
 
     def publish(self, **fields: Any) -> None:
         """Merge ``fields`` into a new snapshot (copy on write: readers keep theirs)."""
@@ -64,12 +66,27 @@ class LiveState:
 
     def latest_json(self) -> str:
         """The current snapshot as strict JSON text, serialised once per snapshot, its
-        floats to :data:`STREAM_DECIMALS` places (:func:`rounded`)."""
+        floats to :data:`STREAM_DECIMALS` places (:func:`rounded`).
+
+        A field whose value is the object serialised last time keeps its text: the
+        assembly's state (most of a frame) changes at a step's events, the robots'
+        joints at every sample. Published values are never modified (copy on write),
+        so the same object has the same text.
+        """
         snap = self._snap
         seq, text = self._json
         if seq != snap["seq"]:
-            data = rounded(to_jsonable(snap))
-            text = json.dumps(data, separators=(",", ":"), allow_nan=False)
+            kept: dict[str, tuple[Any, str]] = {}
+            parts = []
+            for k, v in snap.items():
+                hit = self._field_json.get(k)
+                if hit is None or hit[0] is not v:
+                    data = rounded(to_jsonable(v))
+                    hit = (v, json.dumps(data, separators=(",", ":"), allow_nan=False))
+                kept[k] = hit
+                parts.append(f"{json.dumps(str(k))}:{hit[1]}")
+            self._field_json = kept
+            text = "{" + ",".join(parts) + "}"
             self._json = (snap["seq"], text)
         return text
 
