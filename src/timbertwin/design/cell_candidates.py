@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.truss_pose import SCREEN_REACH_M
 from timbertwin.spatial import FloatArray, Pose
 
@@ -33,7 +34,7 @@ class Candidates:
 
     xy: FloatArray  # (M, 2) [m]
     yaw_rad: FloatArray  # (M,)
-    edge: tuple[str, ...]  # "y = 0.000": the table edge's line
+    edge: tuple[str, ...]  # "y = 0.000": the table edge's line ("table 2": on a table)
     offset_m: FloatArray  # (M,)
 
 
@@ -97,6 +98,18 @@ def inside_any(p: FloatArray, tables: FloatArray) -> BoolArray:
         in_x = (p[:, 0] > x0 - eps) & (p[:, 0] < x1 + eps)
         on |= in_x & (p[:, 1] > y0 - eps) & (p[:, 1] < y1 + eps)
     return on
+
+
+def inside_outline(xy: FloatArray, structure: ReciprocalStructure) -> bool:
+    """Whether a plan point (2,), truss frame, lies inside the convex hull of the studs'
+    ends (a base there is ringed by studs once they are built)."""
+    from scipy.spatial import Delaunay
+
+    a = np.array([s.start_m for s in structure.studs])
+    d = np.array([s.direction for s in structure.studs])
+    L = np.array([s.length_m for s in structure.studs])
+    hull = Delaunay(np.concatenate([a, a + L[:, None] * d]))
+    return bool(hull.find_simplex(np.asarray(xy, dtype=float)[None])[0] >= 0)
 
 
 def rot(yaw: FloatArray) -> FloatArray:

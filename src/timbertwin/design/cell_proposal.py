@@ -6,8 +6,8 @@ replaces its robots by UR10e chosen by a greedy set cover over candidate base po
 
 1. Candidates (:mod:`.cell_candidates`): base positions every ``PROPOSE_GRID_M`` along
    every table edge, ``PROPOSE_OFFSETS_M`` outside it (0.05 m: clamped to the edge, as in
-   the paper cell; farther: on a stand beside the table), none on a table (but see item 4), every
-   base on a riser :data:`PROPOSE_RISER_M` above the table, each base axis
+   the paper cell; farther: on a stand beside the table), none on a table (but see
+   item 4), every base on a riser :data:`PROPOSE_RISER_M` above the table, each base axis
    :data:`~timbertwin.design.truss_pose.BASE_CLEARANCE_M` clear of every stud in plan
    (the rule the paper cell and the placement search keep). A base faces its table
    (its y axis along the edge's inward normal, as the paper's robots) and has the
@@ -58,6 +58,7 @@ from timbertwin.design.cell_candidates import (
     Candidates,
     edge_candidates,
     inside_any,
+    inside_outline,
     rot,
     screen_slack,
     table_candidates,
@@ -190,17 +191,6 @@ def propose_cell(
         p = np.column_stack([xy, np.zeros(len(xy))])
         return stud_gaps(T_truss_world.transform_points(p)[:, :2], structure)
 
-    def inside_outline(xy: FloatArray) -> bool:
-        """Whether a plan point lies inside the convex hull of the studs' ends."""
-        from scipy.spatial import Delaunay
-
-        a = np.array([s.start_m for s in structure.studs])
-        d = np.array([s.direction for s in structure.studs])
-        L = np.array([s.length_m for s in structure.studs])
-        hull = Delaunay(np.concatenate([a, a + L[:, None] * d]))
-        q = T_truss_world.transform_points(np.array([[xy[0], xy[1], 0.0]]))[:, :2]
-        return bool(hull.find_simplex(q)[0] >= 0)
-
     n_all = len(cand.xy)
     # the pick, in the base frame, is the same for every base with the same feed
     pick_ok = [
@@ -332,7 +322,8 @@ def propose_cell(
         d = float(cand.offset_m[c])
         if c >= n_all:
             side = f"on {cand.edge[c]} (where no stud lies)"
-            if inside_outline(cand.xy[c]):
+            xy_truss = T_truss_world.transform_points(np.append(cand.xy[c], 0.0)[None])
+            if inside_outline(xy_truss[0, :2], structure):
                 side += (
                     ", inside the truss's outline: ringed by studs once they are built, "
                     "it leaves the cell upwards"

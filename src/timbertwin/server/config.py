@@ -92,10 +92,7 @@ class ServerConfig:
             raise ConfigurationError(f"--nice must be 0-19, got {self.nice}")
         if self.worker is not None and self.worker not in WORKER_MODES:
             raise ConfigurationError(f"--worker must be process or thread, got {self.worker!r}")
-        try:
-            resolve_worker_cpus(self.worker_cpus)
-        except ValueError as e:
-            raise ConfigurationError(str(e)) from None
+        resolve_worker_cpus(self.worker_cpus)
         check_bind(self.host, self.token)
 
     def worker_mode(self) -> str:

@@ -27,6 +27,8 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
+from timbertwin.errors import ConfigurationError
+
 #: how much ``timbertwin serve`` lowers its own priority (nice increment; 0: not at all)
 DEFAULT_SERVER_NICE = 10
 
@@ -45,8 +47,8 @@ def resolve_worker_cpus(spec: str | None) -> frozenset[int] | None:
 
     ``auto`` (the default): the last available CPU, if there are at least two (else
     None); ``none``: no pinning (None); else a comma-separated list of CPU numbers,
-    each available, leaving at least one for the server. Raises ``ValueError`` with
-    what is wrong.
+    each available, leaving at least one for the server. Raises
+    :class:`~timbertwin.errors.ConfigurationError` with what is wrong.
     """
     spec = "auto" if spec is None else spec.strip().lower()
     if spec == "none" or not hasattr(os, "sched_setaffinity"):
@@ -57,17 +59,17 @@ def resolve_worker_cpus(spec: str | None) -> frozenset[int] | None:
     try:
         cpus = frozenset(int(v) for v in spec.split(",") if v.strip())
     except ValueError:
-        raise ValueError(
+        raise ConfigurationError(
             f"--worker-cpus must be auto, none or CPU numbers like 1 or 2,3; got {spec!r}"
         ) from None
     if not cpus:
-        raise ValueError("--worker-cpus names no CPU")
+        raise ConfigurationError("--worker-cpus names no CPU")
     if not cpus <= have:
-        raise ValueError(
+        raise ConfigurationError(
             f"--worker-cpus {sorted(cpus)}: this process may only use CPUs {sorted(have)}"
         )
     if cpus == have:
-        raise ValueError(
+        raise ConfigurationError(
             f"--worker-cpus {sorted(cpus)} leaves no CPU for the server (it may use "
             f"{sorted(have)}); name fewer, or none"
         )
