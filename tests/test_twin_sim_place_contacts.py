@@ -29,6 +29,7 @@ def _cell(built: dict[str, BuiltStud], size_m: float) -> SimAssemblyCell:
     cell.built = built
     cell._bases = {"r": Pose()}
     cell._link_spheres = None
+    cell.structure = True  # one robot: no other robot is parked
     return cell
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 from timbertwin.robot.sim.cell import (
     DEFAULT_STOCK_POSE,
+    Fixture,
     SceneStud,
     SimSceneSpec,
     TableSpec,
@@ -27,6 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_STOCK_POSE",
+    "Fixture",
     "SceneStud",
     "SensorSpec",
     "SimRobot",

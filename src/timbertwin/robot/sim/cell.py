@@ -200,6 +200,48 @@ class TableSpec:
         return np.asarray(np.all(np.abs(xy - c) <= h, axis=-1))
 
 
+@dataclass(frozen=True, eq=False)
+class Fixture:
+    """A fixed part of the cell other than the table and the studs: another table, a
+    support block, a parked robot. Its geometry is given in the cell's world frame; it
+    collides with the arm, the tool and free studs (not with the table, fixed studs or
+    other fixtures: MuJoCo does not collide static bodies with each other).
+
+    Attributes:
+        name: identifier (the body is ``fixture_<name>``; letters, digits, ``_``, ``-``).
+        boxes: oriented boxes (:class:`~timbertwin.design.geometry.Box`, ``pose`` in the
+            world frame).
+        cylinders: ``(p0, p1, radius)`` cylinders between two world points [m].
+        friction: sliding friction coefficient.
+        rgba: colour.
+    """
+
+    name: str
+    boxes: tuple[Box, ...] = ()
+    cylinders: tuple[tuple[tuple[float, float, float], tuple[float, float, float], float], ...] = ()
+    friction: float = 0.5
+    rgba: tuple[float, float, float, float] = (0.55, 0.56, 0.6, 1.0)
+
+    def __post_init__(self) -> None:
+        if not _NAME.match(self.name):
+            raise ConfigurationError(
+                f"fixture name {self.name!r}: letters, digits, '_' and '-', starting with a letter"
+            )
+        object.__setattr__(self, "boxes", tuple(self.boxes))
+        cyl = []
+        for p0, p1, r in self.cylinders:
+            a, b = np.asarray(p0, dtype=np.float64), np.asarray(p1, dtype=np.float64)
+            if a.shape != (3,) or b.shape != (3,) or not np.all(np.isfinite(np.r_[a, b])):
+                raise ConfigurationError(f"fixture {self.name!r}: cylinder ends must be 3 numbers")
+            if float(np.linalg.norm(b - a)) <= 1e-9:
+                raise ConfigurationError(f"fixture {self.name!r}: a cylinder has no length")
+            _positive(f"fixture {self.name!r} cylinder radius", r)
+            cyl.append((tuple(float(v) for v in a), tuple(float(v) for v in b), float(r)))
+        object.__setattr__(self, "cylinders", tuple(cyl))
+        if not self.boxes and not self.cylinders:
+            raise ConfigurationError(f"fixture {self.name!r} has no geometry")
+
+
 def _default_studs() -> tuple[SceneStud, ...]:
     receiving = box_stud(
         "receiving", Pose([-0.80, 0.25, 0.03], [math.sqrt(0.5), 0, 0, math.sqrt(0.5)]), fixed=True
@@ -222,23 +264,35 @@ class SimSceneSpec:
 
     Attributes:
         base_pose: ``T_world_base`` of the UR10e (on the table: z = 0).
-        table: the table.
+        table: the table; None for a cell whose tables are :attr:`fixtures` (the plan's
+            execution cell: several tables, turned in the robot's frame).
         studs: studs placed from data.
         stock_pose: ``T_world_stud`` of the stock position where a stud to insert waits.
         tool: the end effector.
         initial_joints: start joints (6,) [rad] (default: tool pointing down).
         timestep_s: physics step [s] (1 ms); the control period is 2 steps.
+        fixtures: fixed parts besides the table and the studs (:class:`Fixture`).
     """
 
     base_pose: Pose = field(default_factory=Pose)
-    table: TableSpec = field(default_factory=TableSpec)
+    table: TableSpec | None = field(default_factory=TableSpec)
     studs: tuple[SceneStud, ...] = field(default_factory=_default_studs)
     stock_pose: Pose = DEFAULT_STOCK_POSE
     tool: ToolSpec = field(default_factory=ToolSpec)
     initial_joints: FloatArray = field(default_factory=lambda: READY_JOINTS_RAD.copy())
     timestep_s: float = 0.001
+    fixtures: tuple[Fixture, ...] = ()
 
     def __post_init__(self) -> None:
+        fixtures = tuple(self.fixtures)
+        object.__setattr__(self, "fixtures", fixtures)
+        for fx in fixtures:
+            if not isinstance(fx, Fixture):
+                raise ConfigurationError(f"fixtures must be Fixture values, got {type(fx)}")
+        fnames = [fx.name for fx in fixtures]
+        fdup = {n for n in fnames if fnames.count(n) > 1}
+        if fdup:
+            raise ConfigurationError(f"fixture names must be unique; repeated: {sorted(fdup)}")
         studs = tuple(self.studs)
         object.__setattr__(self, "studs", studs)
         names = [s.name for s in studs]
@@ -248,7 +302,8 @@ class SimSceneSpec:
         for s in studs:
             if not isinstance(s, SceneStud):
                 raise ConfigurationError(f"studs must be SceneStud values, got {type(s)}")
-            check_stud_above_table(s, self.table)
+            if self.table is not None:
+                check_stud_above_table(s, self.table)
         q = check_joints(self.initial_joints, "SimSceneSpec.initial_joints")
         q.setflags(write=False)
         object.__setattr__(self, "initial_joints", q)

@@ -28,7 +28,7 @@ from scipy.spatial import ConvexHull as _QHull
 
 from timbertwin.design.geometry import Box, ConvexPiece
 from timbertwin.robot import ur10e
-from timbertwin.robot.sim.cell import SceneStud, SimSceneSpec
+from timbertwin.robot.sim.cell import Fixture, SceneStud, SimSceneSpec, TableSpec
 from timbertwin.robot.sim.geoms import piece_xml
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
 
@@ -218,13 +218,29 @@ def _lookat_xyaxes(pos: FloatArray, target: FloatArray) -> str:
     return f(np.concatenate([right, up]))
 
 
-def cell_xml(spec: SimSceneSpec) -> str:
-    """The complete MJCF of the cell."""
-    tb = spec.table
+def fixture_xml(fx: Fixture) -> str:
+    """A static body ``fixture_<name>`` with the fixture's boxes and cylinders."""
+    attrs = (
+        f'{_ENV} friction="{fx.friction} 0.005 0.0001" solref="0.004 1" '
+        f'solimp="0.95 0.99 0.0005 0.5 2" margin="0" rgba="{f(fx.rgba)}" group="0"'
+    )
+    lines = [f'<body name="fixture_{fx.name}">']
+    for b in fx.boxes:
+        lines.append(
+            f'<geom type="box" size="{f(b.half_extents_m)}" pos="{f(b.pose.position)}" '
+            f'quat="{f(b.pose.quat_wxyz)}" {attrs}/>'
+        )
+    for p0, p1, r in fx.cylinders:
+        lines.append(f'<geom type="cylinder" fromto="{f(p0)} {f(p1)}" size="{r}" {attrs}/>')
+    lines.append("</body>")
+    return "\n".join(lines)
+
+
+def _table_xml(tb: TableSpec | None) -> str:
+    if tb is None:
+        return ""
     cx, cy = tb.center_xy_m
     hx, hy = 0.5 * tb.size_xy_m[0], 0.5 * tb.size_xy_m[1]
-    studs = [stud_xml(s) for s in spec.studs]
-    assets = [a for _, al in studs for a in al]
     legs = []
     for sx in (-1, 1):
         for sy in (-1, 1):
@@ -233,6 +249,23 @@ def cell_xml(spec: SimSceneSpec) -> str:
                 f'pos="{cx + sx * (hx - 0.06)} {cy + sy * (hy - 0.06)} '
                 f'{-(tb.height_m + tb.thickness_m) / 2}" rgba="0.3 0.3 0.32 1" {_VIS}/>'
             )
+    return f"""<geom name="table_top" type="box" size="{hx} {hy} {tb.thickness_m / 2}"
+   pos="{cx} {cy} {-tb.thickness_m / 2}" rgba="0.62 0.6 0.56 1" {_ENV} margin="0"
+   friction="{tb.friction} 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.0005 0.5 2"/>
+  {"".join(legs)}"""
+
+
+def cell_xml(spec: SimSceneSpec) -> str:
+    """The complete MJCF of the cell."""
+    tb = spec.table
+    if tb is not None:
+        cx, cy = tb.center_xy_m
+        floor_z = -tb.height_m
+    else:  # the cameras look at the robot's work space in front of its base
+        cx, cy = (spec.base_pose @ Pose((0.0, 0.6, 0.0))).position[:2]
+        floor_z = -0.85
+    studs = [stud_xml(s) for s in spec.studs]
+    assets = [a for _, al in studs for a in al]
     st = spec.stock_pose
     target = np.array([cx, cy, 0.2])
     cam_over = np.array([cx + 1.9, cy - 1.7, 1.4])
@@ -268,12 +301,10 @@ def cell_xml(spec: SimSceneSpec) -> str:
 </asset>
 <worldbody>
   <light name="sun" pos="{cx} {cy} 3" dir="0 0.3 -1" diffuse="0.6 0.6 0.6" castshadow="true"/>
-  <geom name="floor" type="plane" size="4 4 0.1" pos="{cx} {cy} {-tb.height_m}" material="floor"
+  <geom name="floor" type="plane" size="4 4 0.1" pos="{cx} {cy} {floor_z}" material="floor"
    {_VIS}/>
-  <geom name="table_top" type="box" size="{hx} {hy} {tb.thickness_m / 2}"
-   pos="{cx} {cy} {-tb.thickness_m / 2}" rgba="0.62 0.6 0.56 1" {_ENV} margin="0"
-   friction="{tb.friction} 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.0005 0.5 2"/>
-  {"".join(legs)}
+  {_table_xml(tb)}
+  {"".join(fixture_xml(fx) for fx in spec.fixtures)}
   <geom name="stock_marker" type="box" size="0.3 0.06 0.0005" pos="{f(st.position[:2])} 0.0005"
    euler="0 0 {stock_yaw}" rgba="0.2 0.6 0.3 0.5" {_VIS} group="2"/>
   <camera name="overview" pos="{f(cam_over)}" xyaxes="{_lookat_xyaxes(cam_over, target)}"

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -81,6 +82,10 @@ class SimRobot(SceneMixin, Robot):
         stop_on_arm_contact: an arm contact so read is a protective stop, as the real
             arm's collision detection makes it (it feels a link's contact in its joint
             torques, which the wrist's F/T sensor does not).
+        held_stud_may_touch: if given, the stud in the gripper counts as part of the arm
+            for :meth:`arm_contacts`, and its contacts with anything but these studs (by
+            name: the stud it is joined to) are arm contacts too ("stud_inserted touches
+            stud_S05"); None (the default) leaves the held stud out.
     """
 
     def __init__(
@@ -91,6 +96,7 @@ class SimRobot(SceneMixin, Robot):
         wrench_limit: WrenchLimit | None = WrenchLimit(),
         arm_contact_hz: float | None = None,
         stop_on_arm_contact: bool = False,
+        held_stud_may_touch: Iterable[str] | None = None,
     ) -> None:
         if arm_contact_hz is not None and not (
             math.isfinite(arm_contact_hz) and arm_contact_hz > 0
@@ -101,11 +107,18 @@ class SimRobot(SceneMixin, Robot):
         self.arm_contact_log: list[tuple[float, str, str]] = []
         self._arm_contact_hz = arm_contact_hz
         self._stop_on_arm_contact = bool(stop_on_arm_contact)
+        self._held_may_touch = None if held_stud_may_touch is None else tuple(held_stud_may_touch)
         self._contact_every = 0
         self._contact_countdown = 0
         self.cell = SimSceneSpec() if cell is None else cell
         if not isinstance(self.cell, SimSceneSpec):
             raise ConfigurationError(f"cell must be a SimSceneSpec, got {type(cell).__name__}")
+        names = [st.name for st in self.cell.studs]
+        unknown = [n for n in self._held_may_touch or () if n not in names]
+        if unknown:
+            raise ConfigurationError(
+                f"held_stud_may_touch names studs not in the cell: {unknown}; studs: {names}"
+            )
         self.rng = np.random.default_rng(0) if rng is None else rng
         self.sensor_spec = SensorSpec() if sensor is None else sensor
         self.wrench_limit = wrench_limit
@@ -540,7 +553,9 @@ class SimRobot(SceneMixin, Robot):
         not part of the arm (a stud ``stud_<name>``, the table, a fixture).
 
         ``grasp_stud``: a stud whose contacts with the tool are the grasp (the fingers and
-        the gripper housing on the stud in the gripper), not reported. Read from the last
+        the gripper housing on the stud in the gripper), not reported. With
+        ``held_stud_may_touch`` (the constructor's), that stud is part of the arm and its
+        contacts with other bodies than those studs are reported too. Read from the last
         physics step (or the placement at connect); nothing is simulated here.
         """
         import mujoco
@@ -554,13 +569,20 @@ class SimRobot(SceneMixin, Robot):
             self._arm_bodies = arm
         tool = self._ids.tool_body
         held = self._ids.stud_body.get(grasp_stud) if grasp_stud is not None else None
+        side = arm
+        partners: set[int] = set()
+        if held is not None and self._held_may_touch is not None:
+            side = arm | {held}
+            partners = {self._ids.stud_body[n] for n in self._held_may_touch}
         out: set[tuple[str, str]] = set()
         for c in d.contact[: d.ncon]:
             b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
-            if (b1 in arm) == (b2 in arm):
+            if (b1 in side) == (b2 in side):
                 continue
-            a, o = (b1, b2) if b1 in arm else (b2, b1)
+            a, o = (b1, b2) if b1 in side else (b2, b1)
             if held is not None and a == tool and o == held:
+                continue
+            if a == held and o in partners:
                 continue
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, o) or f"body {o}"
             out.add((str(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, a)), name))

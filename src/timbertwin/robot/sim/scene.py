@@ -141,7 +141,8 @@ class SceneMixin:
             raise ConfigurationError("T_world_stud must be a Pose")
         if self._grasped == name:
             raise RobotError(f"stud {name!r} is grasped: open the gripper before moving it")
-        check_stud_above_table(self.cell.stud(name), self.cell.table, T_world_stud)
+        if self.cell.table is not None:
+            check_stud_above_table(self.cell.stud(name), self.cell.table, T_world_stud)
         ids = self._ids
         if name in ids.stud_mocap:
             k = ids.stud_mocap[name]

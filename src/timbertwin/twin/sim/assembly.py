@@ -365,10 +365,15 @@ class SimAssemblyCell:
         thresholds: EvaluationThresholds | None = None,
         targets: str = "as_built",
         localization: LocalizationConfig | None = None,
+        structure: bool = True,
     ) -> None:
         if targets not in TARGETS:
             raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
         self.targets = targets
+        #: the plan's tables, the other robots (parked) and every stud built so far in
+        #: each interlocking step's physics (:mod:`timbertwin.twin.sim.execution_cell`);
+        #: False: the step's two studs and the generic table alone (the older cell)
+        self.structure = bool(structure)
         self.localization = localization or LocalizationConfig()
         #: the localization's noise, a generator of its own (the physics' draws untouched)
         self.localization_rng = rng.spawn(1)[0]
@@ -434,6 +439,14 @@ class SimAssemblyCell:
         T_target_joint, placement_error, receiving = self._joint_target(step, k, d)
         T_world_joint = T_base_world @ T_target_joint
         T_j_i = step.T_world_joints[k].inverse() @ step.T_world_stud_target
+        base = None
+        if self.structure:
+            from timbertwin.robot.sim import SimSceneSpec
+            from timbertwin.twin.sim.execution_cell import step_fixtures
+
+            base = SimSceneSpec(
+                table=None, fixtures=step_fixtures(self.plan, step.robot, T_base_world)
+            )
         spec = joint_cell_spec(
             receiving_as_planned(self.joint, self.plan, step),
             T_world_joint,
@@ -441,7 +454,18 @@ class SimAssemblyCell:
             grasp_offset=d.grasp_offset,
             clearance_m=d.clearance_m,
             friction=d.friction,
+            base=base,
         )
+        held_may_touch = None
+        if self.structure:
+            from timbertwin.twin.sim.execution_cell import built_stud_scene_studs
+            from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
+
+            others = built_stud_scene_studs(
+                self.plan, self.built, (receiving, str(step.stud)), T_base_world
+            )
+            spec = replace(spec, cell=spec.cell.with_studs(spec.cell.studs + others))
+            held_may_touch = (RECEIVING_STUD,)
         drift = [float(v) for v in d.bias_drift_per_s]
         sensor = SensorSpec(
             noise_force_n=d.noise_force_n,
@@ -455,6 +479,7 @@ class SimAssemblyCell:
             sensor=sensor,
             arm_contact_hz=ARM_CONTACT_HZ,
             stop_on_arm_contact=True,
+            held_stud_may_touch=held_may_touch,
         )
         robot.arm_contact_log.clear()  # the start branch's choice is not a contact
         payload, stud = payloads_for_cell(spec)
@@ -631,7 +656,9 @@ class SimAssemblyCell:
         does, else the contact of the branch nearest the ready pose (a
         :class:`~timbertwin.robot.link_clearance.LinkHit`: it is a protective stop).
         The held stud and the gripper are not part of the model; support blocks are not
-        obstacles here (the plan does not carry them)."""
+        obstacles here (the plan does not carry them). With :attr:`structure`, the
+        other robots parked (:func:`~timbertwin.twin.sim.execution_cell.parked_robot_obstacles`)
+        are obstacles too."""
         from timbertwin.design.geometry import Box, BoxObstacles
         from timbertwin.design.obstacles import table_boxes
         from timbertwin.robot.link_clearance import first_link_hit
@@ -660,6 +687,12 @@ class SimAssemblyCell:
         world = table_boxes(self.plan.cell)
         if boxes:
             world = world.concat(BoxObstacles.from_boxes(boxes, "stud"))
+        if self.structure:
+            from timbertwin.twin.sim.execution_cell import parked_robot_obstacles
+
+            parked = parked_robot_obstacles(self.plan, str(step.robot))
+            if parked is not None:
+                world = world.concat(parked)
         obstacles = world.transformed(T_base_world)
         T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
         flanges = [T @ T_tcp_flange for T in request.poses_base]

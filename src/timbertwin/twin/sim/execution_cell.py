@@ -1,0 +1,158 @@
+"""What of the execution cell is in an interlocking step's physics besides its two studs.
+
+Each interlocking step runs in a MuJoCo cell of its own, in the assigned robot's base
+frame (:mod:`timbertwin.twin.sim.joint_cell`). What is built persists between steps as
+the twin's account of the structure (:class:`~timbertwin.twin.sim.assembly.BuiltStud`,
+where each stud truly lies), and every step's cell is made from it, so the step meets
+the cell as it is:
+
+* the plan's **tables** (their tops, :func:`~timbertwin.design.obstacles.table_boxes`),
+  turned into the robot's frame (:func:`table_fixture`);
+* every **other robot** of the plan, parked at :data:`PARKED_JOINTS_RAD` (upright, its
+  tool over its base) while this one works: its links and tool as the cylinders of the
+  project's UR10e model (:data:`~timbertwin.robot.ur10e_links.UR10E_LINK_CYLINDERS`;
+  its grippers' housings are not modelled) (:func:`parked_robot_fixture`);
+* every **stud built so far**, fixed where it truly lies, as its full box (its notches
+  are not cut out; only the step's receiving stud has its joint's geometry)
+  (:func:`built_stud_scene_studs`).
+
+Nothing in these collides with each other (static bodies); the arm, its tool and the
+held stud collide with all of them, and each such contact is a protective stop
+(``SimRobot(held_stud_may_touch=...)``). The support blocks are not in the physics yet.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+from timbertwin.design.geometry import Box, BoxObstacles
+from timbertwin.robot.sim.cell import Fixture, SceneStud
+from timbertwin.robot.ur10e import HOME_JOINTS_RAD
+from timbertwin.robot.ur10e_links import UR10E_LINK_CYLINDERS, link_frames, tool_cylinders
+from timbertwin.spatial import Pose, quat_wxyz_from_matrix
+
+__all__ = [
+    "BUILT_PREFIX",
+    "PARKED_JOINTS_RAD",
+    "built_stud_scene_studs",
+    "parked_robot_boxes",
+    "parked_robot_fixture",
+    "parked_robot_obstacles",
+    "step_fixtures",
+    "table_fixture",
+]
+
+#: Where a robot waits while the other works: the UR home pose (arm upright over its
+#: base), the pose that takes the least of the shared space. A choice, not tuned.
+PARKED_JOINTS_RAD = HOME_JOINTS_RAD
+
+#: Scene name of a built stud: ``built_<plan name>`` (apart from the joint cell's
+#: ``receiving`` and ``inserted``).
+BUILT_PREFIX = "built_"
+
+_BUILT_RGBA = (0.8, 0.66, 0.48, 1.0)
+_ROBOT_RGBA = (0.62, 0.66, 0.7, 1.0)
+
+
+def table_fixture(plan: Any, T_frame_world: Pose) -> Fixture:
+    """The plan's table tops as one fixture, in the frame ``T_frame_world`` maps into."""
+    from timbertwin.design.obstacles import table_boxes
+
+    tb = table_boxes(plan.cell)
+    boxes = tuple(
+        Box(np.asarray(h), T_frame_world @ Pose(c, quat_wxyz_from_matrix(R)), name=n)
+        for h, c, R, n in zip(tb.half_m, tb.centre_m, tb.rotation, tb.names, strict=True)
+    )
+    return Fixture("tables", boxes=boxes, rgba=(0.62, 0.6, 0.56, 1.0))
+
+
+def _parked_cylinders(
+    T_frame_base: Pose, q: Iterable[float] = PARKED_JOINTS_RAD, gripper_spacing_m: float = 0.20
+) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
+    frames = link_frames(np.asarray(list(q), dtype=np.float64))[0]
+    out = []
+    M = T_frame_base.as_matrix()
+    for c in UR10E_LINK_CYLINDERS + tool_cylinders(gripper_spacing_m):
+        T = M @ frames[c.frame]
+        p0 = T[:3, :3] @ np.asarray(c.p0_m) + T[:3, 3]
+        p1 = T[:3, :3] @ np.asarray(c.p1_m) + T[:3, 3]
+        out.append(
+            (
+                (float(p0[0]), float(p0[1]), float(p0[2])),
+                (float(p1[0]), float(p1[1]), float(p1[2])),
+                float(c.radius_m),
+            )
+        )
+    return out
+
+
+def parked_robot_fixture(name: str, T_frame_base: Pose) -> Fixture:
+    """Robot ``name`` parked at :data:`PARKED_JOINTS_RAD`, its base at ``T_frame_base``."""
+    return Fixture(
+        f"robot_{name}", cylinders=tuple(_parked_cylinders(T_frame_base)), rgba=_ROBOT_RGBA
+    )
+
+
+def parked_robot_boxes(name: str, T_frame_base: Pose) -> list[Box]:
+    """The parked robot for a kinematic link check: each of its cylinders as the box
+    round it (:class:`~timbertwin.design.geometry.Box`, axis along the box's x)."""
+    out = []
+    for k, (p0, p1, r) in enumerate(_parked_cylinders(T_frame_base)):
+        a, b = np.asarray(p0), np.asarray(p1)
+        x = (b - a) / np.linalg.norm(b - a)
+        helper = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        y = np.cross(helper, x)
+        y /= np.linalg.norm(y)
+        R = np.column_stack([x, y, np.cross(x, y)])
+        half = np.array([0.5 * float(np.linalg.norm(b - a)), r, r])
+        out.append(
+            Box(half, Pose(0.5 * (a + b), quat_wxyz_from_matrix(R)), name=f"robot {name} [{k}]")
+        )
+    return out
+
+
+def step_fixtures(plan: Any, robot: str, T_base_world: Pose) -> tuple[Fixture, ...]:
+    """The tables and every other robot of the plan (parked), in ``robot``'s base frame."""
+    out = [table_fixture(plan, T_base_world)] if plan.cell.tables_m else []
+    for r in plan.cell.robots:
+        if r.name != robot:
+            out.append(parked_robot_fixture(r.name, T_base_world @ r.T_world_base))
+    return tuple(out)
+
+
+def built_stud_scene_studs(
+    plan: Any, built: Mapping[str, Any], exclude: Iterable[str], T_base_world: Pose
+) -> tuple[SceneStud, ...]:
+    """Every stud built so far but ``exclude``, fixed where it truly lies (its
+    ``T_world_true``), as its full box, in the robot's base frame; named
+    ``built_<stud>``."""
+    studs = {s.name: s for s in plan.studs}
+    skip = set(exclude)
+    out = []
+    for name in sorted(built):
+        if name in skip or name not in studs:
+            continue
+        s = studs[name]
+        half = 0.5 * np.array([s.length_m, s.width_m, s.height_m])
+        out.append(
+            SceneStud(
+                f"{BUILT_PREFIX}{name}",
+                (Box(half, name=f"{name}_box"),),
+                T_base_world @ built[name].T_world_true,
+                fixed=True,
+                rgba=_BUILT_RGBA,
+            )
+        )
+    return tuple(out)
+
+
+def parked_robot_obstacles(plan: Any, robot: str) -> BoxObstacles | None:
+    """The plan's other robots, parked, as boxes in the world (a place step's check)."""
+    boxes: list[Box] = []
+    for r in plan.cell.robots:
+        if r.name != robot:
+            boxes += parked_robot_boxes(r.name, r.T_world_base)
+    return BoxObstacles.from_boxes(boxes, "robot") if boxes else None
