@@ -98,7 +98,7 @@ def test_a_parked_robot_in_the_way_of_a_place_step_is_a_protective_stop():
     T_tcp_world = Pose((2.0, -0.05, 0.0)) @ T_TCP
     plan = _plan(Pose((T_tcp_world.position[0], T_tcp_world.position[1], 0.0)))
     cell = SimAssemblyCell.__new__(SimAssemblyCell)
-    cell.plan, cell.built, cell._link_spheres = plan, {}, None
+    cell.plan, cell.built, cell._link_spheres, cell._blocks = plan, {}, None, {}
     cell._bases = {r.name: r.T_world_base for r in plan.cell.robots}
     above = Pose((0.0, 0.0, 0.1)) @ T_TCP
     req = KinematicCheckRequest(

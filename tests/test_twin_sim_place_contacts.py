@@ -30,6 +30,7 @@ def _cell(built: dict[str, BuiltStud], size_m: float) -> SimAssemblyCell:
     cell._bases = {"r": Pose()}
     cell._link_spheres = None
     cell.structure = True  # one robot: no other robot is parked
+    cell._blocks = {}  # no supports
     return cell
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from timbertwin.design.reciprocal import ReciprocalStructure
 from timbertwin.design.stud_geometry import StudGeometry
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose
+
+if TYPE_CHECKING:
+    from timbertwin.design.plan import AssemblyPlan
 
 
 def check_table(
@@ -132,3 +136,77 @@ def check_supports(
                 f"sample {hit.sample} of {len(paths[i])} ({hit.tag_moving})"
             )
     return n
+
+
+def _structure_of_plan(plan: AssemblyPlan) -> ReciprocalStructure:
+    """The plan's structure rebuilt from its design parameters (``plan.design``), checked
+    to give the plan's own studs (names, lengths, poses within 1 µm).
+
+    Raises:
+        DesignError: the design parameters are missing or do not rebuild the studs.
+    """
+    from timbertwin.design.michell import hencky_net, spiral_net
+    from timbertwin.design.reciprocal import reciprocal_structure
+
+    d = plan.design
+    keys = ("layout", "size_m", "fan_angle_rad", "subdivisions", "offset_m", "overhang_m")
+    missing = [k for k in keys if k not in d]
+    if missing or not plan.studs:
+        raise DesignError(
+            f"the plan's design parameters lack {missing or 'studs'}: its structure (and so "
+            "where its supports stand) cannot be rebuilt"
+        )
+    make = hencky_net if d["layout"] == "hencky" else spiral_net
+    net = make(float(d["size_m"]), float(d["fan_angle_rad"]), int(d["subdivisions"]))
+    why = "no stud matched"
+    for resolve in (True, False):  # the command resolves layout conflicts unless told not to
+        try:
+            st = reciprocal_structure(
+                net,
+                tip_force_n=tuple(d.get("tip_force_n", (0.0, -1000.0))),
+                width_m=float(plan.studs[0].width_m),
+                height_m=float(plan.studs[0].height_m),
+                offset_m=float(d["offset_m"]),
+                overhang_m=float(d["overhang_m"]),
+                resolve=resolve,
+            )
+        except DesignError as e:
+            why = str(e)
+            continue
+        if len(st.studs) == len(plan.studs) and all(
+            s.name == r.name
+            and abs(s.length_m - r.length_m) < 1e-6
+            and (plan.T_world_truss @ s.T_truss_stud).isclose(
+                r.T_world_stud, atol_m=1e-6, atol_rad=1e-6
+            )
+            for s, r in zip(st.studs, plan.studs, strict=True)
+        ):
+            return st
+        why = "the rebuilt studs differ from the plan's"
+    raise DesignError(
+        f"the plan's design parameters do not rebuild its studs ({why}): where its supports "
+        "stand cannot be told"
+    )
+
+
+def plan_support_blocks(plan: AssemblyPlan) -> dict[str, Box]:
+    """The plan's support blocks in the world frame, by the name its studs and steps use
+    (``"support B"``): :func:`support_blocks` of the plan's structure (rebuilt from
+    ``plan.design`` and checked against the plan's studs), placed by ``T_world_truss``.
+    Empty if no stud is screwed to a support.
+
+    Raises:
+        DesignError: a stud names a support but the structure cannot be rebuilt.
+    """
+    named = {name for s in plan.studs for name in s.supports}
+    if not named:
+        return {}
+    st = _structure_of_plan(plan)
+    out: dict[str, Box] = {}
+    for box in support_blocks(st, plan.cell):
+        name = "support " + box.name.removeprefix("support block ")
+        out[name] = Box(box.half_extents_m, plan.T_world_truss @ box.pose, name=name)
+    unknown = named - set(out)
+    if unknown:
+        raise DesignError(f"the plan's studs name supports its structure lacks: {sorted(unknown)}")
+    return out

@@ -400,6 +400,7 @@ class SimAssemblyCell:
         #: time [s] (downsampled), for the assembly report
         self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
         self._link_spheres: Any = None
+        self._blocks: dict[str, Any] | None = None
         self._traced: Any = None
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
@@ -458,14 +459,21 @@ class SimAssemblyCell:
         )
         held_may_touch = None
         if self.structure:
-            from timbertwin.twin.sim.execution_cell import built_stud_scene_studs
+            from timbertwin.twin.sim.execution_cell import (
+                built_stud_scene_studs,
+                support_scene_name,
+                support_scene_studs,
+            )
             from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
 
             others = built_stud_scene_studs(
                 self.plan, self.built, (receiving, str(step.stud)), T_base_world
             )
-            spec = replace(spec, cell=spec.cell.with_studs(spec.cell.studs + others))
-            held_may_touch = (RECEIVING_STUD,)
+            blocks = support_scene_studs(self._support_blocks(), T_base_world)
+            spec = replace(spec, cell=spec.cell.with_studs(spec.cell.studs + blocks + others))
+            studs = {s.name: s for s in self.plan.studs}
+            rests_on = getattr(studs.get(str(step.stud)), "supports", ())
+            held_may_touch = (RECEIVING_STUD, *(support_scene_name(n) for n in rests_on))
         drift = [float(v) for v in d.bias_drift_per_s]
         sensor = SensorSpec(
             noise_force_n=d.noise_force_n,
@@ -495,6 +503,14 @@ class SimAssemblyCell:
             receiving=receiving,
         )
         return ServiceContext(robot=robot)
+
+    def _support_blocks(self) -> dict[str, Any]:
+        """The plan's support blocks (world frame, by name), made once."""
+        if self._blocks is None:
+            from timbertwin.twin.sim.execution_cell import support_blocks_of
+
+            self._blocks = support_blocks_of(self.plan)
+        return self._blocks
 
     def _joint_target(self, step: Any, k: int, d: Any) -> tuple[Pose, Pose, str]:
         """Where the robot aims the step's primary joint (world), where the receiving
@@ -655,10 +671,10 @@ class SimAssemblyCell:
         built so far where it really lies (:attr:`built`, full boxes); None if a branch
         does, else the contact of the branch nearest the ready pose (a
         :class:`~timbertwin.robot.link_clearance.LinkHit`: it is a protective stop).
-        The held stud and the gripper are not part of the model; support blocks are not
-        obstacles here (the plan does not carry them). With :attr:`structure`, the
-        other robots parked (:func:`~timbertwin.twin.sim.execution_cell.parked_robot_obstacles`)
-        are obstacles too."""
+        The held stud and the gripper are not part of the model. With
+        :attr:`structure`, the other robots parked
+        (:func:`~timbertwin.twin.sim.execution_cell.parked_robot_obstacles`) and the
+        plan's support blocks are obstacles too."""
         from timbertwin.design.geometry import Box, BoxObstacles
         from timbertwin.design.obstacles import table_boxes
         from timbertwin.robot.link_clearance import first_link_hit
@@ -693,6 +709,9 @@ class SimAssemblyCell:
             parked = parked_robot_obstacles(self.plan, str(step.robot))
             if parked is not None:
                 world = world.concat(parked)
+            blocks = self._support_blocks()
+            if blocks:
+                world = world.concat(BoxObstacles.from_boxes(list(blocks.values()), "support"))
         obstacles = world.transformed(T_base_world)
         T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
         flanges = [T @ T_tcp_flange for T in request.poses_base]

@@ -12,13 +12,17 @@ the cell as it is:
   tool over its base) while this one works: its links and tool as the cylinders of the
   project's UR10e model (:data:`~timbertwin.robot.ur10e_links.UR10E_LINK_CYLINDERS`;
   its grippers' housings are not modelled) (:func:`parked_robot_fixture`);
+* the plan's **support blocks** where the design puts them
+  (:func:`~timbertwin.design.table_check.plan_support_blocks`), as fixed bodies named
+  ``support_<label>`` (:func:`support_scene_studs`);
 * every **stud built so far**, fixed where it truly lies, as its full box (its notches
   are not cut out; only the step's receiving stud has its joint's geometry)
   (:func:`built_stud_scene_studs`).
 
 Nothing in these collides with each other (static bodies); the arm, its tool and the
 held stud collide with all of them, and each such contact is a protective stop
-(``SimRobot(held_stud_may_touch=...)``). The support blocks are not in the physics yet.
+(``SimRobot(held_stud_may_touch=...)``), except the held stud's with its receiving stud
+and with the support blocks the plan screws it to (it is meant to rest on them).
 """
 
 from __future__ import annotations
@@ -42,6 +46,9 @@ __all__ = [
     "parked_robot_fixture",
     "parked_robot_obstacles",
     "step_fixtures",
+    "support_blocks_of",
+    "support_scene_name",
+    "support_scene_studs",
     "table_fixture",
 ]
 
@@ -147,6 +154,36 @@ def built_stud_scene_studs(
             )
         )
     return tuple(out)
+
+
+def support_blocks_of(plan: Any) -> dict[str, Box]:
+    """The plan's support blocks in the world by the names its studs use (``"support
+    A"``), or none if no stud names a support."""
+    from timbertwin.design.table_check import plan_support_blocks
+
+    if not any(getattr(s, "supports", ()) for s in plan.studs):
+        return {}
+    return plan_support_blocks(plan)
+
+
+def support_scene_name(support: str) -> str:
+    """A support's scene name: ``"support A"`` -> ``"support_A"``."""
+    return support.replace(" ", "_")
+
+
+def support_scene_studs(blocks: Mapping[str, Box], T_base_world: Pose) -> tuple[SceneStud, ...]:
+    """The support blocks (world frame, by name) as fixed bodies in the robot's frame."""
+    return tuple(
+        SceneStud(
+            support_scene_name(name),
+            (Box(box.half_extents_m, name=f"{support_scene_name(name)}_box"),),
+            T_base_world @ box.pose,
+            fixed=True,
+            friction=0.5,
+            rgba=(0.55, 0.56, 0.6, 1.0),
+        )
+        for name, box in sorted(blocks.items())
+    )
 
 
 def parked_robot_obstacles(plan: Any, robot: str) -> BoxObstacles | None:

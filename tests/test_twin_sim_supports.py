@@ -1,0 +1,92 @@
+"""The plan's support blocks, rebuilt from its design, and in every interlocking step's
+physics with the structure built so far (issue 12)."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from timbertwin.design.cell import paper_cell
+from timbertwin.design.joint import CrossLapJoint
+from timbertwin.design.michell import hencky_net
+from timbertwin.design.planner import plan_design
+from timbertwin.design.reciprocal import reciprocal_structure
+from timbertwin.design.table_check import plan_support_blocks, support_blocks
+from timbertwin.errors import DesignError
+
+FAN = math.radians(35.0)
+DESIGN = {
+    "layout": "hencky",
+    "size_m": 1.8,
+    "fan_angle_rad": FAN,
+    "subdivisions": 2,
+    "offset_m": 0.065,
+    "overhang_m": 0.15,
+}
+
+
+@pytest.fixture(scope="module")
+def planned():
+    st = reciprocal_structure(hencky_net(1.8, FAN, 2), offset_m=0.065, overhang_m=0.15)
+    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN)
+
+
+def test_the_plans_support_blocks_are_the_designs(planned):
+    plan = planned.plan
+    blocks = plan_support_blocks(plan)
+    assert set(blocks) == {"support A", "support B"}
+    design = support_blocks(planned.structure, plan.cell)
+    for box in design:
+        name = "support " + box.name.removeprefix("support block ")
+        np.testing.assert_allclose(blocks[name].half_extents_m, box.half_extents_m)
+        assert blocks[name].pose.isclose(plan.T_world_truss @ box.pose, atol_m=1e-12)
+        # from the table top to the slab's underside
+        z = blocks[name].vertices()[:, 2]
+        assert z.min() == pytest.approx(plan.cell.table_height_m, abs=1e-9)
+        assert z.max() == pytest.approx(plan.T_world_truss.position[2], abs=1e-9)
+
+
+def test_a_plan_that_cannot_be_rebuilt_does_not_guess_its_supports(planned):
+    plan = planned.plan
+    with pytest.raises(DesignError, match="cannot be rebuilt"):
+        plan_support_blocks(replace(plan, design={}))
+    wrong = dict(DESIGN, overhang_m=0.2)  # other studs than the plan's
+    with pytest.raises(DesignError, match="do not rebuild its studs"):
+        plan_support_blocks(replace(plan, design=wrong))
+
+
+@pytest.mark.sim
+def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_built(planned):
+    pytest.importorskip("mujoco")
+    from timbertwin.dmp import CartesianDMP
+    from timbertwin.spatial import Pose
+    from timbertwin.twin.sim.assembly import BuiltStud, SimAssemblyCell
+    from timbertwin.twin.sim.profiles import NONE
+    from timbertwin.twin.skill import Skill, joint_params
+
+    # a skill that is never run: the cell needs only its joint
+    t = np.linspace(0.0, 1.0, 50)
+    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (50, 1))
+    skill = Skill(
+        CartesianDMP.fit(t, line, quat, n_basis=5), joint_params(CrossLapJoint()), Pose(), 1, 1
+    )
+    plan = planned.plan
+    cell = SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0))
+    step = next(s for s in plan.steps if s.mode == "insert_skill")  # S03 into S00
+    assert step.stud == "S03" and step.receiving[0] == "S00"
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    robot = cell.begin_step(step).robot
+    try:
+        names = set(robot.stud_names())
+        assert {"support_A", "support_B"} <= names
+        # every stud built before the step but the receiving one (the joint's own) is in
+        assert {f"built_{s.stud}" for s in plan.steps[: step.index]} - names == {"built_S00"}
+        # S03 is screwed to support B: it may rest on it, on nothing else but S00
+        assert set(robot._held_may_touch) == {"receiving", "support_B"}
+        assert robot.arm_contacts(grasp_stud="inserted") == []
+    finally:
+        cell.end_step(step)
