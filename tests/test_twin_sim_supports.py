@@ -59,21 +59,10 @@ def test_a_plan_that_cannot_be_rebuilt_does_not_guess_its_supports(planned):
 @pytest.mark.sim
 def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_built(planned):
     pytest.importorskip("mujoco")
-    from timbertwin.dmp import CartesianDMP
-    from timbertwin.spatial import Pose
-    from timbertwin.twin.sim.assembly import BuiltStud, SimAssemblyCell
-    from timbertwin.twin.sim.profiles import NONE
-    from timbertwin.twin.skill import Skill, joint_params
+    from timbertwin.twin.sim.assembly import BuiltStud
 
-    # a skill that is never run: the cell needs only its joint
-    t = np.linspace(0.0, 1.0, 50)
-    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
-    quat = np.tile([1.0, 0.0, 0.0, 0.0], (50, 1))
-    skill = Skill(
-        CartesianDMP.fit(t, line, quat, n_basis=5), joint_params(CrossLapJoint()), Pose(), 1, 1
-    )
     plan = planned.plan
-    cell = SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0))
+    cell = _cell(plan)
     step = next(s for s in plan.steps if s.mode == "insert_skill")  # S03 into S00
     assert step.stud == "S03" and step.receiving[0] == "S00"
     for s in plan.steps[: step.index]:
@@ -88,5 +77,53 @@ def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_buil
         # S03 is screwed to support B: it may rest on it, on nothing else but S00
         assert set(robot._held_may_touch) == {"receiving", "support_B"}
         assert robot.arm_contacts(grasp_stud="inserted") == []
+    finally:
+        cell.end_step(step)
+
+
+def _cell(plan, **kwargs):
+    """A SimAssemblyCell of the plan with a skill that is never run (the cells need its
+    joint only), the NONE profile."""
+    from timbertwin.dmp import CartesianDMP
+    from timbertwin.spatial import Pose
+    from timbertwin.twin.sim.assembly import SimAssemblyCell
+    from timbertwin.twin.sim.profiles import NONE
+    from timbertwin.twin.skill import Skill, joint_params
+
+    t = np.linspace(0.0, 1.0, 50)
+    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (50, 1))
+    dmp = CartesianDMP.fit(t, line, quat, n_basis=5)
+    skill = Skill(dmp, joint_params(CrossLapJoint()), Pose(), 1, 1)
+    return SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0), **kwargs)
+
+
+@pytest.mark.sim
+def test_the_humans_push_moves_the_receiving_stud_in_the_twins_account(planned):
+    pytest.importorskip("mujoco")
+    from timbertwin.spatial import Pose
+    from timbertwin.twin.sim.assembly import BuiltStud
+    from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
+
+    plan = planned.plan
+    cell = _cell(plan, targets="nominal")  # the step aims at the design
+    step = next(s for s in plan.steps if s.mode == "insert_skill")  # S03 into S00
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    design = cell.built["S00"].T_world_true
+    off = Pose((0.004, 0.0, 0.0)) @ design  # S00 was built 4 mm off along world x
+    cell.built["S00"] = BuiltStud("S00", 0, "drawn", off, off)
+    ctx = cell.begin_step(step)
+    try:
+        before = ctx.robot.stud_pose(RECEIVING_STUD)
+        assert cell.realign_receiving(ctx)
+        push = cell.human_pushes[-1]
+        assert push["step"] == step.index and not push["stopped"]
+        assert push["moved_mm"] == pytest.approx(4.0, abs=1e-3)
+        assert ctx.robot.stud_pose(RECEIVING_STUD).distance(before)[0] == pytest.approx(0.004)
+        # the twin's account follows the stud: where it truly lies now, measured again
+        assert cell.built["S00"].T_world_true.isclose(design, atol_m=1e-6, atol_rad=1e-6)
+        assert cell.built["S00"].T_world_measured.distance(design)[0] < 0.002
     finally:
         cell.end_step(step)

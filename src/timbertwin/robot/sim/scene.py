@@ -126,6 +126,26 @@ class SceneMixin:
         d = self._need()
         return np.asarray(d.xipos[self._stud_id(name)], dtype=np.float64).copy()
 
+    def stud_contact_force(self, name: str) -> FloatArray:
+        """The total contact force (3,) [N] on a stud from everything it touches, world
+        frame, after the last physics step (a fixed stud too: what it pushes against)."""
+        import mujoco
+
+        d = self._need()
+        m = self._model
+        b = self._stud_id(name)
+        total = np.zeros(3)
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if (b1 == b) == (b2 == b):
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            f = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2, along the normal from 1 to 2
+            total += f if b2 == b else -f
+        return total
+
     def set_stud_pose(self, name: str, T_world_stud: Pose) -> None:
         """Teleport a stud (a human realigning it); refused while it is grasped.
 

@@ -5,26 +5,31 @@ assemble` simulates"):
 
 * an **interlocking** step (``insert_skill``) is simulated in full physics: a fresh
   simulated cell for the robot the plan assigned, in that robot's base frame, with the
-  taught stud pair (not the plan's own studs) and the receiving stud where it was built
-  (:attr:`SimAssemblyCell.built`; the profile's drawn misplacement if it was not built in
-  this run), disturbed by one draw of the disturbance profile (grasp offset, clearance,
-  friction, sensor noise and drift); the stud to insert is handed into the gripper by the
-  stock feed at the re-posed skill's start (``pick`` and ``approach`` are that hand-over);
-  the skill, aimed at the receiving stud as localized (``targets="as_built"``) or as
-  designed (``"nominal"``), runs with force adaptation, is judged, and the ground truth
-  is read; ``release`` opens the gripper, the physics says whether the stud stays seated
-  and locked, and the vision localization measures it (the twin's check of the seat, and
-  the stud as built);
-* the earlier studs other than the receiving one, and the other robot, are not in the
-  step's physics;
+  taught inserted stud (not the plan's own) and the plan's receiving stud where it was
+  built (:attr:`SimAssemblyCell.built`; the profile's drawn misplacement if it was not
+  built in this run), and around them the execution cell as it is at that step
+  (:mod:`timbertwin.twin.sim.execution_cell`): the plan's tables and support blocks,
+  the other robot parked, every stud built so far fixed where it truly lies. One draw
+  of the disturbance profile (grasp offset, clearance, friction, sensor noise and
+  drift); the stud to insert is handed into the gripper by the stock feed at the
+  re-posed skill's start (``pick`` and ``approach`` are that hand-over); the skill,
+  aimed at the receiving stud as localized (``targets="as_built"``) or as designed
+  (``"nominal"``), runs with force adaptation, is judged, and the ground truth is read;
+  the arm, the tool or the held stud touching anything but the held stud's receiving
+  stud and supports is a protective stop; ``release`` opens the gripper, the physics
+  says whether the stud stays seated and locked, and the vision localization measures
+  it (the twin's check of the seat, and the stud as built);
 * a **place** step (layered joints, first studs) is checked kinematically: every pose
-  of the step must have an IK solution for the assigned robot (no stud physics); its
-  stud as built is the design pose with one draw of the profile's placement error;
+  of the step must have an IK solution for the assigned robot, and the arm's link model
+  must keep clear of the tables, the supports, the parked robot and the studs built
+  (no stud physics); its stud as built is the design pose with one draw of the
+  profile's placement error;
 * ``screw`` is the simulated screwdriver (no screw physics).
 
 Retries re-grasp the stud with a new grasp offset from the profile (the stud put back
-into the fixture and taken again); the simulated human of collaboration mode realigns
-the receiving stud to where the step aims, as the paper's operator did.
+into the fixture and taken again, not simulated); the simulated human of collaboration
+mode pushes the receiving stud towards where the step aims with bounded force
+(:mod:`timbertwin.twin.sim.human_push`), as the paper's operator realigns it by hand.
 """
 
 from __future__ import annotations
@@ -287,6 +292,7 @@ class _StepState:
     T_world_base: Pose | None = None  # the step's robot base
     T_Igen_Iplan: Pose | None = None  # the cell's (taught) inserted stud -> the plan's stud
     receiving: str = ""  # the plan's receiving stud of the primary joint
+    T_joint_rplan: Pose | None = None  # the primary joint's frame -> the plan's receiving stud
 
 
 def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
@@ -402,6 +408,8 @@ class SimAssemblyCell:
         self._link_spheres: Any = None
         self._blocks: dict[str, Any] | None = None
         self._traced: Any = None
+        #: every push of the simulated human (:meth:`realign_receiving`), in order
+        self.human_pushes: list[dict[str, Any]] = []
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
@@ -501,8 +509,17 @@ class SimAssemblyCell:
             T_world_base=self._bases[step.robot],
             T_Igen_Iplan=self.joint.T_joint_inserted_final.inverse() @ T_j_i,
             receiving=receiving,
+            T_joint_rplan=self._joint_to_stud(step, k, receiving),
         )
         return ServiceContext(robot=robot)
+
+    def _joint_to_stud(self, step: Any, k: int, stud: str) -> Pose | None:
+        """``T_joint_stud``: the step's joint ``k`` (design) to the plan's stud ``stud``."""
+        studs = {st.name: st for st in self.plan.studs}
+        if stud not in studs:
+            return None
+        T: Pose = step.T_world_joints[k].inverse() @ studs[stud].T_world_stud
+        return T
 
     def _support_blocks(self) -> dict[str, Any]:
         """The plan's support blocks (world frame, by name), made once."""
@@ -626,6 +643,9 @@ class SimAssemblyCell:
         if contacts:
             record["robot_contacts"] = contacts[:20]
             record["robot_contact_count"] = len(contacts)
+        pushes = [p for p in self.human_pushes if p["step"] == int(step.index)]
+        if pushes:
+            record["human_pushes"] = pushes
         built = self.built.get(str(step.stud))
         if built is not None and built.step == int(step.index):
             record["as_built"] = built.to_dict()
@@ -797,14 +817,29 @@ class SimAssemblyCell:
         return ServiceResponse(ok=True)
 
     def realign_receiving(self, ctx: ServiceContext) -> bool:
-        """The simulated human puts the receiving stud exactly at its design pose."""
+        """The simulated human pushes the receiving stud towards where the step aims,
+        with bounded force (:func:`~timbertwin.twin.sim.human_push.push_fixed_stud`): it
+        may stop short where the stud in the gripper pushes back. The stud stays where
+        the hand left it, in this cell and in the twin's account of the structure
+        (:attr:`built`, measured again by the localization); the push is kept in
+        :attr:`human_pushes`. Confirms (True) in every case: the human did what a hand
+        can, the next attempt tells."""
         st = self._state
         if st.robot is None or st.T_world_joint is None:
             return True
+        from timbertwin.twin.sim.human_push import push_fixed_stud
         from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
 
-        try:
-            st.robot.set_stud_pose(RECEIVING_STUD, st.T_world_joint @ st.built.T_joint_receiving)
-        except ConfigurationError:
-            return False
+        push = push_fixed_stud(
+            st.robot, RECEIVING_STUD, st.T_world_joint @ st.built.T_joint_receiving
+        )
+        record = {"step": st.step, **push.to_dict()}
+        self.human_pushes.append(record)
+        ctx.emit("human", "the receiving stud pushed by hand", record)
+        built = self.built.get(st.receiving)
+        if built is not None and st.T_world_base is not None and st.T_joint_rplan is not None:
+            T_cell_joint = st.robot.stud_pose(RECEIVING_STUD) @ st.built.T_joint_receiving.inverse()
+            T_true = st.T_world_base @ T_cell_joint @ st.T_joint_rplan
+            T_meas = measure_pose(T_true, self.localization, self.localization_rng)
+            self.built[st.receiving] = replace(built, T_world_true=T_true, T_world_measured=T_meas)
         return True
