@@ -127,3 +127,18 @@ def test_the_humans_push_moves_the_receiving_stud_in_the_twins_account(planned):
         assert cell.built["S00"].T_world_measured.distance(design)[0] < 0.002
     finally:
         cell.end_step(step)
+
+
+def test_the_plans_studs_are_notched_as_designed(planned):
+    from timbertwin.design.table_check import plan_stud_geometries
+
+    plan = planned.plan
+    geoms = plan_stud_geometries(plan)
+    assert set(geoms) == {s.name for s in plan.studs}
+    by_index = {planned.structure.studs[g.stud].name: g for g in planned.geometries}
+    for name, g in geoms.items():  # the planner's own notches, where it cut them
+        want = by_index[name]
+        assert [(f.kind, round(f.x0_m, 9)) for f in g.features] == [
+            (f.kind, round(f.x0_m, 9)) for f in want.features
+        ]
+        assert len(g.collision_pieces) == len(want.collision_pieces)

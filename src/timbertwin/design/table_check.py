@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from timbertwin.design.collision import PreparedSolid, piece_vertices, prepare, 
 from timbertwin.design.geometry import Box
 from timbertwin.design.placement import JointPlacement
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.stud_geometry import StudGeometry
+from timbertwin.design.stud_geometry import StudGeometry, stud_geometry
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose
 
@@ -210,3 +210,51 @@ def plan_support_blocks(plan: AssemblyPlan) -> dict[str, Box]:
     if unknown:
         raise DesignError(f"the plan's studs name supports its structure lacks: {sorted(unknown)}")
     return out
+
+
+def plan_stud_geometries(
+    plan: AssemblyPlan, *, layered_clearance_m: float | None = None
+) -> dict[str, StudGeometry]:
+    """Every stud of the plan notched as designed (:func:`stud_geometry`), by name, in its
+    stud frame: the plan's structure rebuilt from ``plan.design`` (as for its supports)
+    and each of the plan's joints placed on its crossing with the plan's kind and
+    receiving stud. The joint is the design's (``plan.design["clearance_m"]``, the
+    studs' section); the layered slots' play ``layered_clearance_m`` defaults to the
+    planner's (:class:`~timbertwin.design.options.PlanOptions`).
+
+    Checked: each joint's frame is the plan's (within 1 µm / 1 µrad).
+
+    Raises:
+        DesignError: the structure cannot be rebuilt, or a joint does not match it.
+    """
+    from timbertwin.design.joint import CrossLapJoint
+    from timbertwin.design.options import PlanOptions
+    from timbertwin.design.placement import place_joint
+
+    st = _structure_of_plan(plan)
+    idx = {s.name: i for i, s in enumerate(st.studs)}
+    by_pair = {frozenset(c.studs): c for c in st.crossings}
+    s0 = plan.studs[0]
+    joint = CrossLapJoint(
+        width_m=float(s0.width_m),
+        height_m=float(s0.height_m),
+        clearance_m=float(plan.design.get("clearance_m", CrossLapJoint().clearance_m)),
+    )
+    play = PlanOptions().layered_clearance_m if layered_clearance_m is None else layered_clearance_m
+    on: dict[int, list[Any]] = {i: [] for i in range(len(st.studs))}
+    for j in plan.joints:
+        a, b = idx.get(j.receiving), idx.get(j.inserted)
+        cr = by_pair.get(frozenset((a, b))) if a is not None and b is not None else None
+        if cr is None or a is None or j.kind not in ("interlocking", "layered"):
+            raise DesignError(f"joint {j.name} of the plan is not a crossing of its structure")
+        jp = place_joint(st, cr, a, j.kind)
+        if not (plan.T_world_truss @ jp.T_truss_joint).isclose(
+            j.T_world_joint, atol_m=1e-6, atol_rad=1e-6
+        ):
+            raise DesignError(f"joint {j.name}: the rebuilt structure places it elsewhere")
+        on[a].append(jp)
+        on[cr.studs[0] if cr.studs[1] == a else cr.studs[1]].append(jp)
+    return {
+        s.name: stud_geometry(st, i, on[i], joint, layered_clearance_m=play)
+        for i, s in enumerate(st.studs)
+    }
