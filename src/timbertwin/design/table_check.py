@@ -229,7 +229,7 @@ def plan_stud_geometries(
     """
     from timbertwin.design.joint import CrossLapJoint
     from timbertwin.design.options import PlanOptions
-    from timbertwin.design.placement import place_joint
+    from timbertwin.design.placement import JointKind, place_joint
 
     st = _structure_of_plan(plan)
     idx = {s.name: i for i, s in enumerate(st.studs)}
@@ -247,7 +247,8 @@ def plan_stud_geometries(
         cr = by_pair.get(frozenset((a, b))) if a is not None and b is not None else None
         if cr is None or a is None or j.kind not in ("interlocking", "layered"):
             raise DesignError(f"joint {j.name} of the plan is not a crossing of its structure")
-        jp = place_joint(st, cr, a, j.kind)
+        kind: JointKind = "interlocking" if j.kind == "interlocking" else "layered"
+        jp = place_joint(st, cr, a, kind)
         if not (plan.T_world_truss @ jp.T_truss_joint).isclose(
             j.T_world_joint, atol_m=1e-6, atol_rad=1e-6
         ):

@@ -272,6 +272,8 @@ def cell_xml(spec: SimSceneSpec) -> str:
     cam_side = np.array([cx - 0.2, cy - 2.4, 0.9])
     welds = "\n".join(
         f'<weld name="grasp_{s.name}" body1="tool" body2="stud_{s.name}" active="false" '
+        f'solref="0.002 1" solimp="0.99 0.999 0.0001 0.5 2"/>\n'
+        f'<weld name="fix_{s.name}" body1="world" body2="stud_{s.name}" active="false" '
         f'solref="0.002 1" solimp="0.99 0.999 0.0001 0.5 2"/>'
         for s in spec.studs
         if not s.fixed

@@ -35,6 +35,7 @@ class CellIds:
     stud_dof: dict[str, int] = field(default_factory=dict)
     stud_mocap: dict[str, int] = field(default_factory=dict)  # fixed studs
     weld: dict[str, int] = field(default_factory=dict)
+    fix: dict[str, int] = field(default_factory=dict)  # free studs: their screw weld
     fingers: list[tuple[int, float]] = field(default_factory=list)  # (geom id, side sign)
 
     @classmethod
@@ -56,6 +57,7 @@ class CellIds:
                 ids.stud_qpos[n] = int(m.jnt_qposadr[j])
                 ids.stud_dof[n] = int(m.jnt_dofadr[j])
                 ids.weld[n] = m.equality(f"grasp_{n}").id
+                ids.fix[n] = m.equality(f"fix_{n}").id
         for k in ("a", "b"):
             for side, sgn in (("l", 1.0), ("r", -1.0)):
                 ids.fingers.append((m.geom(f"finger_{k}{side}").id, sgn))

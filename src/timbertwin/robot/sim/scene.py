@@ -176,6 +176,29 @@ class SceneMixin:
         mujoco.mj_forward(self._model, d)
         self._discrete_dirty = True
 
+    def fix_stud(self, name: str) -> None:
+        """Fix a free stud where it is now (a screw driven: a stiff weld to the world at
+        its current pose, so nothing jumps). It stays fixed, also once the gripper opens."""
+        from timbertwin.robot.sim.physics import relative_pose
+
+        d = self._need()
+        self._stud_id(name, free=True)
+        e = self._ids.fix[name]
+        p, q = relative_pose(d, 0, self._ids.stud_body[name])
+        m = self._model
+        m.eq_data[e, 0:3] = 0.0
+        m.eq_data[e, 3:6] = p
+        m.eq_data[e, 6:10] = q
+        m.eq_data[e, 10] = 1.0
+        d.eq_active[e] = 1
+        self._discrete_dirty = True
+
+    def stud_is_fixed(self, name: str) -> bool:
+        """True once :meth:`fix_stud` fixed this free stud."""
+        d = self._need()
+        self._stud_id(name, free=True)
+        return bool(d.eq_active[self._ids.fix[name]])
+
     # --- gripper ----------------------------------------------------------------------
     def grasped_stud(self) -> str | None:
         """The name of the stud held by the gripper, or None."""

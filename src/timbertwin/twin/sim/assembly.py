@@ -372,6 +372,7 @@ class SimAssemblyCell:
         targets: str = "as_built",
         localization: LocalizationConfig | None = None,
         structure: bool = True,
+        place_physics: bool = False,
     ) -> None:
         if targets not in TARGETS:
             raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
@@ -380,6 +381,12 @@ class SimAssemblyCell:
         #: each interlocking step's physics (:mod:`timbertwin.twin.sim.execution_cell`);
         #: False: the step's two studs and the generic table alone (the older cell)
         self.structure = bool(structure)
+        #: place steps in physics (:mod:`timbertwin.twin.sim.place_step`; needs
+        #: ``structure``); False: checked kinematically, their studs drawn
+        self.place_physics = bool(place_physics) and self.structure
+        from timbertwin.twin.sim.place_step import PlaceStepPhysics
+
+        self._placer = PlaceStepPhysics(self)
         self.localization = localization or LocalizationConfig()
         #: the localization's noise, a generator of its own (the physics' draws untouched)
         self.localization_rng = rng.spawn(1)[0]
@@ -422,6 +429,8 @@ class SimAssemblyCell:
         self._kinematic = KinematicCheckService()
         self.registry.register(self._place, "place")
         self.registry.register(self._release, "release", replace=True)
+        self._screwdriver = self.registry.get("screw") if "screw" in self.registry else None
+        self.registry.register(self._screw, "screw", replace=True)
         self.registry.register(TeachService())
         self.registry.register(LearnService())
         check_skill_fits_plan(skill, plan)
@@ -435,7 +444,13 @@ class SimAssemblyCell:
         T_base_world = self._bases[step.robot].inverse()
         self._state = _StepState()
         if step.mode != "insert_skill":
-            return ServiceContext(robot=None)
+            if not (self.place_physics and step.mode == "place"):
+                return ServiceContext(robot=None)
+            robot = self._placer.begin(step)
+            self._state = _StepState(
+                robot, step=int(step.index), T_world_base=self._bases[step.robot]
+            )
+            return ServiceContext(robot=robot)
         from timbertwin.robot.sim import SensorSpec
         from timbertwin.twin.sim.joint_cell import (
             joint_cell_spec,
@@ -475,7 +490,11 @@ class SimAssemblyCell:
             from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
 
             others = built_stud_scene_studs(
-                self.plan, self.built, (receiving, str(step.stud)), T_base_world
+                self.plan,
+                self.built,
+                (receiving, str(step.stud)),
+                T_base_world,
+                self._placer.pieces() if self.place_physics else None,
             )
             blocks = support_scene_studs(self._support_blocks(), T_base_world)
             spec = replace(spec, cell=spec.cell.with_studs(spec.cell.studs + blocks + others))
@@ -598,6 +617,9 @@ class SimAssemblyCell:
         st = self._state
         if st.robot is None:
             return None
+        if self._placer.state is not None:
+            seated, locked = self._placer.ground_truth(st.robot)
+            return GroundTruth(seated=seated, locked=locked)
         self._trace_wrench(step)
         from timbertwin.twin.sim.joint_cell import joint_state
 
@@ -632,6 +654,7 @@ class SimAssemblyCell:
         self.sim_time_s += float(st.robot.get_time())
         st.robot.disconnect()
         self._state = _StepState()
+        self._placer.state = None
 
     def end_step(self, step: Any) -> dict[str, Any] | None:
         self._close_robot()
@@ -662,8 +685,10 @@ class SimAssemblyCell:
         """``place`` of a layered step: the IK check, then the stud as built: its design
         pose with one draw of the profile's placement error (no stud physics), measured
         by the localization."""
-        resp = self._kinematic(ctx, request)
         step = self._current
+        if ctx.robot is not None and self._placer.state is not None:
+            return self._placer.place(ctx, step)
+        resp = self._kinematic(ctx, request)
         if not resp.ok or step is None:
             return resp
         hit = self._place_arm_contact(step, request)
@@ -684,7 +709,9 @@ class SimAssemblyCell:
         ctx.emit("as_built", f"{step_label(step.index, step.stud)} placed", built.to_dict())
         return resp
 
-    def _place_arm_contact(self, step: Any, request: KinematicCheckRequest) -> Any:
+    def _place_arm_contact(
+        self, step: Any, request: KinematicCheckRequest, *, all_clear: bool = False
+    ) -> Any:
         """A place step's arm against the cell as it is (kinematic, no physics): the
         UR10e's link spheres (:mod:`timbertwin.robot.ur10e_links`) at the step's poses,
         on the first IK branch that keeps them out of the table tops and of every stud
@@ -694,7 +721,8 @@ class SimAssemblyCell:
         The held stud and the gripper are not part of the model. With
         :attr:`structure`, the other robots parked
         (:func:`~timbertwin.twin.sim.execution_cell.parked_robot_obstacles`) and the
-        plan's support blocks are obstacles too."""
+        plan's support blocks are obstacles too. ``all_clear``: return instead the
+        list of every IK branch (joints (6,) at the first pose) that keeps clear."""
         from timbertwin.design.geometry import Box, BoxObstacles
         from timbertwin.design.obstacles import table_boxes
         from timbertwin.robot.link_clearance import first_link_hit
@@ -736,6 +764,7 @@ class SimAssemblyCell:
         T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
         flanges = [T @ T_tcp_flange for T in request.poses_base]
         first = None
+        clear: list[Any] = []
         for q0 in inverse_kinematics_all(flanges[0], READY_JOINTS_RAD):
             qs = [q0]
             try:
@@ -745,9 +774,11 @@ class SimAssemblyCell:
                 continue
             hit = first_link_hit(self._link_spheres, np.array(qs), obstacles, 0.0)
             if hit is None:
-                return None
+                if not all_clear:
+                    return None
+                clear.append(q0)
             first = first or hit
-        return first
+        return clear if all_clear else first
 
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
@@ -772,10 +803,22 @@ class SimAssemblyCell:
         ok = robot.grasped_stud() == INSERTED_STUD
         return ServiceResponse(ok=ok, message="" if ok else "re-grasp failed")
 
+    def _screw(self, ctx: ServiceContext, request: ScrewRequest) -> ServiceResponse:
+        """A physics place step's screws (driven before the release, reported here), or
+        the simulated screwdriver (no screw physics) of the other steps."""
+        if ctx.robot is not None and self._placer.state is not None:
+            return self._placer.screw(ctx, self._current)
+        if self._screwdriver is None:
+            return ServiceResponse(ok=False, message="no screwdriver service")
+        resp: ServiceResponse = self._screwdriver(ctx, request)
+        return resp
+
     def _release(self, ctx: ServiceContext, request: GripperRequest) -> ServiceResponse:
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True, message="kinematic step")
+        if self._placer.state is not None:
+            return self._placer.release(ctx, self._current)
         from timbertwin.twin.sim.joint_cell import release_and_read_ground_truth
 
         # the twin cannot see this (a real cell would not know): the physics' word on

@@ -15,9 +15,9 @@ the cell as it is:
 * the plan's **support blocks** where the design puts them
   (:func:`~timbertwin.design.table_check.plan_support_blocks`), as fixed bodies named
   ``support_<label>`` (:func:`support_scene_studs`);
-* every **stud built so far**, fixed where it truly lies, as its full box (its notches
-  are not cut out; only the step's receiving stud has its joint's geometry)
-  (:func:`built_stud_scene_studs`).
+* every **stud built so far**, fixed where it truly lies, with the plan's notches
+  (:func:`~timbertwin.design.table_check.plan_stud_geometries`; the receiving stud of an
+  interlocking step has its joint's geometry instead) (:func:`built_stud_scene_studs`).
 
 Nothing in these collides with each other (static bodies); the arm, its tool and the
 held stud collide with all of them, and each such contact is a protective stop
@@ -131,11 +131,15 @@ def step_fixtures(plan: Any, robot: str, T_base_world: Pose) -> tuple[Fixture, .
 
 
 def built_stud_scene_studs(
-    plan: Any, built: Mapping[str, Any], exclude: Iterable[str], T_base_world: Pose
+    plan: Any,
+    built: Mapping[str, Any],
+    exclude: Iterable[str],
+    T_base_world: Pose,
+    pieces: Mapping[str, tuple[Any, ...]] | None = None,
 ) -> tuple[SceneStud, ...]:
     """Every stud built so far but ``exclude``, fixed where it truly lies (its
-    ``T_world_true``), as its full box, in the robot's base frame; named
-    ``built_<stud>``."""
+    ``T_world_true``), in the robot's base frame; named ``built_<stud>``. Its shape is
+    ``pieces[stud]`` (the plan's notched stud, stud frame) if given, else its full box."""
     studs = {s.name: s for s in plan.studs}
     skip = set(exclude)
     out = []
@@ -144,10 +148,13 @@ def built_stud_scene_studs(
             continue
         s = studs[name]
         half = 0.5 * np.array([s.length_m, s.width_m, s.height_m])
+        shape = (
+            tuple(pieces[name]) if pieces and name in pieces else (Box(half, name=f"{name}_box"),)
+        )
         out.append(
             SceneStud(
                 f"{BUILT_PREFIX}{name}",
-                (Box(half, name=f"{name}_box"),),
+                shape,
                 T_base_world @ built[name].T_world_true,
                 fixed=True,
                 rgba=_BUILT_RGBA,

@@ -1,0 +1,375 @@
+"""A place step of a plan in physics, for :class:`~timbertwin.twin.sim.assembly.SimAssemblyCell`.
+
+The cell and the motion are :mod:`timbertwin.twin.sim.place_cell`'s. What the twin does
+in it, service by service:
+
+* ``begin_step``: the cell as built, the stud handed over at the path's start (the
+  approach above its seat), the arm on an IK branch that touches nothing and holds the
+  start (as for an interlocking step);
+* ``place``: with as-built targets, the twin aims the stud where its layered partners
+  are as localized (a rigid planar fit of the crossings, :func:`partner_correction`) and
+  looks at the stud in the gripper first (the localization's noise, 0.3 mm / 0.1°), so
+  that the grasp offset is corrected; with nominal targets it aims at the design with
+  the nominal grasp. The stud is lowered (:func:`~.place_cell.lower_stud`), then
+  localized while held: not seated (:func:`~.place_cell.is_seated`) fails the step;
+* ``release``: the stud is screwed where it lies before the gripper opens (a fixing
+  weld at its pose: a stud screwed to one support, or resting on crossings to one side
+  of its centre, would tip once let go; the plan's ``screw`` comes after ``release``,
+  the screwdriver is on the same tool), the gripper opens, the tool withdraws; the
+  physics' pose is the stud as built and the ground truth (``seated``, ``placed``), the
+  localization measures it;
+* ``screw``: reports the screw driven (it fails if the stud was not screwed).
+
+The held stud or the arm touching anything but the stud's partners and supports is a
+protective stop, counted like the interlocking steps' robot contacts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from timbertwin.design.plan import step_label
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+from timbertwin.twin.localization import measure_pose
+from timbertwin.twin.services import ServiceContext, ServiceResponse
+
+__all__ = [
+    "AIM_MARGIN_M",
+    "PlaceState",
+    "PlaceStepPhysics",
+    "least_correction",
+    "partner_correction",
+    "rigid_fit_2d",
+]
+
+
+def rigid_fit_2d(src: np.ndarray, dst: np.ndarray) -> Pose:
+    """The world-frame planar rigid motion (about z, then a translation in x, y) that
+    best maps the points ``src`` (N, 3) onto ``dst`` (N, 3) in x, y (least squares; one
+    point: a translation). Heights are left alone."""
+    a, b = np.asarray(src, float)[:, :2], np.asarray(dst, float)[:, :2]
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    yaw = 0.0
+    if len(a) >= 2:
+        A, B = a - ca, b - cb
+        yaw = math.atan2(float(np.sum(A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0])), float(np.sum(A * B)))
+    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
+    c = np.array([ca[0], ca[1], 0.0])
+    t = np.array([cb[0], cb[1], 0.0])
+    return Pose(t) @ R @ Pose(-c)
+
+
+#: How close the twin aims each crossing of a layered stud to its partner as localized
+#: [m]: half the slot's play (2 mm a side, ``PlanOptions.layered_clearance_m``), the
+#: other half left to the localization's noise. Chosen a priori, not tuned.
+AIM_MARGIN_M = 0.001
+
+
+def _planar(p: np.ndarray, c: np.ndarray) -> Pose:
+    """The planar motion ``(tx, ty, yaw)`` = ``p`` about the point ``c`` (world z)."""
+    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), float(p[2])))
+    cc = np.array([c[0], c[1], 0.0])
+    return Pose((float(p[0]) + cc[0], float(p[1]) + cc[1], 0.0)) @ R @ Pose(-cc)
+
+
+def least_correction(
+    src: np.ndarray, dst: np.ndarray, *, margin_m: float = AIM_MARGIN_M, lever_m: float = 0.3
+) -> tuple[Pose, float]:
+    """The smallest planar correction (translation, and the turn weighted by
+    ``lever_m``) that brings every point ``src`` (N, 3) within ``margin_m`` of its
+    ``dst`` in x, y: a layered stud stays at its design unless a partner as built lies
+    further than that from its crossing, and then moves no more than it must, so that
+    errors do not pass on from stud to stud. If no correction brings them all within
+    the margin, the one with the smallest largest miss. Returns the correction and its
+    largest miss [m]."""
+    from scipy.optimize import minimize
+
+    a, b = np.asarray(src, float)[:, :2], np.asarray(dst, float)[:, :2]
+    c = a.mean(axis=0)
+
+    def miss(p: np.ndarray) -> np.ndarray:
+        cy, sy = math.cos(p[2]), math.sin(p[2])
+        A = a - c
+        moved = np.column_stack([cy * A[:, 0] - sy * A[:, 1], sy * A[:, 0] + cy * A[:, 1]])
+        return np.asarray(np.linalg.norm(moved + c + p[:2] - b, axis=1))
+
+    ls = rigid_fit_2d(np.asarray(src, float), np.asarray(dst, float))
+    # the least-squares fit as (tx, ty, yaw) about c
+    yaw0 = 2.0 * math.atan2(float(ls.quat_wxyz[3]), float(ls.quat_wxyz[0]))
+    t0 = ls.transform_points(np.array([c[0], c[1], 0.0]))[:2] - c
+    p0 = np.array([t0[0], t0[1], yaw0])
+    x0 = np.zeros(3)
+    if float(np.max(miss(x0))) <= margin_m:
+        return Pose(), float(np.max(miss(x0)))
+    # the smallest largest miss, from the least-squares fit
+    worst = minimize(
+        lambda q: q[3],
+        np.r_[p0, float(np.max(miss(p0)))],
+        constraints=[{"type": "ineq", "fun": lambda q: q[3] - miss(q[:3])}],
+        method="SLSQP",
+    )
+    best = worst.x[:3] if worst.success else p0
+    if float(np.max(miss(best))) > margin_m:
+        return _planar(best, c), float(np.max(miss(best)))
+    res = minimize(
+        lambda q: q[0] ** 2 + q[1] ** 2 + (lever_m * q[2]) ** 2,
+        best,
+        constraints=[{"type": "ineq", "fun": lambda q: margin_m - miss(q)}],
+        method="SLSQP",
+    )
+    q = res.x if res.success and float(np.max(miss(res.x))) <= margin_m + 1e-6 else best
+    return _planar(q, c), float(np.max(miss(q)))
+
+
+def partner_correction(step: Any, plan: Any, built: dict[str, Any]) -> Pose:
+    """Where the twin aims a layered stud: :func:`least_correction` of its crossings with
+    partners already built, each crossing moved with its partner as *localized*
+    (``T_world_measured``); identity without such partners."""
+    studs = {s.name: s for s in plan.studs}
+    src, dst = [], []
+    for name, T_j in zip(step.receiving, step.T_world_joints, strict=False):
+        b = built.get(str(name))
+        if b is None or str(name) not in studs:
+            continue
+        move = b.T_world_measured @ studs[str(name)].T_world_stud.inverse()
+        src.append(T_j.position)
+        dst.append(move.transform_points(T_j.position))
+    if not src:
+        return Pose()
+    C, _ = least_correction(np.array(src), np.array(dst))
+    return C
+
+
+@dataclass
+class PlaceState:
+    """A physics place step in progress (the robot's base frame unless named world)."""
+
+    step: int
+    T_world_base: Pose
+    T_stud_design: Pose  # the stud's design pose
+    T_stud_aim: Pose  # where the twin aims it
+    T_stud_tcp: Pose  # the plan's grasp
+    lowered: dict[str, Any] | None = None
+    screwed: bool = False
+
+
+class PlaceStepPhysics:
+    """The place steps of a :class:`~timbertwin.twin.sim.assembly.SimAssemblyCell`."""
+
+    def __init__(self, cell: Any) -> None:
+        self.cell = cell
+        self.state: PlaceState | None = None
+        self._geoms: dict[str, Any] | None = None
+
+    def geometries(self) -> dict[str, Any]:
+        """The plan's notched studs, made once."""
+        if self._geoms is None:
+            from timbertwin.design.table_check import plan_stud_geometries
+
+            self._geoms = plan_stud_geometries(self.cell.plan)
+        return self._geoms
+
+    def pieces(self) -> dict[str, tuple[Any, ...]]:
+        return {k: tuple(g.collision_pieces) for k, g in self.geometries().items()}
+
+    # --- begin ----------------------------------------------------------------------
+    def begin(self, step: Any) -> Any:
+        """Open the step's cell with the stud in the gripper; the connected robot."""
+        from timbertwin.robot.sim import SensorSpec, SimSceneSpec
+        from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics_all
+        from timbertwin.twin.sim.execution_cell import (
+            BUILT_PREFIX,
+            built_stud_scene_studs,
+            step_fixtures,
+            support_scene_name,
+            support_scene_studs,
+        )
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, open_joint_cell
+        from timbertwin.twin.sim.place_cell import notched_scene_stud, plan_grasp_offset
+
+        c = self.cell
+        d = c.profile.draw(c.rng)
+        T_world_base = c._bases[step.robot]
+        T_base_world = T_world_base.inverse()
+        aim = partner_correction(step, c.plan, c.built) if c.targets == "as_built" else Pose()
+        T_stud_design = T_base_world @ step.T_world_stud_target
+        T_stud_aim = T_base_world @ aim @ step.T_world_stud_target
+        path = list(step.T_world_tcp_path) or [step.T_world_tcp_approach]
+        start_tcp = T_base_world @ aim @ path[0]
+        T_stud_start = start_tcp @ step.T_stud_tcp.inverse() @ plan_grasp_offset(d.grasp_offset)
+        pieces = self.pieces()
+        placed = notched_scene_stud(
+            INSERTED_STUD,
+            pieces[str(step.stud)],
+            T_stud_start,
+            fixed=False,
+            friction=d.friction,
+            rgba=(0.62, 0.74, 0.86, 1.0),
+        )
+        others = built_stud_scene_studs(c.plan, c.built, (str(step.stud),), T_base_world, pieces)
+        blocks = support_scene_studs(c._support_blocks(), T_base_world)
+        scene = SimSceneSpec(
+            table=None,
+            fixtures=step_fixtures(c.plan, step.robot, T_base_world),
+            studs=(placed, *blocks, *others),
+        )
+        studs = {s.name: s for s in c.plan.studs}
+        may_touch = tuple(
+            [f"{BUILT_PREFIX}{n}" for n in step.receiving if str(n) in c.built]
+            + [support_scene_name(n) for n in getattr(studs[str(step.stud)], "supports", ())]
+        )
+        drift = [float(v) for v in d.bias_drift_per_s]
+        sensor = SensorSpec(
+            noise_force_n=d.noise_force_n,
+            noise_torque_nm=d.noise_torque_nm,
+            bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
+            bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
+        )
+        from timbertwin.twin.sim.assembly import ARM_CONTACT_HZ
+        from timbertwin.twin.sim.joint_cell import (
+            START_HOLD_TOLERANCE_M,
+            START_HOLD_TOLERANCE_RAD,
+        )
+
+        flange = start_tcp @ scene.tool.tcp_in_flange.inverse()
+        branches = list(inverse_kinematics_all(flange, READY_JOINTS_RAD))
+        # the branches the link model finds clear along the way down first (a branch
+        # clear at the start may fold onto the table lower down)
+        from timbertwin.twin.sim.assembly import KinematicCheckRequest
+
+        goal_tcp = T_stud_aim @ step.T_stud_tcp
+        req = KinematicCheckRequest(poses_base=(start_tcp, goal_tcp), labels=("start", "goal"))
+        clear = c._place_arm_contact(step, req, all_clear=True)
+        key = [any(np.allclose(q, k) for k in clear) for q in branches]
+        branches = [q for q, k in zip(branches, key, strict=True) if k] + [
+            q for q, k in zip(branches, key, strict=True) if not k
+        ]
+        if not branches:
+            from timbertwin.errors import UnreachableError
+
+            raise UnreachableError(
+                f"{step_label(step.index, step.stud)}: the path's start has no IK solution"
+            )
+        robot = None
+        for q in branches:
+            robot = open_joint_cell(
+                replace(scene, initial_joints=np.asarray(q)),
+                rng=c.rng,
+                sensor=sensor,
+                arm_contact_hz=ARM_CONTACT_HZ,
+                stop_on_arm_contact=True,
+                held_stud_may_touch=may_touch,
+            )
+            dp, da = robot.get_tcp_pose().distance(start_tcp)
+            clear = not robot.arm_contacts(grasp_stud=INSERTED_STUD)
+            if clear and dp <= START_HOLD_TOLERANCE_M and da <= START_HOLD_TOLERANCE_RAD:
+                break
+            if q is not branches[-1]:
+                robot.disconnect()
+        assert robot is not None
+        robot.arm_contact_log.clear()  # the branch's choice is not a contact
+        self.state = PlaceState(
+            int(step.index), T_world_base, T_stud_design, T_stud_aim, step.T_stud_tcp
+        )
+        return robot
+
+    # --- services -------------------------------------------------------------------
+    def place(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
+        """Aim, lower, look: see the module docstring."""
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import lower_stud, seat_deviation
+
+        c, st = self.cell, self.state
+        robot: Any = ctx.robot
+        assert st is not None and robot is not None
+        if c.targets == "as_built":  # look at the stud in the gripper: the grasp as it is
+            M = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
+            T_stud_tcp = M.inverse() @ robot.get_tcp_pose()
+        else:
+            T_stud_tcp = st.T_stud_tcp
+        st.lowered = lower_stud(robot, st.T_stud_aim @ T_stud_tcp)
+        ctx.emit("place", f"{step_label(step.index, step.stud)} lowered", st.lowered)
+        if robot.get_safety_status().protective_stop:
+            return ServiceResponse(
+                ok=False, message=f"protective stop: {robot.get_safety_status().reason}"
+            )
+        seen = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
+        dz, tilt = seat_deviation(seen, st.T_stud_design)
+        from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
+
+        if abs(dz) > SEAT_HEIGHT_TOL_M or tilt > SEAT_TILT_TOL_RAD:
+            return ServiceResponse(
+                ok=False,
+                message=(
+                    f"localized: the stud rests {dz * 1e3:+.1f} mm from its seat's height, "
+                    f"tilted {math.degrees(tilt):.2f}° (at most "
+                    f"{SEAT_HEIGHT_TOL_M * 1e3:.0f} mm, {math.degrees(SEAT_TILT_TOL_RAD):.0f}°)"
+                ),
+            )
+        return ServiceResponse(ok=True, message="placed in physics")
+
+    def release(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
+        """Screw, open, withdraw; the stud as built (see the module docstring)."""
+        from timbertwin.twin.sim.assembly import BuiltStud
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, _withdraw_tool
+        from timbertwin.twin.sim.place_cell import is_seated, seat_deviation
+
+        c, st = self.cell, self.state
+        robot: Any = ctx.robot
+        assert st is not None and robot is not None
+        if robot.get_safety_status().protective_stop:
+            robot.step_idle(0.1)
+            robot.reset_protective_stop()
+        robot.fix_stud(INSERTED_STUD)  # the screws, driven while the stud is held
+        st.screwed = True
+        robot.set_gripper(False)
+        robot.step_idle(0.3)
+        withdraw = _withdraw_tool(robot)
+        T_true = robot.stud_pose(INSERTED_STUD)
+        dz, tilt = seat_deviation(T_true, st.T_stud_design)
+        seated = is_seated(T_true, st.T_stud_design)
+        truth = {
+            "seated": seated,
+            "locked": seated,
+            "placed": seated,
+            "height_mm": dz * 1e3,
+            "tilt_deg": math.degrees(tilt),
+            "withdraw_error": withdraw,
+        }
+        c.released[int(step.index)] = truth
+        ctx.emit("ground_truth", "after release", truth)
+        T_world_true = st.T_world_base @ T_true
+        T_meas = measure_pose(T_world_true, c.localization, c.localization_rng)
+        built = BuiltStud(
+            str(step.stud),
+            int(step.index),
+            "physics",
+            T_world_true,
+            T_meas,
+            {},
+            {k: bool(truth[k]) for k in ("seated", "locked", "placed")},
+        )
+        c.built[built.stud] = built
+        ctx.emit("as_built", f"{step_label(step.index, step.stud)} released", built.to_dict())
+        return ServiceResponse(ok=True)
+
+    def screw(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
+        st = self.state
+        ok = st is not None and st.screwed
+        return ServiceResponse(
+            ok=ok,
+            message="screwed where it lay before the gripper opened" if ok else "not screwed",
+        )
+
+    def ground_truth(self, robot: Any) -> tuple[bool, bool]:
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import is_seated
+
+        st = self.state
+        assert st is not None
+        seated = is_seated(robot.stud_pose(INSERTED_STUD), st.T_stud_design)
+        return seated, seated
