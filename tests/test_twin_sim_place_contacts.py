@@ -8,6 +8,7 @@ from timbertwin.design.cell import ExecutionCellSpec, RobotSpec
 from timbertwin.robot.sim.cell import ToolSpec
 from timbertwin.robot.ur10e import READY_JOINTS_RAD, forward_kinematics
 from timbertwin.spatial import Pose
+from timbertwin.twin.services import ServiceContext
 from timbertwin.twin.sim.assembly import BuiltStud, KinematicCheckRequest, SimAssemblyCell
 
 #: A reachable TCP pose in the base frame: the ready pose's.
@@ -70,6 +71,6 @@ def test_the_contact_fails_the_place_step_and_is_counted():
     cell._current = step
     cell.robot_contacts = {}
     cell._kinematic = lambda ctx, req: SimpleNamespace(ok=True, message="")
-    resp = cell._place(None, _request())
+    resp = cell._place(ServiceContext(robot=None), _request())
     assert not resp.ok and "protective stop" in resp.message and "stud S0" in resp.message
     assert cell.robot_contacts[1][0]["kinematic"] and np.isnan(cell.robot_contacts[1][0]["t"])
