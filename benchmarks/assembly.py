@@ -44,6 +44,9 @@ ARMS = {
     "as_built": {"targets": "as_built", "collaboration": True},
     "as_built_alone": {"targets": "as_built", "collaboration": False},
     "nominal": {"targets": "nominal", "collaboration": True},
+    # the place steps in physics too (twin.sim.place_step)
+    "as_built_physics": {"targets": "as_built", "collaboration": True, "place_physics": True},
+    "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
 }
 TUNING_SEEDS = (1, 2, 3)
 SEEN_SEEDS = tuple(range(11, 31))
@@ -132,6 +135,7 @@ def main() -> int:
                 seed=seed,
                 collaboration=bool(opt["collaboration"]),
                 targets=str(opt["targets"]),
+                place_physics=bool(opt.get("place_physics", False)),
                 stop_on_failure=False,
                 as_built_path=str(tmp / f"as_built-{arm}-{seed}.json"),
             )

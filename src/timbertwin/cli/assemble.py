@@ -54,6 +54,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "built (as_built, default) or at the design (nominal: the ablation)",
     )
     p.add_argument(
+        "--place-physics",
+        action="store_true",
+        help="lay the place steps' studs in physics (the notched stud lowered onto its "
+        "seat, screwed where it lies) instead of checking them kinematically with a drawn "
+        "placement error",
+    )
+    p.add_argument(
         "--render",
         action="store_true",
         help="also render the build, step by step, in two views (PNG frames and GIFs in "
@@ -112,6 +119,7 @@ def run_assembly(
     targets: str = "as_built",
     as_built: Path | None = None,
     render: bool = False,
+    place_physics: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
 
@@ -134,12 +142,15 @@ def run_assembly(
     name = name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}"
     if targets != "as_built":
         name = name if name.endswith(f"-{targets}") else f"{name}-{targets}"
+    if place_physics:
+        name = name if name.endswith("-place-physics") else f"{name}-place-physics"
     summary = run_plan_assembly(
         plan,
         skill,
         db=db,
         name=name,
         targets=targets,
+        place_physics=place_physics,
         as_built_path=str(as_built or plan_path.parent / f"as_built-{name}.json"),
         plan_source=str(plan_path),
         skill_source=str(skill_path),
@@ -206,6 +217,7 @@ def run(args: argparse.Namespace) -> int:
         targets=args.targets,
         as_built=args.as_built,
         render=args.render,
+        place_physics=args.place_physics,
     )
     failure = summary.get("failure")
     if args.json:
@@ -219,12 +231,13 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"studs placed (the simulation's account): {summary['studs_placed']}/"
             f"{summary['studs_total']} ({summary['studs_placed_physics']} of "
-            f"{summary['studs_physics']} interlocking ones in physics); as built: "
+            f"{summary['studs_physics']} studs in physics); as built: "
             f"{summary.get('as_built')}; report: {summary.get('report')}"
         )
         sched = summary.get("schedule")
         print(
-            "robot contacts (physics in interlocking steps, the link model in place steps): "
+            "robot contacts (physics in interlocking steps, and in place steps with "
+            "--place-physics, else their link model): "
             f"{summary.get('robot_contacts', 0)}; "
             f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
             + (

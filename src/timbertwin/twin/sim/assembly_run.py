@@ -31,6 +31,7 @@ RESUME_KEYS: tuple[str, ...] = (
     "collaboration",
     "adaptation",
     "targets",
+    "place_physics",
 )
 RESUME_LABELS = {
     "plan_sha256": "plan (the content of the plan file)",
@@ -41,6 +42,7 @@ RESUME_LABELS = {
     "collaboration": "collaboration (--no-collaboration)",
     "adaptation": "adaptation (--no-adaptation)",
     "targets": "--targets",
+    "place_physics": "--place-physics",
 }
 
 
@@ -94,6 +96,7 @@ def run_plan_assembly(
     on_start: Callable[[int, list[Any]], None] | None = None,
     targets: str = "as_built",
     as_built_path: str | None = None,
+    place_physics: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly ``name`` of ``plan`` with ``skill``; returns its summary.
 
@@ -122,6 +125,9 @@ def run_plan_assembly(
         targets: ``"as_built"`` (aim each interlocking step at the receiving stud as
             localized) or ``"nominal"`` (at the design), :data:`~timbertwin.twin.sim.
             assembly.TARGETS`.
+        place_physics: run the place steps in physics
+            (:mod:`timbertwin.twin.sim.place_step`) instead of checking them
+            kinematically with a drawn placement error.
         as_built_path: write the structure as built there
             (:func:`~timbertwin.twin.as_built.as_built_plan`; ``summary["as_built"]``).
     """
@@ -142,6 +148,7 @@ def run_plan_assembly(
         rng=np.random.default_rng(seed),
         adaptation=AdaptationConfig() if adaptation else None,
         targets=targets,
+        place_physics=place_physics,
     )
     if any(s.robot is None for s in todo):
         raise unreachable_error(plan, todo)
@@ -158,6 +165,7 @@ def run_plan_assembly(
         "collaboration": collaboration,
         "adaptation": adaptation,
         "targets": targets,
+        "place_physics": bool(place_physics),
         "stop_on_failure": stop_on_failure,
     }
     t0 = time.perf_counter()
@@ -209,7 +217,8 @@ def run_plan_assembly(
 def _built_counts(built: dict[str, Any]) -> dict[str, Any]:
     """``studs_total``, ``studs_placed`` (in the structure after the last step, by the
     simulation's account: a physics stud seated and locked, a drawn one placed) and
-    ``studs_placed_physics`` (the interlocking ones, of ``studs_physics``)."""
+    ``studs_placed_physics`` (of ``studs_physics``, those built in physics: the
+    interlocking ones, and the placed ones with ``place_physics``)."""
     studs = built.get("studs", [])
     placed = physics = physics_placed = 0
     for st in studs:
@@ -323,10 +332,12 @@ def _open_assembly(
     if existing is None:
         design_id = store.add_design(name, plan_dict, dict(plan.design))
         return int(store.create_assembly(design_id, name, config))
+    # assemblies stored before place steps could run in physics ran them kinematically
+    stored = {"place_physics": False, **existing.config}
     check_resumable(
         "assembly",
         name,
-        existing.config,
+        stored,
         config,
         keys=RESUME_KEYS,
         labels=RESUME_LABELS,
