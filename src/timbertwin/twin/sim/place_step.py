@@ -41,6 +41,7 @@ __all__ = [
     "AIM_MARGIN_M",
     "PlaceState",
     "PlaceStepPhysics",
+    "aim_miss",
     "least_correction",
     "partner_correction",
     "rigid_fit_2d",
@@ -144,6 +145,21 @@ def partner_correction(step: Any, plan: Any, built: dict[str, Any]) -> Pose:
     return C
 
 
+def aim_miss(step: Any, plan: Any, built: dict[str, Any], C: Pose) -> float:
+    """The largest in-plane distance [m] between a crossing of the stud aimed with ``C``
+    and its partner as localized (0 without partners)."""
+    studs = {s.name: s for s in plan.studs}
+    worst = 0.0
+    for name, T_j in zip(step.receiving, step.T_world_joints, strict=False):
+        b = built.get(str(name))
+        if b is None or str(name) not in studs:
+            continue
+        move = b.T_world_measured @ studs[str(name)].T_world_stud.inverse()
+        d = C.transform_points(T_j.position) - move.transform_points(T_j.position)
+        worst = max(worst, float(np.linalg.norm(d[:2])))
+    return worst
+
+
 @dataclass
 class PlaceState:
     """A physics place step in progress (the robot's base frame unless named world)."""
@@ -153,6 +169,7 @@ class PlaceState:
     T_stud_design: Pose  # the stud's design pose
     T_stud_aim: Pose  # where the twin aims it
     T_stud_tcp: Pose  # the plan's grasp
+    aim_miss_m: float = 0.0  # the aim's largest miss of a partner as localized
     lowered: dict[str, Any] | None = None
     screwed: bool = False
 
@@ -273,7 +290,12 @@ class PlaceStepPhysics:
         assert robot is not None
         robot.arm_contact_log.clear()  # the branch's choice is not a contact
         self.state = PlaceState(
-            int(step.index), T_world_base, T_stud_design, T_stud_aim, step.T_stud_tcp
+            int(step.index),
+            T_world_base,
+            T_stud_design,
+            T_stud_aim,
+            step.T_stud_tcp,
+            aim_miss(step, c.plan, c.built, aim),
         )
         return robot
 
@@ -292,6 +314,7 @@ class PlaceStepPhysics:
         else:
             T_stud_tcp = st.T_stud_tcp
         st.lowered = lower_stud(robot, st.T_stud_aim @ T_stud_tcp)
+        st.lowered["aim_miss_mm"] = st.aim_miss_m * 1e3
         ctx.emit("place", f"{step_label(step.index, step.stud)} lowered", st.lowered)
         if robot.get_safety_status().protective_stop:
             return ServiceResponse(
@@ -302,12 +325,16 @@ class PlaceStepPhysics:
         from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
 
         if abs(dz) > SEAT_HEIGHT_TOL_M or tilt > SEAT_TILT_TOL_RAD:
+            why = ""
+            if st.aim_miss_m > 0.0:
+                why = f"; aimed {st.aim_miss_m * 1e3:.1f} mm from its farthest partner as localized"
             return ServiceResponse(
                 ok=False,
                 message=(
                     f"localized: the stud rests {dz * 1e3:+.1f} mm from its seat's height, "
                     f"tilted {math.degrees(tilt):.2f}° (at most "
                     f"{SEAT_HEIGHT_TOL_M * 1e3:.0f} mm, {math.degrees(SEAT_TILT_TOL_RAD):.0f}°)"
+                    f"{why}"
                 ),
             )
         return ServiceResponse(ok=True, message="placed in physics")
