@@ -8,10 +8,12 @@ step (``--continue-on-failure``) so that every stud is counted. Arms:
 * ``as_built``: each stud localized after it is placed, later steps aimed at the
   structure as built, collaboration mode on (the twin's default);
 * ``as_built_alone``: the same without the human (no collaboration mode);
-* ``nominal``: the ablation, steps aimed at the design, collaboration mode on.
+* ``nominal``: the ablation, steps aimed at the design, collaboration mode on;
+* ``as_built_physics``, ``nominal_physics``: the same two with the place steps in
+  physics too (``--place-physics``: :mod:`timbertwin.twin.sim.place_step`).
 
 Prints per seed and arm: steps completed, studs placed by the simulation's account
-(interlocking studs in physics: seated and locked after the release), false accepts,
+(studs in physics: seated and locked after the release), false accepts,
 the failed steps and why, wall time; then per arm: complete builds, median wall time,
 and the as-built deviation from the design per stud source (median and max, measured
 and true) in assembly order.
@@ -23,10 +25,12 @@ Seeds: ``TUNING_SEEDS`` (1-3) are the ones failures may be diagnosed on; seeds 1
 were reported on 2026-12-16 and their failures then diagnosed (the receiving stud
 through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their failures
 (seeds 25, 26, step 18: the back-out's jam, the depth false reject) diagnosed, so they
-are ``SEEN_SEEDS``; the default, ``REPORT_SEEDS`` (31-40), chose nothing. The script
-warns when asked to report on the others. Robot contacts: the arm's contacts in the
-interlocking steps' physics cells, and those the link model finds in the place steps
-(no physics there), each a protective stop. Simulated time: the physics cells' time;
+are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's contact
+then diagnosed); the default, ``REPORT_SEEDS`` (41-50), chose nothing. The physics
+place steps (2026-12-22) were built on the tuning seeds. The script warns when asked to
+report on the others. Robot contacts: the arm's (and the held stud's) contacts in the
+physics cells, and those the link model finds in kinematic place steps, each a
+protective stop. Simulated time: the physics cells' time;
 RTF = simulated time / wall time. One core per build (the builds run one after the other).
 """
 
@@ -49,8 +53,8 @@ ARMS = {
     "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
 }
 TUNING_SEEDS = (1, 2, 3)
-SEEN_SEEDS = tuple(range(11, 31))
-REPORT_SEEDS = tuple(range(31, 41))
+SEEN_SEEDS = tuple(range(11, 41))
+REPORT_SEEDS = tuple(range(41, 51))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -79,7 +83,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 31-40)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 41-50)")
     ap.add_argument("--arms", default=",".join(ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
