@@ -300,3 +300,22 @@ def test_a_crash_is_recorded_as_failed_and_a_later_run_resumes(
         record = store.find_assembly("c")
         assert record is not None and record.status == "finished"
         assert record.finished_at is not None
+
+
+def test_place_physics_lays_the_first_stud_in_physics_and_is_a_run_of_its_own(
+    files, tmp_path, capsys
+):
+    pytest.importorskip("mujoco")
+    db = tmp_path / "p.db"
+    assert _assemble(files, db, "--steps", "1", "--json") == 0
+    kinematic = _json_out(capsys)
+    assert kinematic["studs_physics"] == 0 and kinematic["studs_placed"] == 1
+    assert _assemble(files, db, "--steps", "1", "--place-physics", "--json") == 0
+    s = _json_out(capsys)
+    assert s["assembly"].endswith("-place-physics")  # not a resume of the kinematic run
+    assert s["steps_completed"] == 1 and s["status"] == "finished"
+    assert s["studs_physics"] == 1 and s["studs_placed_physics"] == 1
+    assert s["robot_contacts"] == 0 and s["false_accepts"] == 0
+    built = json.loads(Path(s["as_built"]).read_text())
+    (stud,) = [b for b in built["studs"] if b.get("as_built", {}).get("measured")]
+    assert stud["as_built"]["source"] == "physics" and stud["as_built"]["truth"]["placed"]
