@@ -6,18 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from support.truss_cell import assembly_cell, plan_default_truss
 from timbertwin.spatial import Pose
 from timbertwin.twin.sim.place_step import AIM_MARGIN_M, least_correction
 
-FAN = math.radians(35.0)
-DESIGN = {
-    "layout": "hencky",
-    "size_m": 1.8,
-    "fan_angle_rad": FAN,
-    "subdivisions": 2,
-    "offset_m": 0.065,
-    "overhang_m": 0.15,
-}
 POINTS = np.array([[0.0, 0.0, 0.13], [0.5, 0.0, 0.13], [0.2, 0.3, 0.13]])
 
 
@@ -53,29 +45,7 @@ def test_partners_that_disagree_get_the_smallest_largest_miss():
 
 @pytest.fixture(scope="module")
 def planned():
-    from timbertwin.design.cell import paper_cell
-    from timbertwin.design.michell import hencky_net
-    from timbertwin.design.planner import plan_design
-    from timbertwin.design.reciprocal import reciprocal_structure
-
-    st = reciprocal_structure(hencky_net(1.8, FAN, 2), offset_m=0.065, overhang_m=0.15)
-    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN)
-
-
-def _cell(plan, **kwargs):
-    from timbertwin.design.joint import CrossLapJoint
-    from timbertwin.dmp import CartesianDMP
-    from timbertwin.twin.sim.assembly import SimAssemblyCell
-    from timbertwin.twin.sim.profiles import NONE
-    from timbertwin.twin.skill import Skill, joint_params
-
-    t = np.linspace(0.0, 1.0, 50)  # a skill that is never run: place steps do not use it
-    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
-    dmp = CartesianDMP.fit(t, line, np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)), n_basis=5)
-    skill = Skill(dmp, joint_params(CrossLapJoint()), Pose(), 1, 1)
-    return SimAssemblyCell(
-        plan, skill, profile=NONE, rng=np.random.default_rng(0), place_physics=True, **kwargs
-    )
+    return plan_default_truss()
 
 
 def _run_step(cell, step):
@@ -97,7 +67,7 @@ def _run_step(cell, step):
 def test_a_stud_is_laid_on_its_support_screwed_and_built_where_it_lies(planned):
     pytest.importorskip("mujoco")
     plan = planned.plan
-    cell = _cell(plan)
+    cell = assembly_cell(plan, place_physics=True)
     step = plan.steps[0]  # S00 onto support A: its centre of mass off the block
     assert step.mode == "place" and step.stud == "S00"
     calls = _run_step(cell, step)
@@ -121,7 +91,7 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
     from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
-    cell = _cell(plan, targets=targets)
+    cell = assembly_cell(plan, targets=targets, place_physics=True)
     step = next(s for s in plan.steps if s.stud == "S06")  # over S00 and S01
     assert step.mode == "place" and set(step.receiving) == {"S00", "S01"}
     for s in plan.steps[: step.index]:

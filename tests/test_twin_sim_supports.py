@@ -1,35 +1,19 @@
 """The plan's support blocks, rebuilt from its design, and in every interlocking step's
 physics with the structure built so far (issue 12)."""
 
-import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from timbertwin.design.cell import paper_cell
-from timbertwin.design.joint import CrossLapJoint
-from timbertwin.design.michell import hencky_net
-from timbertwin.design.planner import plan_design
-from timbertwin.design.reciprocal import reciprocal_structure
+from support.truss_cell import DESIGN, assembly_cell, plan_default_truss
 from timbertwin.design.table_check import plan_support_blocks, support_blocks
 from timbertwin.errors import DesignError
-
-FAN = math.radians(35.0)
-DESIGN = {
-    "layout": "hencky",
-    "size_m": 1.8,
-    "fan_angle_rad": FAN,
-    "subdivisions": 2,
-    "offset_m": 0.065,
-    "overhang_m": 0.15,
-}
 
 
 @pytest.fixture(scope="module")
 def planned():
-    st = reciprocal_structure(hencky_net(1.8, FAN, 2), offset_m=0.065, overhang_m=0.15)
-    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN)
+    return plan_default_truss()
 
 
 def test_the_plans_support_blocks_are_the_designs(planned):
@@ -62,7 +46,7 @@ def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_buil
     from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
-    cell = _cell(plan)
+    cell = assembly_cell(plan)
     step = next(s for s in plan.steps if s.mode == "insert_skill")  # S03 into S00
     assert step.stud == "S03" and step.receiving[0] == "S00"
     for s in plan.steps[: step.index]:
@@ -81,23 +65,6 @@ def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_buil
         cell.end_step(step)
 
 
-def _cell(plan, **kwargs):
-    """A SimAssemblyCell of the plan with a skill that is never run (the cells need its
-    joint only), the NONE profile."""
-    from timbertwin.dmp import CartesianDMP
-    from timbertwin.spatial import Pose
-    from timbertwin.twin.sim.assembly import SimAssemblyCell
-    from timbertwin.twin.sim.profiles import NONE
-    from timbertwin.twin.skill import Skill, joint_params
-
-    t = np.linspace(0.0, 1.0, 50)
-    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
-    quat = np.tile([1.0, 0.0, 0.0, 0.0], (50, 1))
-    dmp = CartesianDMP.fit(t, line, quat, n_basis=5)
-    skill = Skill(dmp, joint_params(CrossLapJoint()), Pose(), 1, 1)
-    return SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0), **kwargs)
-
-
 @pytest.mark.sim
 def test_the_humans_push_moves_the_receiving_stud_in_the_twins_account(planned):
     pytest.importorskip("mujoco")
@@ -106,7 +73,7 @@ def test_the_humans_push_moves_the_receiving_stud_in_the_twins_account(planned):
     from timbertwin.twin.sim.joint_cell import RECEIVING_STUD
 
     plan = planned.plan
-    cell = _cell(plan, targets="nominal")  # the step aims at the design
+    cell = assembly_cell(plan, targets="nominal")  # the step aims at the design
     step = next(s for s in plan.steps if s.mode == "insert_skill")  # S03 into S00
     for s in plan.steps[: step.index]:
         T = s.T_world_stud_target

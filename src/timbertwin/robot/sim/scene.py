@@ -176,6 +176,16 @@ class SceneMixin:
         mujoco.mj_forward(self._model, d)
         self._discrete_dirty = True
 
+    def _weld(self, e: int, p: FloatArray, q: FloatArray) -> None:
+        """Activate weld equality ``e`` at the relative pose ``(p, q)`` (body2 in body1)."""
+        m, d = self._model, self._data
+        m.eq_data[e, 0:3] = 0.0
+        m.eq_data[e, 3:6] = p
+        m.eq_data[e, 6:10] = q
+        m.eq_data[e, 10] = 1.0
+        d.eq_active[e] = 1
+        self._discrete_dirty = True
+
     def fix_stud(self, name: str) -> None:
         """Fix a free stud where it is now (a screw driven: a stiff weld to the world at
         its current pose, so nothing jumps). It stays fixed, also once the gripper opens."""
@@ -183,15 +193,7 @@ class SceneMixin:
 
         d = self._need()
         self._stud_id(name, free=True)
-        e = self._ids.fix[name]
-        p, q = relative_pose(d, 0, self._ids.stud_body[name])
-        m = self._model
-        m.eq_data[e, 0:3] = 0.0
-        m.eq_data[e, 3:6] = p
-        m.eq_data[e, 6:10] = q
-        m.eq_data[e, 10] = 1.0
-        d.eq_active[e] = 1
-        self._discrete_dirty = True
+        self._weld(self._ids.fix[name], *relative_pose(d, 0, self._ids.stud_body[name]))
 
     def stud_is_fixed(self, name: str) -> bool:
         """True once :meth:`fix_stud` fixed this free stud."""
@@ -255,16 +257,8 @@ class SceneMixin:
             if found is None:
                 return
             name = found[0]
-            e = ids.weld[name]
-            p, q = relative_pose(d, ids.tool_body, ids.stud_body[name])
-            m = self._model
-            m.eq_data[e, 0:3] = 0.0
-            m.eq_data[e, 3:6] = p
-            m.eq_data[e, 6:10] = q
-            m.eq_data[e, 10] = 1.0
-            d.eq_active[e] = 1
+            self._weld(ids.weld[name], *relative_pose(d, ids.tool_body, ids.stud_body[name]))
             self._grasped = name
-            self._discrete_dirty = True
         else:
             released = self._grasped
             if released is not None:

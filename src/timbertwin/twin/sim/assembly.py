@@ -342,6 +342,20 @@ def receiving_as_planned(joint: CrossLapJoint, plan: Any, step: Any) -> CrossLap
     )
 
 
+def sensor_of(d: Any) -> Any:
+    """The wrist sensor of one draw of the profile (a
+    :class:`~timbertwin.twin.sim.profiles.Disturbance`): its noise and bias drift."""
+    from timbertwin.robot.sim import SensorSpec
+
+    drift = [float(v) for v in d.bias_drift_per_s]
+    return SensorSpec(
+        noise_force_n=d.noise_force_n,
+        noise_torque_nm=d.noise_torque_nm,
+        bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
+        bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
+    )
+
+
 #: How often the arm's contacts are read in an interlocking step's cell [Hz]; each one
 #: is a protective stop (the real arm's collision detection) and is counted. Chosen a
 #: priori: a contact lasting 40 ms or more is seen.
@@ -451,7 +465,6 @@ class SimAssemblyCell:
                 robot, step=int(step.index), T_world_base=self._bases[step.robot]
             )
             return ServiceContext(robot=robot)
-        from timbertwin.robot.sim import SensorSpec
         from timbertwin.twin.sim.joint_cell import (
             joint_cell_spec,
             open_joint_cell,
@@ -501,13 +514,7 @@ class SimAssemblyCell:
             studs = {s.name: s for s in self.plan.studs}
             rests_on = getattr(studs.get(str(step.stud)), "supports", ())
             held_may_touch = (RECEIVING_STUD, *(support_scene_name(n) for n in rests_on))
-        drift = [float(v) for v in d.bias_drift_per_s]
-        sensor = SensorSpec(
-            noise_force_n=d.noise_force_n,
-            noise_torque_nm=d.noise_torque_nm,
-            bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
-            bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
-        )
+        sensor = sensor_of(d)
         robot = open_joint_cell(
             spec,
             rng=self.rng,

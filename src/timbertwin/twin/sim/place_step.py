@@ -196,7 +196,7 @@ class PlaceStepPhysics:
     # --- begin ----------------------------------------------------------------------
     def begin(self, step: Any) -> Any:
         """Open the step's cell with the stud in the gripper; the connected robot."""
-        from timbertwin.robot.sim import SensorSpec, SimSceneSpec
+        from timbertwin.robot.sim import SimSceneSpec
         from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics_all
         from timbertwin.twin.sim.execution_cell import (
             BUILT_PREFIX,
@@ -239,14 +239,9 @@ class PlaceStepPhysics:
             [f"{BUILT_PREFIX}{n}" for n in step.receiving if str(n) in c.built]
             + [support_scene_name(n) for n in getattr(studs[str(step.stud)], "supports", ())]
         )
-        drift = [float(v) for v in d.bias_drift_per_s]
-        sensor = SensorSpec(
-            noise_force_n=d.noise_force_n,
-            noise_torque_nm=d.noise_torque_nm,
-            bias_drift_force_n_s=(drift[0], drift[1], drift[2]),
-            bias_drift_torque_nm_s=(drift[3], drift[4], drift[5]),
-        )
-        from timbertwin.twin.sim.assembly import ARM_CONTACT_HZ
+        from timbertwin.twin.sim.assembly import ARM_CONTACT_HZ, sensor_of
+
+        sensor = sensor_of(d)
         from timbertwin.twin.sim.joint_cell import (
             START_HOLD_TOLERANCE_M,
             START_HOLD_TOLERANCE_RAD,

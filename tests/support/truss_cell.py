@@ -1,0 +1,51 @@
+"""The default-like truss planned in the paper's cell, and its simulated assembly cell.
+
+``plan_default_truss()``: the Hencky truss (1.8 m, 35° fan, 2 subdivisions) planned in
+the paper's cell with 0.1 m supports; ``assembly_cell(plan, **kw)``: a
+:class:`~timbertwin.twin.sim.assembly.SimAssemblyCell` of it at the ``none`` profile,
+with a skill that is never run (the cell needs only its joint).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+FAN = math.radians(35.0)
+DESIGN = {
+    "layout": "hencky",
+    "size_m": 1.8,
+    "fan_angle_rad": FAN,
+    "subdivisions": 2,
+    "offset_m": 0.065,
+    "overhang_m": 0.15,
+}
+
+
+def plan_default_truss() -> Any:
+    """The :class:`~timbertwin.design.planner.PlannedDesign` of :data:`DESIGN`."""
+    from timbertwin.design.cell import paper_cell
+    from timbertwin.design.michell import hencky_net
+    from timbertwin.design.planner import plan_design
+    from timbertwin.design.reciprocal import reciprocal_structure
+
+    st = reciprocal_structure(hencky_net(1.8, FAN, 2), offset_m=0.065, overhang_m=0.15)
+    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN)
+
+
+def assembly_cell(plan: Any, **kwargs: Any) -> Any:
+    """A SimAssemblyCell of ``plan`` (profile ``none``, seed 0) with a skill never run."""
+    from timbertwin.design.joint import CrossLapJoint
+    from timbertwin.dmp import CartesianDMP
+    from timbertwin.spatial import Pose
+    from timbertwin.twin.sim.assembly import SimAssemblyCell
+    from timbertwin.twin.sim.profiles import NONE
+    from timbertwin.twin.skill import Skill, joint_params
+
+    t = np.linspace(0.0, 1.0, 50)
+    line = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    dmp = CartesianDMP.fit(t, line, np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)), n_basis=5)
+    skill = Skill(dmp, joint_params(CrossLapJoint()), Pose(), 1, 1)
+    return SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0), **kwargs)
