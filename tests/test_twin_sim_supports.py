@@ -59,7 +59,8 @@ def test_an_interlocking_steps_cell_holds_the_supports_and_the_structure_as_buil
         # every stud built before the step but the receiving one (the joint's own) is in
         assert {f"built_{s.stud}" for s in plan.steps[: step.index]} - names == {"built_S00"}
         # S03 is screwed to support B: it may rest on it, on nothing else but S00
-        assert set(robot._held_may_touch) == {"receiving", "support_B"}
+        # and its robot's feed shelf, where a re-grasp puts it down
+        assert set(robot._held_may_touch) == {"receiving", "support_B", f"feed_{step.robot}"}
         assert robot.arm_contacts(grasp_stud="inserted") == []
     finally:
         cell.end_step(step)

@@ -497,6 +497,7 @@ class SimAssemblyCell:
         if self.structure:
             from timbertwin.twin.sim.execution_cell import (
                 built_stud_scene_studs,
+                feed_scene_studs,
                 support_scene_name,
                 support_scene_studs,
             )
@@ -510,10 +511,19 @@ class SimAssemblyCell:
                 self._placer.pieces() if self.place_physics else None,
             )
             blocks = support_scene_studs(self._support_blocks(), T_base_world)
-            spec = replace(spec, cell=spec.cell.with_studs(spec.cell.studs + blocks + others))
+            feeds = feed_scene_studs(self.plan, T_base_world)
+            spec = replace(
+                spec, cell=spec.cell.with_studs(spec.cell.studs + blocks + feeds + others)
+            )
             studs = {s.name: s for s in self.plan.studs}
             rests_on = getattr(studs.get(str(step.stud)), "supports", ())
-            held_may_touch = (RECEIVING_STUD, *(support_scene_name(n) for n in rests_on))
+            # its receiving stud, the supports it is screwed to, and its own feed's shelf
+            # (where a re-grasp puts it down)
+            held_may_touch = (
+                RECEIVING_STUD,
+                *(support_scene_name(n) for n in rests_on),
+                *(s.name for s in feeds if s.name == f"feed_{step.robot}"),
+            )
         sensor = sensor_of(d)
         robot = open_joint_cell(
             spec,
@@ -789,13 +799,36 @@ class SimAssemblyCell:
 
     # --- simulated recovery and help ------------------------------------------------
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
-        """Put the stud in the fixture and take it again: a new grasp offset is drawn."""
+        """Put the stud in the feed and take it again: a new grasp offset is drawn.
+
+        With :attr:`structure` the robot does it in physics
+        (:func:`~timbertwin.twin.sim.regrasp.regrasp_at_feed`: to its stock feed and
+        back through the cell as built); without, the stud is set in the gripper again
+        at the new offset where the TCP is."""
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD, weight_support_wrench
 
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True)
         d = self.profile.draw(self.rng)
+        step = self._current
+        feeds = {r.name: getattr(r, "T_world_feed", None) for r in self.plan.cell.robots}
+        feed = feeds.get(step.robot) if step is not None else None
+        if self.structure and feed is not None and self._placer.state is None:
+            from timbertwin.spatial import quat_wxyz_from_axis_angle
+            from timbertwin.twin.sim.regrasp import regrasp_at_feed
+
+            # the taught stud runs along its y: it lies along the feed's x
+            turn = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2))
+            T_stud_feed = self._bases[step.robot].inverse() @ feed @ turn
+            why = regrasp_at_feed(
+                robot,
+                INSERTED_STUD,
+                T_stud_feed @ self.joint.T_inserted_tcp,
+                T_stud_feed @ d.grasp_offset,
+            )
+            ctx.emit("regrasp", "at the stock feed", {"error": why})
+            return ServiceResponse(ok=not why, message=f"re-grasp: {why}" if why else "")
         robot.apply_stud_wrench(INSERTED_STUD, weight_support_wrench(robot, INSERTED_STUD))
         robot.set_gripper(False)
         # the grasp from where the TCP is now: relieved of the stud, the arm springs back,

@@ -8,6 +8,7 @@ the cell as it is:
 
 * the plan's **tables** (their tops, :func:`~timbertwin.design.obstacles.table_boxes`),
   turned into the robot's frame (:func:`table_fixture`);
+* every robot's **stock feed**, a shelf under its waiting stud (:func:`feed_scene_studs`);
 * every **other robot** of the plan, parked at :data:`PARKED_JOINTS_RAD` (upright, its
   tool over its base) while this one works: its links and tool as the cylinders of the
   project's UR10e model (:data:`~timbertwin.robot.ur10e_links.UR10E_LINK_CYLINDERS`;
@@ -40,8 +41,11 @@ from timbertwin.spatial import Pose, quat_wxyz_from_matrix
 
 __all__ = [
     "BUILT_PREFIX",
+    "FEED_SHELF_M",
     "PARKED_JOINTS_RAD",
     "built_stud_scene_studs",
+    "feed_scene_stud",
+    "feed_scene_studs",
     "parked_robot_boxes",
     "parked_robot_fixture",
     "parked_robot_obstacles",
@@ -119,6 +123,31 @@ def parked_robot_boxes(name: str, T_frame_base: Pose) -> list[Box]:
             Box(half, Pose(0.5 * (a + b), quat_wxyz_from_matrix(R)), name=f"robot {name} [{k}]")
         )
     return out
+
+
+#: The stock feed's shelf under a waiting stud: length, width, thickness [m] (the feed
+#: frame's x, y, z); its top carries a 60 mm stud at the feed pose (the plan's
+#: ``T_world_feed`` is the waiting stud's frame). A modelling choice.
+FEED_SHELF_M = (0.8, 0.25, 0.04)
+
+
+def feed_scene_stud(name: str, T_frame_feed: Pose, stud_height_m: float) -> SceneStud:
+    """Robot ``name``'s stock feed shelf under its waiting stud (``T_frame_feed``), a
+    fixed body named ``feed_<robot>`` (a stud it holds may be put down on it)."""
+    lx, ly, lz = FEED_SHELF_M
+    centre = T_frame_feed @ Pose((0.0, 0.0, -0.5 * stud_height_m - 0.5 * lz))
+    box = Box(np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]), name=f"feed_{name}_box")
+    return SceneStud(f"feed_{name}", (box,), centre, fixed=True, rgba=(0.3, 0.55, 0.35, 1.0))
+
+
+def feed_scene_studs(plan: Any, T_base_world: Pose) -> tuple[SceneStud, ...]:
+    """Every robot's stock feed shelf (:func:`feed_scene_stud`), in the robot's frame."""
+    h = float(plan.studs[0].height_m) if plan.studs else 0.06
+    return tuple(
+        feed_scene_stud(r.name, T_base_world @ r.T_world_feed, h)
+        for r in plan.cell.robots
+        if getattr(r, "T_world_feed", None) is not None
+    )
 
 
 def step_fixtures(plan: Any, robot: str, T_base_world: Pose) -> tuple[Fixture, ...]:

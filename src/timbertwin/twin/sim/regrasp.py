@@ -1,0 +1,90 @@
+"""The re-grasp of a retry in physics: the stud taken back to the stock feed, put down,
+aligned by the feed's jig, and picked up again.
+
+After a rejected insertion and the back-out, the robot lifts the stud up to
+:data:`LIFT_M` (less where the arm cannot reach so high), carries it in a straight
+line over its stock feed (servo, on the arm's configuration, through the cell as built:
+a contact is a protective stop), lowers the
+stud onto the feed's shelf and opens the gripper. The feed's jig then aligns the stud
+against its stops; what it leaves is the feed's pick variation, one draw of the
+profile's grasp offset (the jig's push itself is not simulated: the stud is set at the
+jig's pose). The robot closes the gripper on the stud where it lies, lifts it, swings
+back and lowers it to where it started, and the wrist sensor is zeroed there.
+
+The lift (0.15 m, over the built studs' tops and the feed) and the transfer speed
+(:data:`TRANSFER_M_S`, 0.25 m/s, the UR's default linear speed) were chosen a priori.
+A joint move was tried first: from a stretched arm the nearest IK solution over the
+feed is another configuration, and the swing took the held stud through the forearm.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from timbertwin.errors import TimbertwinError
+from timbertwin.spatial import Pose, quat_slerp
+
+__all__ = ["LIFT_M", "TRANSFER_M_S", "regrasp_at_feed"]
+
+LIFT_M = 0.15
+TRANSFER_M_S = 0.25
+
+
+def _up(T: Pose, dz: float) -> Pose:
+    return Pose(T.position + np.array([0.0, 0.0, dz]), T.quat_wxyz)
+
+
+def _reachable(robot: Any, T: Pose) -> bool:
+    try:
+        robot.inverse_kinematics(T)
+    except TimbertwinError:
+        return False
+    return True
+
+
+def _line(robot: Any, T_goal: Pose, speed_m_s: float = 0.1) -> None:
+    """A straight TCP line to ``T_goal`` in servo (one pose per control period)."""
+    T0 = robot.get_tcp_pose()
+    d = T_goal.position - T0.position
+    n = max(1, int(np.ceil(float(np.linalg.norm(d)) / speed_m_s / robot.control_period_s)))
+    for k in range(1, n + 1):
+        s = k / n
+        robot.servo_cartesian(
+            Pose(T0.position + s * d, quat_slerp(T0.quat_wxyz, T_goal.quat_wxyz, s))
+        )
+    robot.step_idle(0.1)
+
+
+def regrasp_at_feed(robot: Any, stud: str, T_tcp_feed: Pose, T_stud_jig: Pose) -> str:
+    """Take the held ``stud`` to the feed and back (module docstring); "" or why not.
+
+    Args:
+        robot: a connected SimRobot holding ``stud``.
+        T_tcp_feed: the TCP on the stud's top face as it lies in the feed (cell frame).
+        T_stud_jig: where the feed's jig leaves the stud (cell frame).
+    """
+    T_start = robot.get_tcp_pose()
+    lift = next((h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h))), 0.0)
+    try:
+        _line(robot, _up(T_start, lift))
+        _line(robot, _up(T_tcp_feed, LIFT_M), TRANSFER_M_S)
+        _line(robot, _up(T_tcp_feed, 0.002))
+        robot.set_gripper(False)
+        robot.step_idle(0.3)
+        _line(robot, _up(T_tcp_feed, 0.05))
+        robot.set_stud_pose(stud, T_stud_jig)  # the jig's alignment (not simulated)
+        robot.step_idle(0.2)
+        _line(robot, T_tcp_feed)
+        robot.set_gripper(True)
+        if robot.grasped_stud() != stud:
+            return "the gripper did not take the stud in the feed"
+        _line(robot, _up(T_tcp_feed, LIFT_M))
+        _line(robot, _up(T_start, lift), TRANSFER_M_S)
+        _line(robot, T_start)
+        robot.zero_ft_sensor()
+    except TimbertwinError as e:
+        return str(e)
+    status = robot.get_safety_status()
+    return str(status.reason) if status.protective_stop else ""

@@ -1,0 +1,69 @@
+"""The re-grasp of a retry in physics: to the stock feed and back through the cell as
+built (issue 12)."""
+
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from support.truss_cell import assembly_cell, plan_default_truss
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+from timbertwin.twin.sim.assembly import BuiltStud
+from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+from timbertwin.twin.sim.profiles import NONE
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+#: the feed's pick variation this test's jig leaves: 1 mm along the stud, 0.3° of yaw
+OFFSET = Pose((0.0, 0.001, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), np.radians(0.3)))
+
+
+def test_the_regrasp_goes_to_the_feed_and_back_with_the_feeds_variation():
+    plan = plan_default_truss().plan
+    cell = assembly_cell(plan)
+    draws = iter([NONE.draw(np.random.default_rng(0)), None])
+
+    class Profile:  # the first draw is the step's (none), the second the jig's
+        def draw(self, rng):
+            d = next(draws)
+            return d if d is not None else replace(NONE.draw(rng), grasp_offset=OFFSET)
+
+    cell.profile = Profile()
+    step = next(s for s in plan.steps if s.mode == "insert_skill")
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    ctx = cell.begin_step(step)
+    robot = ctx.robot
+    assert f"feed_{step.robot}" in robot.stud_names()
+    try:
+        T0, t0 = robot.get_tcp_pose(), robot.get_time()
+        seen = []
+        tick = robot._tick
+
+        def watch():
+            tick()
+            seen.append(robot.stud_pose(INSERTED_STUD).position.copy())
+
+        robot._tick = watch
+        resp = cell._regrasp(ctx, SimpleNamespace())
+        robot._tick = tick
+        assert resp.ok, resp.message
+        assert robot.get_time() - t0 > 5.0  # it moved there and back in physics
+        # it went to the feed: the stud came within 5 cm of the feed's pose
+        feed = {r.name: r.T_world_feed for r in plan.cell.robots}[step.robot]
+        T_feed = cell._bases[step.robot].inverse() @ feed
+        assert min(np.linalg.norm(np.array(seen) - T_feed.position, axis=1)) < 0.05
+        dp, da = robot.get_tcp_pose().distance(T0)
+        assert dp < 0.005 and da < np.radians(2.5)  # back at the skill's start
+        assert robot.grasped_stud() == INSERTED_STUD and robot.arm_contact_log == []
+        # the stud sits in the gripper with the jig's variation
+        T_grasp = robot.get_tcp_pose().inverse() @ robot.stud_pose(INSERTED_STUD)
+        want = cell.joint.T_inserted_tcp.inverse() @ OFFSET
+        gp, ga = T_grasp.distance(want)
+        assert gp < 0.5e-3 and ga < np.radians(0.1)
+    finally:
+        cell.end_step(step)
