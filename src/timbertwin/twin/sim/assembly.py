@@ -68,7 +68,7 @@ from timbertwin.twin.services import (
 )
 from timbertwin.twin.sim.profiles import DisturbanceProfile
 from timbertwin.twin.sim.teach import TeachService
-from timbertwin.twin.skill import Skill, joint_of
+from timbertwin.twin.skill import Skill, joint_of, tcp_start_for_joint
 from timbertwin.twin.skill_services import (
     BackOutRequest,
     BackOutService,
@@ -821,11 +821,16 @@ class SimAssemblyCell:
             # the taught stud runs along its y: it lies along the feed's x
             turn = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2))
             T_stud_feed = self._bases[step.robot].inverse() @ feed @ turn
+            st = self._state
+            back = None
+            if st.built is not None and st.T_world_joint is not None:
+                back = tcp_start_for_joint(st.built, st.T_world_joint)  # the retry's start
             why = regrasp_at_feed(
                 robot,
                 INSERTED_STUD,
                 T_stud_feed @ self.joint.T_inserted_tcp,
                 T_stud_feed @ d.grasp_offset,
+                back,
             )
             ctx.emit("regrasp", "at the stock feed", {"error": why})
             return ServiceResponse(ok=not why, message=f"re-grasp: {why}" if why else "")

@@ -8,11 +8,14 @@ a contact is a protective stop), lowers the
 stud onto the feed's shelf and opens the gripper. The feed's jig then aligns the stud
 against its stops; what it leaves is the feed's pick variation, one draw of the
 profile's grasp offset (the jig's push itself is not simulated: the stud is set at the
-jig's pose). The robot closes the gripper on the stud where it lies, lifts it, swings
-back and lowers it to where it started, and the wrist sensor is zeroed there.
+jig's pose). The robot closes the gripper on the stud where it lies, lifts it, carries
+it back and lowers it to where it started (or to the skill's start, for a retry), and
+the wrist sensor is zeroed there.
 
 The lift (0.15 m, over the built studs' tops and the feed) and the transfer speed
-(:data:`TRANSFER_M_S`, 0.25 m/s, the UR's default linear speed) were chosen a priori.
+(:data:`TRANSFER_M_S`, 0.25 m/s, the UR's default linear speed) were chosen a priori;
+the slow last 2 cm (:data:`APPROACH_M`, :data:`SLOW_M_S`) after the gripper's housings
+met the stud's top on tuning seed 1.
 A joint move was tried first: from a stretched arm the nearest IK solution over the
 feed is another configuration, and the swing took the held stud through the forearm.
 """
@@ -26,10 +29,14 @@ import numpy as np
 from timbertwin.errors import TimbertwinError
 from timbertwin.spatial import Pose, quat_slerp
 
-__all__ = ["LIFT_M", "TRANSFER_M_S", "regrasp_at_feed"]
+__all__ = ["APPROACH_M", "LIFT_M", "SLOW_M_S", "TRANSFER_M_S", "regrasp_at_feed"]
 
 LIFT_M = 0.15
 TRANSFER_M_S = 0.25
+#: the last 2 cm down to the feed, slowly (a servo line stopped at 0.1 m/s overshoots
+#: by a few mm: the gripper's housings met the stud's top)
+APPROACH_M = 0.02
+SLOW_M_S = 0.02
 
 
 def _up(T: Pose, dz: float) -> Pose:
@@ -57,26 +64,48 @@ def _line(robot: Any, T_goal: Pose, speed_m_s: float = 0.1) -> None:
     robot.step_idle(0.1)
 
 
-def regrasp_at_feed(robot: Any, stud: str, T_tcp_feed: Pose, T_stud_jig: Pose) -> str:
+def regrasp_at_feed(
+    robot: Any,
+    stud: str,
+    T_tcp_feed: Pose,
+    T_stud_jig: Pose,
+    T_tcp_return: Pose | None = None,
+) -> str:
     """Take the held ``stud`` to the feed and back (module docstring); "" or why not.
 
     Args:
         robot: a connected SimRobot holding ``stud``.
         T_tcp_feed: the TCP on the stud's top face as it lies in the feed (cell frame).
         T_stud_jig: where the feed's jig leaves the stud (cell frame).
+        T_tcp_return: where to bring the stud back to (default: where the TCP was); a
+            retry passes the skill's start, so that a back-out that stopped short does
+            not leave the next attempt unable to start.
     """
-    T_start = robot.get_tcp_pose()
-    lift = next((h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h))), 0.0)
+    if robot.get_safety_status().protective_stop:  # left by the attempt: reset it first
+        robot.step_idle(0.1)
+        robot.reset_protective_stop()
+    T_from = robot.get_tcp_pose()
+    T_start = T_from if T_tcp_return is None else T_tcp_return
+    lift = next(
+        (
+            h
+            for h in (LIFT_M, 0.10, 0.05)
+            if _reachable(robot, _up(T_from, h)) and _reachable(robot, _up(T_start, h))
+        ),
+        0.0,
+    )
     try:
-        _line(robot, _up(T_start, lift))
+        _line(robot, _up(T_from, lift))
         _line(robot, _up(T_tcp_feed, LIFT_M), TRANSFER_M_S)
-        _line(robot, _up(T_tcp_feed, 0.002))
+        _line(robot, _up(T_tcp_feed, APPROACH_M))
+        _line(robot, _up(T_tcp_feed, 0.002), SLOW_M_S)
         robot.set_gripper(False)
         robot.step_idle(0.3)
         _line(robot, _up(T_tcp_feed, 0.05))
         robot.set_stud_pose(stud, T_stud_jig)  # the jig's alignment (not simulated)
         robot.step_idle(0.2)
-        _line(robot, T_tcp_feed)
+        _line(robot, _up(T_tcp_feed, APPROACH_M))
+        _line(robot, T_tcp_feed, SLOW_M_S)  # the TCP on the stud's top face, as taught
         robot.set_gripper(True)
         if robot.grasped_stud() != stud:
             return "the gripper did not take the stud in the feed"
