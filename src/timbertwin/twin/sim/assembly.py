@@ -19,17 +19,21 @@ assemble` simulates"):
   stud and supports is a protective stop; ``release`` opens the gripper, the physics
   says whether the stud stays seated and locked, and the vision localization measures
   it (the twin's check of the seat, and the stud as built);
-* a **place** step (layered joints, first studs) is checked kinematically: every pose
+* a **place** step (layered joints, first studs) runs in physics with
+  ``place_physics`` (:mod:`timbertwin.twin.sim.place_step`); otherwise it is checked
+  kinematically: every pose
   of the step must have an IK solution for the assigned robot, and the arm's link model
   must keep clear of the tables, the supports, the parked robot and the studs built
   (no stud physics); its stud as built is the design pose with one draw of the
   profile's placement error;
 * ``screw`` is the simulated screwdriver (no screw physics).
 
-Retries re-grasp the stud with a new grasp offset from the profile (the stud put back
-into the fixture and taken again, not simulated); the simulated human of collaboration
-mode pushes the receiving stud towards where the step aims with bounded force
-(:mod:`timbertwin.twin.sim.human_push`), as the paper's operator realigns it by hand.
+Retries re-grasp the stud in physics (:mod:`timbertwin.twin.sim.regrasp`: carried to the
+robot's stock feed, put down, aligned by the feed's jig with a new grasp offset from the
+profile, taken again and carried back to the skill's start); the simulated human of
+collaboration mode pushes the receiving stud towards where the step aims with bounded
+force (:mod:`timbertwin.twin.sim.human_push`), as the paper's operator realigns it by
+hand.
 """
 
 from __future__ import annotations
