@@ -26,8 +26,10 @@ were reported on 2026-12-16 and their failures then diagnosed (the receiving stu
 through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their failures
 (seeds 25, 26, step 18: the back-out's jam, the depth false reject) diagnosed, so they
 are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's contact
-then diagnosed) and 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
-nothing was chosen on them); the default, ``REPORT_SEEDS`` (51-60), chose nothing.
+then diagnosed), 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
+nothing was chosen on them) and 51-55 (a run stopped when seed 54 showed the re-grasp's
+transfer passing the base axis, then fixed); the default, ``REPORT_SEEDS`` (61-70),
+chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -55,8 +57,8 @@ ARMS = {
     "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
 }
 TUNING_SEEDS = (1, 2, 3)
-SEEN_SEEDS = tuple(range(11, 44))
-REPORT_SEEDS = tuple(range(51, 61))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56))
+REPORT_SEEDS = tuple(range(61, 71))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -85,7 +87,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 51-60)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 61-70)")
     ap.add_argument("--arms", default=",".join(ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))

@@ -67,3 +67,24 @@ def test_the_regrasp_goes_to_the_feed_and_back_with_the_feeds_variation():
         assert gp < 0.5e-3 and ga < np.radians(0.1)
     finally:
         cell.end_step(step)
+
+
+def test_a_transfer_past_the_base_axis_goes_round_it(monkeypatch):
+    import timbertwin.twin.sim.regrasp as rg
+
+    lines = []
+    monkeypatch.setattr(rg, "_line", lambda robot, T, speed=0.1: lines.append(T))
+    down = quat_wxyz_from_axis_angle((1.0, 0.0, 0.0), np.pi)
+    far_a, far_b = Pose((0.9, 0.3, 0.3), down), Pose((0.5, 0.8, 0.2), down)
+    rg._transfer(None, far_a, far_b)
+    assert lines == [far_b]  # clear of the axis: one straight line
+    lines.clear()
+    across = Pose((-0.6, -0.05, 0.2), down)  # the line from far_a passes 0.1 m from the axis
+    rg._transfer(None, far_a, across)
+    assert len(lines) == 2 and lines[-1] is across
+    w = lines[0].position
+    assert np.linalg.norm(w[:2]) >= rg.AXIS_CLEARANCE_M - 1e-9 and w[2] == pytest.approx(0.3)
+    for p, q in ((far_a.position, w), (w, across.position)):  # both legs clear of the axis
+        d = q[:2] - p[:2]
+        u = np.clip(-(p[:2] @ d) / (d @ d), 0.0, 1.0)
+        assert np.linalg.norm(p[:2] + u * d) > 0.2

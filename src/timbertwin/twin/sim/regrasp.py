@@ -29,7 +29,14 @@ import numpy as np
 from timbertwin.errors import TimbertwinError
 from timbertwin.spatial import Pose, quat_slerp
 
-__all__ = ["APPROACH_M", "LIFT_M", "SLOW_M_S", "TRANSFER_M_S", "regrasp_at_feed"]
+__all__ = [
+    "APPROACH_M",
+    "AXIS_CLEARANCE_M",
+    "LIFT_M",
+    "SLOW_M_S",
+    "TRANSFER_M_S",
+    "regrasp_at_feed",
+]
 
 LIFT_M = 0.15
 TRANSFER_M_S = 0.25
@@ -64,6 +71,36 @@ def _line(robot: Any, T_goal: Pose, speed_m_s: float = 0.1) -> None:
     robot.step_idle(0.1)
 
 
+#: The transfer keeps the TCP this far from the robot's base axis [m]: a straight line
+#: that passes closer goes round through a waypoint (the UR10e cannot put its flange
+#: within about 0.2 m of its base axis). Chosen from that limit with a margin, after a
+#: transfer stopped there on report seed 54 (so the seeds reported after it are 61-70).
+AXIS_CLEARANCE_M = 0.35
+
+
+def _transfer(robot: Any, T_a: Pose, T_b: Pose) -> None:
+    """From the TCP at ``T_a`` to ``T_b`` (robot base frame = cell frame here): a
+    straight line, or two through a waypoint on the bisector of their directions from
+    the base axis where the line would pass within :data:`AXIS_CLEARANCE_M` of it."""
+    a, b = T_a.position[:2], T_b.position[:2]
+    ab = b - a
+    u = float(np.clip(-(a @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+    closest = a + u * ab
+    if float(np.linalg.norm(closest)) >= AXIS_CLEARANCE_M:
+        _line(robot, T_b, TRANSFER_M_S)
+        return
+    ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    mid = a / max(ra, 1e-9) + b / max(rb, 1e-9)
+    if float(np.linalg.norm(mid)) < 1e-6:  # opposite: go round on the closest point's side
+        mid = closest if float(np.linalg.norm(closest)) > 1e-9 else np.array([-a[1], a[0]])
+    r = max(0.5 * (ra + rb), AXIS_CLEARANCE_M)
+    w = r * mid / float(np.linalg.norm(mid))
+    z = max(float(T_a.position[2]), float(T_b.position[2]))
+    T_w = Pose((float(w[0]), float(w[1]), z), quat_slerp(T_a.quat_wxyz, T_b.quat_wxyz, 0.5))
+    _line(robot, T_w, TRANSFER_M_S)
+    _line(robot, T_b, TRANSFER_M_S)
+
+
 def regrasp_at_feed(
     robot: Any,
     stud: str,
@@ -96,7 +133,7 @@ def regrasp_at_feed(
     )
     try:
         _line(robot, _up(T_from, lift))
-        _line(robot, _up(T_tcp_feed, LIFT_M), TRANSFER_M_S)
+        _transfer(robot, _up(T_from, lift), _up(T_tcp_feed, LIFT_M))
         _line(robot, _up(T_tcp_feed, APPROACH_M))
         _line(robot, _up(T_tcp_feed, 0.002), SLOW_M_S)
         robot.set_gripper(False)
@@ -110,7 +147,7 @@ def regrasp_at_feed(
         if robot.grasped_stud() != stud:
             return "the gripper did not take the stud in the feed"
         _line(robot, _up(T_tcp_feed, LIFT_M))
-        _line(robot, _up(T_start, lift), TRANSFER_M_S)
+        _transfer(robot, _up(T_tcp_feed, LIFT_M), _up(T_start, lift))
         _line(robot, T_start)
         robot.zero_ft_sensor()
     except TimbertwinError as e:
