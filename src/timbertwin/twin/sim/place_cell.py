@@ -38,6 +38,7 @@ __all__ = [
     "SEAT_FORCE_N",
     "SEAT_HEIGHT_TOL_M",
     "SEAT_TILT_TOL_RAD",
+    "is_seated",
     "lower_stud",
     "notched_scene_stud",
     "plan_grasp_offset",
