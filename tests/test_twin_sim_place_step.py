@@ -3,44 +3,10 @@ twin's aim at the structure as built (issue 12)."""
 
 import math
 
-import numpy as np
 import pytest
 
 from support.truss_cell import assembly_cell, plan_default_truss
 from timbertwin.spatial import Pose
-from timbertwin.twin.sim.place_step import AIM_MARGIN_M, least_correction
-
-POINTS = np.array([[0.0, 0.0, 0.13], [0.5, 0.0, 0.13], [0.2, 0.3, 0.13]])
-
-
-def _miss(C: Pose, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    return np.linalg.norm((C.transform_points(src) - dst)[:, :2], axis=1)
-
-
-def test_partners_within_the_margin_leave_the_design_alone():
-    dst = POINTS + np.array([0.0008, -0.0003, 0.0])
-    C, miss = least_correction(POINTS, dst)
-    assert C.isclose(Pose(), atol_m=1e-12, atol_rad=1e-12)
-    assert miss == pytest.approx(float(np.max(_miss(Pose(), POINTS, dst))))
-
-
-def test_partners_beyond_the_margin_move_the_aim_no_more_than_needed():
-    dst = POINTS + np.array([0.003, 0.0, 0.0])  # every partner 3 mm along x
-    C, miss = least_correction(POINTS, dst)
-    assert miss == pytest.approx(AIM_MARGIN_M, abs=1e-6)
-    assert np.all(_miss(C, POINTS, dst) <= AIM_MARGIN_M + 1e-6)
-    # 2 mm of the 3: the least move that brings every crossing within 1 mm
-    assert C.position[0] == pytest.approx(0.002, abs=2e-5)
-    assert C.distance(Pose())[1] < 1e-4
-
-
-def test_partners_that_disagree_get_the_smallest_largest_miss():
-    dst = POINTS.copy()
-    dst[2, :2] += [0.004, -0.003]  # one partner 5 mm off, the others in place
-    C, miss = least_correction(POINTS, dst)
-    assert miss > AIM_MARGIN_M
-    assert miss == pytest.approx(float(np.max(_miss(C, POINTS, dst))), abs=1e-9)
-    assert miss < float(np.max(_miss(Pose(), POINTS, dst)))
 
 
 @pytest.fixture(scope="module")
@@ -109,6 +75,6 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
         assert place.ok, place.message
         b = cell.built["S06"]
         assert b.truth["placed"]
-        # it followed its partners: about 3 of their 4 mm (within 1 mm of each crossing)
+        # it followed its partners: about 3 of their 4 mm (slot offsets within 1 mm)
         dx = b.T_world_true.position[0] - step.T_world_stud_target.position[0]
         assert 0.0025 < dx < 0.0045

@@ -72,7 +72,7 @@ from timbertwin.twin.services import (
 )
 from timbertwin.twin.sim.profiles import DisturbanceProfile
 from timbertwin.twin.sim.teach import TeachService
-from timbertwin.twin.skill import Skill, joint_of, tcp_start_for_joint
+from timbertwin.twin.skill import Skill, joint_of, tcp_goal_for_joint, tcp_start_for_joint
 from timbertwin.twin.skill_services import (
     BackOutRequest,
     BackOutService,
@@ -297,6 +297,7 @@ class _StepState:
     T_Igen_Iplan: Pose | None = None  # the cell's (taught) inserted stud -> the plan's stud
     receiving: str = ""  # the plan's receiving stud of the primary joint
     T_joint_rplan: Pose | None = None  # the primary joint's frame -> the plan's receiving stud
+    T_world_joint_aim: Pose | None = None  # what the skill is aimed at (the grasp as seen)
 
 
 def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
@@ -539,6 +540,9 @@ class SimAssemblyCell:
         )
         robot.arm_contact_log.clear()  # the start branch's choice is not a contact
         payload, stud = payloads_for_cell(spec)
+        aim = T_world_joint
+        if self.targets == "as_built":
+            aim = self._grasp_aim(robot, T_world_joint)
         self._state = _StepState(
             robot,
             spec.joint,
@@ -550,8 +554,32 @@ class SimAssemblyCell:
             T_Igen_Iplan=self.joint.T_joint_inserted_final.inverse() @ T_j_i,
             receiving=receiving,
             T_joint_rplan=self._joint_to_stud(step, k, receiving),
+            T_world_joint_aim=aim,
         )
         return ServiceContext(robot=robot)
+
+    def _grasp_aim(self, robot: Any, T_world_joint: Pose) -> Pose:
+        """The joint frame the skill is aimed at so that the stud, not the TCP, reaches
+        the joint: the twin looks at the stud in the gripper before the insertion (the
+        localization's stated noise) and takes the grasp's in-plane part as seen
+        (along and across the tool's x, y, and the turn about its axis; the tool points
+        down), so that a turned grasp does not turn the stud in its slot, whose far
+        crossings would move by the turn times 0.3-0.6 m."""
+        from timbertwin.spatial import quat_wxyz_from_axis_angle
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+
+        T_tcp = robot.get_tcp_pose()
+        M = measure_pose(robot.stud_pose(INSERTED_STUD), self.localization, self.localization_rng)
+        T_tcp_i_nom = self.joint.T_inserted_tcp.inverse()
+        E = T_tcp_i_nom @ (T_tcp.inverse() @ M).inverse()  # TCP frame
+        x = E.rotation_matrix[:, 0]
+        yaw = math.atan2(float(x[1]), float(x[0]))
+        E_planar = Pose(
+            (float(E.position[0]), float(E.position[1]), 0.0),
+            quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw),
+        )
+        T_joint_tcp = T_world_joint.inverse() @ tcp_goal_for_joint(self.joint, T_world_joint)
+        return T_world_joint @ T_joint_tcp @ E_planar @ T_joint_tcp.inverse()
 
     def _joint_to_stud(self, step: Any, k: int, stud: str) -> Pose | None:
         """``T_joint_stud``: the step's joint ``k`` (design) to the plan's stud ``stud``."""
@@ -611,7 +639,7 @@ class SimAssemblyCell:
             assert st.T_world_joint is not None
             return InsertSkillRequest(
                 skill=self.skill,
-                T_world_joint=st.T_world_joint,
+                T_world_joint=st.T_world_joint_aim or st.T_world_joint,
                 adaptation=self.adaptation,
                 thresholds=self.thresholds,
                 payload=st.payload,
@@ -828,7 +856,8 @@ class SimAssemblyCell:
             st = self._state
             back = None
             if st.built is not None and st.T_world_joint is not None:
-                back = tcp_start_for_joint(st.built, st.T_world_joint)  # the retry's start
+                # the retry's start
+                back = tcp_start_for_joint(st.built, st.T_world_joint_aim or st.T_world_joint)
             why = regrasp_at_feed(
                 robot,
                 INSERTED_STUD,

@@ -6,12 +6,14 @@ in it, service by service:
 * ``begin_step``: the cell as built, the stud handed over at the path's start (the
   approach above its seat), the arm on an IK branch that touches nothing and holds the
   start (as for an interlocking step);
-* ``place``: with as-built targets, the twin aims the stud where its layered partners
-  are as localized (a rigid planar fit of the crossings, :func:`partner_correction`) and
-  looks at the stud in the gripper first (the localization's noise, 0.3 mm / 0.1°), so
-  that the grasp offset is corrected; with nominal targets it aims at the design with
-  the nominal grasp. The stud is lowered (:func:`~.place_cell.lower_stud`), then
-  localized while held: not seated (:func:`~.place_cell.is_seated`) fails the step;
+* ``place``: with as-built targets, the twin aims the stud where the structure as
+  localized, re-targeted all at once, wants it (:func:`structure_aim`: its crossings
+  with the studs built within half the slots' play, and the crossings still to come
+  kept within it too) and looks at the stud in the gripper first (the localization's
+  noise, 0.3 mm / 0.1°), so that the grasp offset is corrected; with nominal targets
+  it aims at the design with the nominal grasp. The stud is lowered
+  (:func:`~.place_cell.lower_stud`), then localized while held: not seated
+  (:func:`~.place_cell.is_seated`) fails the step;
 * ``release``: the stud is screwed where it lies before the gripper opens (a fixing
   weld at its pose: a stud screwed to one support, or resting on crossings to one side
   of its centre, would tip once let go; the plan's ``screw`` comes after ``release``,
@@ -27,137 +29,54 @@ protective stop, counted like the interlocking steps' robot contacts.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from timbertwin.design.plan import step_label
-from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
+from timbertwin.spatial import Pose
 from timbertwin.twin.localization import measure_pose
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 
 __all__ = [
-    "AIM_MARGIN_M",
     "PlaceState",
     "PlaceStepPhysics",
-    "aim_miss",
-    "least_correction",
-    "partner_correction",
-    "rigid_fit_2d",
+    "structure_aim",
 ]
 
 
-def rigid_fit_2d(src: np.ndarray, dst: np.ndarray) -> Pose:
-    """The world-frame planar rigid motion (about z, then a translation in x, y) that
-    best maps the points ``src`` (N, 3) onto ``dst`` (N, 3) in x, y (least squares; one
-    point: a translation). Heights are left alone."""
-    a, b = np.asarray(src, float)[:, :2], np.asarray(dst, float)[:, :2]
-    ca, cb = a.mean(axis=0), b.mean(axis=0)
-    yaw = 0.0
-    if len(a) >= 2:
-        A, B = a - ca, b - cb
-        yaw = math.atan2(float(np.sum(A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0])), float(np.sum(A * B)))
-    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
-    c = np.array([ca[0], ca[1], 0.0])
-    t = np.array([cb[0], cb[1], 0.0])
-    return Pose(t) @ R @ Pose(-c)
+def structure_aim(
+    step: Any,
+    plan: Any,
+    built: Mapping[str, Any],
+    look: tuple[Any, np.random.Generator] | None = None,
+) -> tuple[Pose, float, float]:
+    """Where the twin aims a layered stud with as-built targets: its correction in
+    :func:`~timbertwin.twin.retarget.retarget_structure` of everything not yet built
+    against the studs built so far as *localized* (``T_world_measured``). With ``look``
+    (a :class:`~timbertwin.twin.localization.LocalizationConfig` and its generator),
+    each built partner is first looked at at its crossing with the stud, just before
+    the step (the stated noise there, as for an interlocking step's receiving stud).
+    Returns the correction, the stud's largest slot offset at crossings with built
+    studs as aimed [m], and the re-targeted structure's largest excess over the
+    margin [m]."""
+    from timbertwin.twin.retarget import retarget_structure
 
-
-#: How close the twin aims each crossing of a layered stud to its partner as localized
-#: [m]: half the slot's play (2 mm a side, ``PlanOptions.layered_clearance_m``), the
-#: other half left to the localization's noise. Chosen a priori, not tuned.
-AIM_MARGIN_M = 0.001
-
-
-def _planar(p: np.ndarray, c: np.ndarray) -> Pose:
-    """The planar motion ``(tx, ty, yaw)`` = ``p`` about the point ``c`` (world z)."""
-    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), float(p[2])))
-    cc = np.array([c[0], c[1], 0.0])
-    return Pose((float(p[0]) + cc[0], float(p[1]) + cc[1], 0.0)) @ R @ Pose(-cc)
-
-
-def least_correction(
-    src: np.ndarray, dst: np.ndarray, *, margin_m: float = AIM_MARGIN_M, lever_m: float = 0.3
-) -> tuple[Pose, float]:
-    """The smallest planar correction (translation, and the turn weighted by
-    ``lever_m``) that brings every point ``src`` (N, 3) within ``margin_m`` of its
-    ``dst`` in x, y: a layered stud stays at its design unless a partner as built lies
-    further than that from its crossing, and then moves no more than it must, so that
-    errors do not pass on from stud to stud. If no correction brings them all within
-    the margin, the one with the smallest largest miss. Returns the correction and its
-    largest miss [m]."""
-    from scipy.optimize import minimize
-
-    a, b = np.asarray(src, float)[:, :2], np.asarray(dst, float)[:, :2]
-    c = a.mean(axis=0)
-
-    def miss(p: np.ndarray) -> np.ndarray:
-        cy, sy = math.cos(p[2]), math.sin(p[2])
-        A = a - c
-        moved = np.column_stack([cy * A[:, 0] - sy * A[:, 1], sy * A[:, 0] + cy * A[:, 1]])
-        return np.asarray(np.linalg.norm(moved + c + p[:2] - b, axis=1))
-
-    ls = rigid_fit_2d(np.asarray(src, float), np.asarray(dst, float))
-    # the least-squares fit as (tx, ty, yaw) about c
-    yaw0 = 2.0 * math.atan2(float(ls.quat_wxyz[3]), float(ls.quat_wxyz[0]))
-    t0 = ls.transform_points(np.array([c[0], c[1], 0.0]))[:2] - c
-    p0 = np.array([t0[0], t0[1], yaw0])
-    x0 = np.zeros(3)
-    if float(np.max(miss(x0))) <= margin_m:
-        return Pose(), float(np.max(miss(x0)))
-    # the smallest largest miss, from the least-squares fit
-    worst = minimize(
-        lambda q: q[3],
-        np.r_[p0, float(np.max(miss(p0)))],
-        constraints=[{"type": "ineq", "fun": lambda q: q[3] - miss(q[:3])}],
-        method="SLSQP",
-    )
-    best = worst.x[:3] if worst.success else p0
-    if float(np.max(miss(best))) > margin_m:
-        return _planar(best, c), float(np.max(miss(best)))
-    res = minimize(
-        lambda q: q[0] ** 2 + q[1] ** 2 + (lever_m * q[2]) ** 2,
-        best,
-        constraints=[{"type": "ineq", "fun": lambda q: margin_m - miss(q)}],
-        method="SLSQP",
-    )
-    q = res.x if res.success and float(np.max(miss(res.x))) <= margin_m + 1e-6 else best
-    return _planar(q, c), float(np.max(miss(q)))
-
-
-def partner_correction(step: Any, plan: Any, built: dict[str, Any]) -> Pose:
-    """Where the twin aims a layered stud: :func:`least_correction` of its crossings with
-    partners already built, each crossing moved with its partner as *localized*
-    (``T_world_measured``); identity without such partners."""
-    studs = {s.name: s for s in plan.studs}
-    src, dst = [], []
-    for name, T_j in zip(step.receiving, step.T_world_joints, strict=False):
-        b = built.get(str(name))
-        if b is None or str(name) not in studs:
-            continue
-        move = b.T_world_measured @ studs[str(name)].T_world_stud.inverse()
-        src.append(T_j.position)
-        dst.append(move.transform_points(T_j.position))
-    if not src:
-        return Pose()
-    C, _ = least_correction(np.array(src), np.array(dst))
-    return C
-
-
-def aim_miss(step: Any, plan: Any, built: dict[str, Any], C: Pose) -> float:
-    """The largest in-plane distance [m] between a crossing of the stud aimed with ``C``
-    and its partner as localized (0 without partners)."""
-    studs = {s.name: s for s in plan.studs}
-    worst = 0.0
-    for name, T_j in zip(step.receiving, step.T_world_joints, strict=False):
-        b = built.get(str(name))
-        if b is None or str(name) not in studs:
-            continue
-        move = b.T_world_measured @ studs[str(name)].T_world_stud.inverse()
-        d = C.transform_points(T_j.position) - move.transform_points(T_j.position)
-        worst = max(worst, float(np.linalg.norm(d[:2])))
-    return worst
+    seen: dict[str, tuple[str, Pose]] = {}
+    if look is not None:
+        studs = {s.name: s for s in plan.studs}
+        for name, joint, T_j in zip(step.receiving, step.joints, step.T_world_joints, strict=False):
+            b = built.get(str(name))
+            if b is None or str(name) not in studs:
+                continue
+            T_r_j = studs[str(name)].T_world_stud.inverse() @ T_j
+            T_look = measure_pose(b.T_world_true @ T_r_j, look[0], look[1])
+            seen[str(joint)] = (str(name), T_look @ T_r_j.inverse())
+    r = retarget_structure(plan, {n: b.T_world_measured for n, b in built.items()}, seen_at=seen)
+    name = str(step.stud)
+    return r.corrections.get(name, Pose()), r.worst.get(name, 0.0), r.excess_m
 
 
 @dataclass
@@ -169,7 +88,8 @@ class PlaceState:
     T_stud_design: Pose  # the stud's design pose
     T_stud_aim: Pose  # where the twin aims it
     T_stud_tcp: Pose  # the plan's grasp
-    aim_miss_m: float = 0.0  # the aim's largest miss of a partner as localized
+    aim_miss_m: float = 0.0  # the aim's largest slot offset at a built partner
+    excess_m: float = 0.0  # the re-targeted structure's largest excess over the margin
     lowered: dict[str, Any] | None = None
     screwed: bool = False
 
@@ -212,7 +132,11 @@ class PlaceStepPhysics:
         d = c.profile.draw(c.rng)
         T_world_base = c._bases[step.robot]
         T_base_world = T_world_base.inverse()
-        aim = partner_correction(step, c.plan, c.built) if c.targets == "as_built" else Pose()
+        aim, worst, excess = (
+            structure_aim(step, c.plan, c.built, (c.localization, c.joint_look_rng))
+            if c.targets == "as_built"
+            else (Pose(), 0.0, 0.0)
+        )
         T_stud_design = T_base_world @ step.T_world_stud_target
         T_stud_aim = T_base_world @ aim @ step.T_world_stud_target
         path = list(step.T_world_tcp_path) or [step.T_world_tcp_approach]
@@ -290,7 +214,8 @@ class PlaceStepPhysics:
             T_stud_design,
             T_stud_aim,
             step.T_stud_tcp,
-            aim_miss(step, c.plan, c.built, aim),
+            worst,
+            excess,
         )
         return robot
 
@@ -310,6 +235,7 @@ class PlaceStepPhysics:
             T_stud_tcp = st.T_stud_tcp
         st.lowered = lower_stud(robot, st.T_stud_aim @ T_stud_tcp)
         st.lowered["aim_miss_mm"] = st.aim_miss_m * 1e3
+        st.lowered["retarget_excess_mm"] = st.excess_m * 1e3
         ctx.emit("place", f"{step_label(step.index, step.stud)} lowered", st.lowered)
         if robot.get_safety_status().protective_stop:
             return ServiceResponse(
@@ -322,7 +248,10 @@ class PlaceStepPhysics:
         if abs(dz) > SEAT_HEIGHT_TOL_M or tilt > SEAT_TILT_TOL_RAD:
             why = ""
             if st.aim_miss_m > 0.0:
-                why = f"; aimed {st.aim_miss_m * 1e3:.1f} mm from its farthest partner as localized"
+                why = (
+                    f"; aimed with a slot offset of {st.aim_miss_m * 1e3:.1f} mm at its "
+                    "farthest partner as localized"
+                )
             return ServiceResponse(
                 ok=False,
                 message=(
