@@ -21,15 +21,17 @@ and true) in assembly order.
     python benchmarks/assembly.py [--seeds 11,12,...,20] [--arms as_built,as_built_alone,nominal]
         [--db assembly.db] [--skill skill.json] [--plan plan.json] [--json out.json]
 
-Seeds: ``TUNING_SEEDS`` (1-3) are the ones failures may be diagnosed on; seeds 11-20
+Seeds: ``TUNING_SEEDS`` (1-10) are the ones failures may be diagnosed on (1-3 from the
+start, 4-10 added on 2026-12-22 for the structure's re-targeting); seeds 11-20
 were reported on 2026-12-16 and their failures then diagnosed (the receiving stud
 through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their failures
 (seeds 25, 26, step 18: the back-out's jam, the depth false reject) diagnosed, so they
 are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's contact
 then diagnosed), 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
-nothing was chosen on them) and 51-55 (a run stopped when seed 54 showed the re-grasp's
-transfer passing the base axis, then fixed); the default, ``REPORT_SEEDS`` (61-70),
-chose nothing.
+nothing was chosen on them), 51-55 (a run stopped when seed 54 showed the re-grasp's
+transfer passing the base axis, then fixed) and 61-70 (reported on 2026-12-22, their
+failures' kind then worked on, on the tuning seeds only); the default,
+``REPORT_SEEDS`` (71-80), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -56,9 +58,9 @@ ARMS = {
     "as_built_physics": {"targets": "as_built", "collaboration": True, "place_physics": True},
     "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
 }
-TUNING_SEEDS = (1, 2, 3)
-SEEN_SEEDS = (*range(11, 44), *range(51, 56))
-REPORT_SEEDS = tuple(range(61, 71))
+TUNING_SEEDS = tuple(range(1, 11))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 71))
+REPORT_SEEDS = tuple(range(71, 81))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -87,7 +89,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 61-70)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 71-80)")
     ap.add_argument("--arms", default=",".join(ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))

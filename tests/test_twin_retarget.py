@@ -150,3 +150,19 @@ def test_the_default_truss_built_as_drawn_needs_no_correction():
     assert r.excess_m == 0.0 and set(r.corrections) == {s.name for s in plan.studs} - set(half)
     for C_ in r.corrections.values():
         assert C_.isclose(Pose(), atol_m=1e-9, atol_rad=1e-9)
+
+
+def test_the_stud_placed_now_is_centred_in_its_slots_as_far_as_the_rest_allows():
+    # A built 0.5 mm across itself, within the margin: B alone stays at its design, but
+    # placed now it is centred on A (the placement's noise then has the whole play)
+    plan = _plan([A, B], CROSS.joints[:1])
+    m = {"A": _shift(A.T_world_stud, dy=0.0005)}
+    assert retarget_structure(plan, m).params["B"][1] == pytest.approx(0.0, abs=1e-12)
+    r = retarget_structure(plan, m, now="B")
+    assert r.params["B"][1] == pytest.approx(0.0005, abs=2e-6)
+    assert r.worst["B"] == pytest.approx(0.0, abs=2e-6)
+    # with C built 0.8 mm the other way, B can only be centred between the two
+    m["C"] = _shift(C.T_world_stud, dy=-0.0008)
+    r = retarget_structure(CROSS, m, now="B")
+    assert r.params["B"][1] == pytest.approx(-0.00015, abs=2e-6)
+    assert r.worst["B"] == pytest.approx(0.00065, abs=2e-6)

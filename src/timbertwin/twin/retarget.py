@@ -171,6 +171,7 @@ def retarget_structure(
     margin_m: float = AIM_MARGIN_M,
     lever_m: float = LEVER_M,
     seen_at: Mapping[str, tuple[str, Pose]] | None = None,
+    now: str | None = None,
 ) -> Retarget:
     """Where to aim every stud not yet built (see the module docstring).
 
@@ -183,6 +184,10 @@ def retarget_structure(
             crossing (the position there within the localization's position noise, not
             its angle noise over the lever from the stud's centre); used for that
             crossing instead of ``measured``.
+        now: the stud about to be placed: its crossings with studs already built, which
+            close now under the placement's noise, are centred in their slots as well as
+            the rest of the structure allows within its margin (the least largest
+            offset), instead of only kept within the margin.
     """
     from scipy.optimize import linprog, minimize
 
@@ -230,6 +235,7 @@ def retarget_structure(
 
     rows: list[np.ndarray] = []
     rhs: list[float] = []
+    now_rows: list[bool] = []  # the row is a crossing of ``now`` with a built stud
     crossings = layered_crossings(plan)
     open_crossings = []
     for cr in crossings:
@@ -260,19 +266,22 @@ def retarget_structure(
                 G[1, k + 1] += sign
                 G[:, k + 2] += sign * np.array([-v[1], v[0]])
                 h[k + 2] += sign
+        closes_now = now in (cr.a, cr.b) and (cr.b if cr.a == now else cr.a) in measured
         for n, w in ((np.asarray(cr.n_a), cr.w_b), (np.asarray(cr.n_b), cr.w_a)):
             for s1 in (1.0, -1.0):
                 for s2 in (1.0, -1.0):
                     # s1 (n·d) + s2 (w/2) delta <= margin
                     rows.append(s1 * (n @ G) + s2 * 0.5 * w * h)
                     rhs.append(margin_m - s1 * float(n @ d0) - s2 * 0.5 * w * delta0)
+                    now_rows.append(closes_now)
     out = Retarget()
     x = np.zeros(nv)
     if rows and nv:
         A = np.array(rows)
         b = np.array(rhs)
         slack = 0.0
-        if np.any(b < -1e-12):
+        on = np.array(now_rows, bool)
+        if np.any(b < -1e-12) or np.any(on):
             # the least largest excess: min s, A x - s <= b, s >= 0
             lp = linprog(
                 np.r_[np.zeros(nv), 1.0],
@@ -284,8 +293,22 @@ def retarget_structure(
             if lp.status == 0:
                 slack = float(lp.x[-1])
                 x = np.asarray(lp.x[:nv], float)
-            # the least correction with that excess allowed
             bb = b + slack + 1e-7
+            if np.any(on):
+                # the crossings that close now centred as well as the rest allows: min
+                # t, their offsets <= t, every other row within its allowance
+                tcol = np.where(on, -1.0, 0.0)
+                lp2 = linprog(
+                    np.r_[np.zeros(nv), 1.0],
+                    A_ub=np.column_stack([A, tcol]),
+                    b_ub=np.where(on, b - margin_m, bb),
+                    bounds=[(None, None)] * nv + [(0.0, None)],
+                    method="highs",
+                )
+                if lp2.status == 0:
+                    bb = np.where(on, np.minimum(bb, b - margin_m + float(lp2.x[-1]) + 1e-7), bb)
+                    x = np.asarray(lp2.x[:nv], float)
+            # the least correction with that allowed
             wts = np.tile([1.0, 1.0, lever_m**2], len(free))
             qp = minimize(
                 lambda z: float(np.sum(wts * z * z)),

@@ -57,24 +57,29 @@ def structure_aim(
     :func:`~timbertwin.twin.retarget.retarget_structure` of everything not yet built
     against the studs built so far as *localized* (``T_world_measured``). With ``look``
     (a :class:`~timbertwin.twin.localization.LocalizationConfig` and its generator),
-    each built partner is first looked at at its crossing with the stud, just before
-    the step (the stated noise there, as for an interlocking step's receiving stud).
-    Returns the correction, the stud's largest slot offset at crossings with built
-    studs as aimed [m], and the re-targeted structure's largest excess over the
+    each built stud is first looked at at each of its layered crossings with a stud not
+    yet built, just before the step (the stated noise there, as for an interlocking
+    step's receiving stud): a crossing 0.5 m from the stud's centre would otherwise carry
+    the localization's angle noise over that lever (0.1° is 0.9 mm, half the slot's
+    play). Returns the correction, the stud's largest slot offset at crossings with
+    built studs as aimed [m], and the re-targeted structure's largest excess over the
     margin [m]."""
     from timbertwin.twin.retarget import retarget_structure
 
     seen: dict[str, tuple[str, Pose]] = {}
     if look is not None:
         studs = {s.name: s for s in plan.studs}
-        for name, joint, T_j in zip(step.receiving, step.joints, step.T_world_joints, strict=False):
-            b = built.get(str(name))
-            if b is None or str(name) not in studs:
+        for j in plan.joints:
+            if j.kind != "layered" or (j.receiving in built) == (j.inserted in built):
                 continue
-            T_r_j = studs[str(name)].T_world_stud.inverse() @ T_j
-            T_look = measure_pose(b.T_world_true @ T_r_j, look[0], look[1])
-            seen[str(joint)] = (str(name), T_look @ T_r_j.inverse())
-    r = retarget_structure(plan, {n: b.T_world_measured for n, b in built.items()}, seen_at=seen)
+            name = str(j.receiving if j.receiving in built else j.inserted)
+            if name not in studs:
+                continue
+            T_r_j = studs[name].T_world_stud.inverse() @ j.T_world_joint
+            T_look = measure_pose(built[name].T_world_true @ T_r_j, look[0], look[1])
+            seen[str(j.name)] = (name, T_look @ T_r_j.inverse())
+    measured = {n: b.T_world_measured for n, b in built.items()}
+    r = retarget_structure(plan, measured, seen_at=seen, now=str(step.stud))
     name = str(step.stud)
     return r.corrections.get(name, Pose()), r.worst.get(name, 0.0), r.excess_m
 
