@@ -78,3 +78,42 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
         # it followed its partners: about 3 of their 4 mm (slot offsets within 1 mm)
         dx = b.T_world_true.position[0] - step.T_world_stud_target.position[0]
         assert 0.0025 < dx < 0.0045
+
+
+@pytest.mark.sim
+def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
+    pytest.importorskip("mujoco")
+    from timbertwin.twin.sim.assembly import BuiltStud, SimulatedHuman
+
+    plan = planned.plan
+    cell = assembly_cell(plan, targets="as_built", place_physics=True)
+    step = next(s for s in plan.steps if s.stud == "S06")
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    ctx = cell.begin_step(step)
+    try:
+        st = cell._placer.state
+        # the first aim 4 mm off along world x (twice the slots' play): it lands on top
+        Tb = st.T_world_base
+        st.T_stud_aim = Tb.inverse() @ Pose((0.004, 0.0, 0.0)) @ Tb @ st.T_stud_aim
+        first = cell.registry.call("place", ctx, cell.request("place", step, 0))
+        assert not first.ok and "rests +" in first.message
+        # collaboration mode cannot help here: the simulated human declines
+        assert SimulatedHuman(cell).assist(ctx, step, first.message) is False
+        lifted = cell.registry.call("back_out", ctx, cell.request("back_out", step, 0))
+        assert lifted.ok, lifted.message
+        dp, _ = ctx.robot.get_tcp_pose().distance(st.T_tcp_start)
+        assert dp < 1e-3
+        assert cell.registry.call("regrasp", ctx, cell.request("regrasp", step, 0)).ok
+        # the retry looks at the structure again and aims where it is
+        again = cell.registry.call("place", ctx, cell.request("place", step, 0))
+        assert again.ok, again.message
+        assert st.tries == 2
+        for name in step.services[step.services.index("place") + 1 :]:
+            assert cell.registry.call(name, ctx, cell.request(name, step, 0)).ok
+    finally:
+        cell.end_step(step)
+    b = cell.built["S06"]
+    assert b.truth["placed"]
+    assert b.T_world_true.distance(step.T_world_stud_target)[0] < 1.5e-3

@@ -19,11 +19,14 @@ half is left to the placement's and the localization's noise). An interlocking s
 follows its receiving stud (the learned insertion aims at the joint frame on the
 receiving stud as localized, so it moves with it). Crossings between two built studs
 are what they are. Where no correction keeps every crossing within the margin, the one
-with the least largest excess over it.
+with the least largest excess over it. The stud about to be placed (``now``) is not only
+kept within the margin at its crossings with studs already built, which close now under
+the placement's noise, but centred in those slots as well as the rest allows.
 
 The conditions are linear in the corrections for small turns (a crossing 0.5 m from the
 centre moves by 0.02 mm less than the linear model at 1°), so the solve is a linear
-program (the least largest excess) and then a quadratic one (the least correction),
+program (the least largest excess; then, for ``now``, the least largest offset) and then
+a quadratic one (the least correction),
 both with SciPy. Units: metres, radians; world frame, z up (the layer's plane is x, y).
 """
 

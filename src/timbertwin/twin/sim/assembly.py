@@ -143,6 +143,10 @@ class SimulatedHuman:
         self.assisted: list[int] = []
 
     def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
+        if self.cell.placing_in_physics:
+            # a hand guiding a layered stud into its slots is not modelled: no help
+            ctx.emit("human", "the simulated human does not guide a layered stud", {})
+            return False
         self.assisted.append(int(step.index))
         return self.cell.realign_receiving(ctx)
 
@@ -441,7 +445,8 @@ class SimAssemblyCell:
         self.registry: ServiceRegistry = default_registry()
         self.insert = InsertSkillService()
         self.registry.register(self.insert)
-        self.registry.register(BackOutService(self.insert))
+        self._skill_back_out = BackOutService(self.insert)
+        self.registry.register(self._back_out, "back_out")
         self.registry.register(self._regrasp, "regrasp")
         self.registry.register(HandOverService("pick"))
         self.registry.register(HandOverService("approach"))
@@ -830,6 +835,13 @@ class SimAssemblyCell:
         return clear if all_clear else first
 
     # --- simulated recovery and help ------------------------------------------------
+    def _back_out(self, ctx: ServiceContext, request: BackOutRequest) -> ServiceResponse:
+        """The skill's back-out, or a physics place step's lift back to its start."""
+        if ctx.robot is not None and self._placer.state is not None:
+            return self._placer.lift(ctx, self._current)
+        resp: ServiceResponse = self._skill_back_out(ctx, request)
+        return resp
+
     def _regrasp(self, ctx: ServiceContext, request: Any) -> ServiceResponse:
         """Put the stud in the feed and take it again: a new grasp offset is drawn.
 
@@ -842,6 +854,8 @@ class SimAssemblyCell:
         robot: Any = ctx.robot
         if robot is None:
             return ServiceResponse(ok=True)
+        if self._placer.state is not None:  # a physics place step keeps its grasp
+            return ServiceResponse(ok=True, message="kept: the next place looks at it again")
         d = self.profile.draw(self.rng)
         step = self._current
         feeds = {r.name: getattr(r, "T_world_feed", None) for r in self.plan.cell.robots}
@@ -936,6 +950,11 @@ class SimAssemblyCell:
         if not check.ok:
             return ServiceResponse(ok=False, message="localized: " + "; ".join(check.reasons))
         return ServiceResponse(ok=True)
+
+    @property
+    def placing_in_physics(self) -> bool:
+        """A physics place step is in progress."""
+        return self._placer.state is not None
 
     def realign_receiving(self, ctx: ServiceContext) -> bool:
         """The simulated human pushes the receiving stud towards where the step aims,

@@ -179,7 +179,11 @@ def run_plan_assembly(
         if collaboration:
             helper = human(cell) if human is not None else SimulatedHuman(cell)
         policy = RetryPolicy(
-            max_retries=max_retries, collaboration=collaboration, stop_on_failure=stop_on_failure
+            max_retries=max_retries,
+            collaboration=collaboration,
+            stop_on_failure=stop_on_failure,
+            # a physics place step not seated is lifted and tried again, looked at anew
+            recoverable=RetryPolicy.recoverable | ({"place"} if place_physics else set()),
         )
         results, failure = _run_steps(
             cell,

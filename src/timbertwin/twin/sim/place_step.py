@@ -97,6 +97,8 @@ class PlaceState:
     excess_m: float = 0.0  # the re-targeted structure's largest excess over the margin
     lowered: dict[str, Any] | None = None
     screwed: bool = False
+    T_tcp_start: Pose | None = None  # the path's start, where a retry lifts the stud to
+    tries: int = 0  # the place service's calls in this step
 
 
 class PlaceStepPhysics:
@@ -221,6 +223,7 @@ class PlaceStepPhysics:
             step.T_stud_tcp,
             worst,
             excess,
+            T_tcp_start=start_tcp,
         )
         return robot
 
@@ -233,6 +236,13 @@ class PlaceStepPhysics:
         c, st = self.cell, self.state
         robot: Any = ctx.robot
         assert st is not None and robot is not None
+        if st.tries > 0 and c.targets == "as_built":
+            # a retry: the structure looked at again (its crossings, fresh looks)
+            aim, st.aim_miss_m, st.excess_m = structure_aim(
+                step, c.plan, c.built, (c.localization, c.joint_look_rng)
+            )
+            st.T_stud_aim = st.T_world_base.inverse() @ aim @ step.T_world_stud_target
+        st.tries += 1
         if c.targets == "as_built":  # look at the stud in the gripper: the grasp as it is
             M = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
             T_stud_tcp = M.inverse() @ robot.get_tcp_pose()
@@ -267,6 +277,22 @@ class PlaceStepPhysics:
                 ),
             )
         return ServiceResponse(ok=True, message="placed in physics")
+
+    def lift(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
+        """The place step's back-out: the held stud lifted straight back to the path's
+        start (with the same guarded stop), for the next ``place`` to look and lower
+        again."""
+        from timbertwin.twin.sim.place_cell import lower_stud
+
+        st = self.state
+        robot: Any = ctx.robot
+        assert st is not None and robot is not None and st.T_tcp_start is not None
+        if robot.get_safety_status().protective_stop:
+            return ServiceResponse(ok=False, message="protective stop: cannot lift")
+        out = lower_stud(robot, st.T_tcp_start)
+        ctx.emit("back_out", f"{step_label(step.index, step.stud)} lifted to its start", out)
+        ok = not out["stopped_by"]
+        return ServiceResponse(ok=ok, message="" if ok else f"lift: {out['stopped_by']}")
 
     def release(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
         """Screw, open, withdraw; the stud as built (see the module docstring)."""
