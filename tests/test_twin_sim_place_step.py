@@ -117,3 +117,37 @@ def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
     b = cell.built["S06"]
     assert b.truth["placed"]
     assert b.T_world_true.distance(step.T_world_stud_target)[0] < 1.5e-3
+
+
+def _held(yaw_deg: float = 3.0):
+    from timbertwin.spatial import quat_wxyz_from_axis_angle
+
+    T_design = Pose((1.0, 0.5, 0.1), quat_wxyz_from_axis_angle((0, 0, 1), math.radians(yaw_deg)))
+    joints = [T_design @ Pose((x, 0.0, 0.0)) for x in (-0.45, 0.1, 0.5)]
+    T_true = Pose((0.002, -0.001, 0.0)) @ T_design  # held 2 mm off its design
+    return T_design, joints, T_true
+
+
+def test_the_held_stud_is_seen_at_its_crossings_within_a_looks_position_noise():
+    import numpy as np
+
+    from timbertwin.twin.localization import LocalizationConfig
+    from timbertwin.twin.sim.place_step import held_stud_look
+
+    T_design, joints, T_true = _held()
+    none = LocalizationConfig(noise_position_m=0.0, noise_angle_rad=0.0)
+    exact = held_stud_look(T_true, joints, T_design, (none, np.random.default_rng(0)))
+    assert exact.isclose(T_true, atol_m=1e-12, atol_rad=1e-12)
+    rng = np.random.default_rng(1)
+    cfg = LocalizationConfig()
+    far = [j.position for j in joints]  # where the stud's crossings are
+    err_fit, err_one = [], []
+    for _ in range(300):
+        M = held_stud_look(T_true, joints, T_design, (cfg, rng))
+        M1 = held_stud_look(T_true, joints[:1], T_design, (cfg, rng))  # one look
+        for M_, out in ((M, err_fit), (M1, err_one)):
+            moved = (M_ @ T_true.inverse()).transform_points(np.array(far))
+            out.append(float(np.max(np.linalg.norm((moved - np.array(far))[:, :2], axis=1))))
+    # one look carries 0.1° over 0.5 m (0.9 mm); the fit about the crossings' own noise
+    assert np.median(err_fit) < 0.6 * np.median(err_one)
+    assert np.median(err_fit) < 0.5e-3

@@ -36,13 +36,14 @@ from typing import Any
 import numpy as np
 
 from timbertwin.design.plan import step_label
-from timbertwin.spatial import Pose
+from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.twin.localization import measure_pose
 from timbertwin.twin.services import ServiceContext, ServiceResponse
 
 __all__ = [
     "PlaceState",
     "PlaceStepPhysics",
+    "held_stud_look",
     "structure_aim",
 ]
 
@@ -82,6 +83,34 @@ def structure_aim(
     r = retarget_structure(plan, measured, seen_at=seen, now=str(step.stud))
     name = str(step.stud)
     return r.corrections.get(name, Pose()), r.worst.get(name, 0.0), r.excess_m
+
+
+def held_stud_look(
+    T_stud: Pose,
+    T_joints: list[Pose],
+    T_stud_design: Pose,
+    look: tuple[Any, np.random.Generator],
+) -> Pose:
+    """The held stud as the twin sees it before it is lowered (``T_stud``, true, in the
+    frame of ``T_joints``, the stud's design crossings, and ``T_stud_design``): one look
+    at the stud (its height and tilt, and its pose if it has fewer than two crossings),
+    then, with two or more crossings, one look at the stud at each crossing, and the
+    look's planar pose (x, y, the turn about the vertical) fitted to those points
+    (least squares). So the crossings are where they close seen within the position
+    noise of a look, not its angle noise over the 0.2-0.5 m from the stud's centre."""
+    cfg, rng = look
+    M = measure_pose(T_stud, cfg, rng)
+    if len(T_joints) < 2:
+        return M
+    local = [T_stud_design.inverse().transform_points(T.position) for T in T_joints]
+    src = np.array([M.transform_points(p) for p in local])[:, :2]
+    dst = np.array([measure_pose(T_stud @ Pose(p), cfg, rng).position for p in local])[:, :2]
+    ca, cb = src.mean(axis=0), dst.mean(axis=0)
+    A, B = src - ca, dst - cb
+    yaw = math.atan2(float(np.sum(A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0])), float(np.sum(A * B)))
+    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
+    fit = Pose((float(cb[0]), float(cb[1]), 0.0)) @ R @ Pose((-float(ca[0]), -float(ca[1]), 0.0))
+    return fit @ M
 
 
 @dataclass
@@ -244,7 +273,12 @@ class PlaceStepPhysics:
             st.T_stud_aim = st.T_world_base.inverse() @ aim @ step.T_world_stud_target
         st.tries += 1
         if c.targets == "as_built":  # look at the stud in the gripper: the grasp as it is
-            M = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
+            M = held_stud_look(
+                robot.stud_pose(INSERTED_STUD),
+                [st.T_world_base.inverse() @ T for T in step.T_world_joints],
+                st.T_stud_design,
+                (c.localization, c.localization_rng),
+            )
             T_stud_tcp = M.inverse() @ robot.get_tcp_pose()
         else:
             T_stud_tcp = st.T_stud_tcp
