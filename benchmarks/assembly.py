@@ -20,6 +20,7 @@ and true) in assembly order.
 
     python benchmarks/assembly.py [--seeds 11,12,...,20] [--arms as_built,as_built_alone,nominal]
         [--db assembly.db] [--skill skill.json] [--plan plan.json] [--json out.json]
+    python benchmarks/assembly.py --table out1.json out2.json   # the table, runs merged
 
 Seeds: ``TUNING_SEEDS`` (1-10) are the ones failures may be diagnosed on (1-3 from the
 start, 4-10 added on 2026-12-22 for the structure's re-targeting); seeds 11-20
@@ -85,6 +86,46 @@ def _failed(summary: dict[str, Any]) -> str:
     return "; ".join(out)
 
 
+def table(results: dict[str, dict[Any, dict[str, Any]]]) -> str:
+    """The per-arm Markdown table of BENCHMARKS.md from the summaries (``--json``)."""
+    import collections
+
+    out = [
+        "| arm | complete builds | studs placed | false accepts | robot contacts | "
+        "failed steps (builds) | wall per build (median, range) | simulated (median), RTF |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for arm, seeds in results.items():
+        rs = list(seeds.values())
+        if not rs:
+            continue
+        complete = sum(r["studs_placed"] == r["studs_total"] for r in rs)
+        placed = sum(r["studs_placed"] for r in rs)
+        total = sum(r["studs_total"] for r in rs)
+        fails: collections.Counter[str] = collections.Counter()
+        for r in rs:
+            for x in r.get("ran_now", []):
+                if x["status"] == "failed":
+                    fails[f"{x['index'] + 1} {x['stud']}"] += 1
+        failed = ", ".join(
+            f"{k} ({v})" if v > 1 else k
+            for k, v in sorted(fails.items(), key=lambda kv: int(kv[0].split()[0]))
+        )
+        walls = [r["bench_wall_s"] for r in rs]
+        mw = statistics.median(walls)
+        ms = statistics.median(r.get("sim_time_s", float("nan")) for r in rs)
+        contacts = sum(r.get("robot_contacts", 0) for r in rs)
+        hit = sum(r.get("robot_contacts", 0) > 0 for r in rs)
+        out.append(
+            f"| `{arm}` | {complete}/{len(rs)} | {placed}/{total} | "
+            f"{sum(r['false_accepts'] for r in rs)} in "
+            f"{sum(r['steps_requested'] for r in rs)} steps | {contacts} ({hit} builds) | "
+            f"{failed or 'none'} | {mw:.0f} s ({min(walls):.0f}-{max(walls):.0f}) | "
+            f"{ms:.0f} s, {ms / mw:.1f} |"
+        )
+    return "\n".join(out)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -96,7 +137,21 @@ def main() -> int:
     ap.add_argument("--plan", type=Path, default=None, help="plan.json (default: design one)")
     ap.add_argument("--skill", type=Path, default=None, help="skill file (default: teach one)")
     ap.add_argument("--json", type=Path, default=None, help="write every summary here")
+    ap.add_argument(
+        "--table",
+        type=Path,
+        nargs="+",
+        default=None,
+        help="print the Markdown table of these --json files (runs merged) and stop",
+    )
     args = ap.parse_args()
+    if args.table:
+        merged: dict[str, dict[Any, dict[str, Any]]] = {}
+        for f in args.table:
+            for arm, seeds in json.loads(f.read_text()).items():
+                merged.setdefault(arm, {}).update(seeds)
+        print(table(merged))
+        return 0
 
     from timbertwin.cli.assemble import load_plan
     from timbertwin.twin.sim.assembly_run import run_plan_assembly
