@@ -9,8 +9,9 @@ step (``--continue-on-failure``) so that every stud is counted. Arms:
   structure as built, collaboration mode on (the twin's default);
 * ``as_built_alone``: the same without the human (no collaboration mode);
 * ``nominal``: the ablation, steps aimed at the design, collaboration mode on;
-* ``as_built_physics``, ``nominal_physics``: the same two with the place steps in
-  physics too (``--place-physics``: :mod:`timbertwin.twin.sim.place_step`).
+* ``as_built_physics``, ``as_built_physics_alone``, ``nominal_physics``: the same
+  three with the place steps in physics too (``--place-physics``:
+  :mod:`timbertwin.twin.sim.place_step`).
 
 Prints per seed and arm: steps completed, studs placed by the simulation's account
 (studs in physics: seated and locked after the release), false accepts,
@@ -30,9 +31,9 @@ through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their fail
 are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's contact
 then diagnosed), 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
 nothing was chosen on them), 51-55 (a run stopped when seed 54 showed the re-grasp's
-transfer passing the base axis, then fixed) and 61-70 (reported on 2026-12-22, their
-failures' kind then worked on, on the tuning seeds only); the default,
-``REPORT_SEEDS`` (71-80), chose nothing.
+transfer passing the base axis, then fixed), 61-70 and 71-80 (reported on 2026-12-22,
+their failures' kind then worked on, on the tuning seeds only); the default,
+``REPORT_SEEDS`` (81-90), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -57,11 +58,16 @@ ARMS = {
     "nominal": {"targets": "nominal", "collaboration": True},
     # the place steps in physics too (twin.sim.place_step)
     "as_built_physics": {"targets": "as_built", "collaboration": True, "place_physics": True},
+    "as_built_physics_alone": {
+        "targets": "as_built",
+        "collaboration": False,
+        "place_physics": True,
+    },
     "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
 }
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 71))
-REPORT_SEEDS = tuple(range(71, 81))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 81))
+REPORT_SEEDS = tuple(range(81, 91))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -130,7 +136,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 71-80)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 81-90)")
     ap.add_argument("--arms", default=",".join(ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))

@@ -99,6 +99,7 @@ def _cell(targets: str) -> Any:
 
     cell = SimAssemblyCell.__new__(SimAssemblyCell)
     cell.targets = targets
+    cell.place_physics = False  # the place steps kinematic: no structure re-targeting
     cell.plan = SimpleNamespace(studs=(SimpleNamespace(name="R", T_world_stud=DESIGN_R),))
     cell.built = {}
     from timbertwin.twin.localization import LocalizationConfig

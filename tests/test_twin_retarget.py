@@ -9,6 +9,8 @@ import pytest
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 from timbertwin.twin.retarget import (
     AIM_MARGIN_M,
+    INTERLOCK_MARGIN_M,
+    crossings,
     layered_crossings,
     planar_params,
     retarget_structure,
@@ -113,7 +115,7 @@ def test_a_turned_partner_is_followed_by_a_turn_about_the_design_centre():
     assert r.params["A"][0] > 0.0 > r.params["C"][0]
 
 
-def test_an_interlocking_stud_follows_its_receiving_stud():
+def test_an_interlocking_stud_stays_within_its_joints_play_of_its_receiving_stud():
     # D is inserted into B (interlocking) and crosses built E (layered) elsewhere
     D = _stud("D", 0.2, 0.25, 0.0)
     E = _stud("E", 0.35, 0.25, 90.0)
@@ -122,8 +124,35 @@ def test_an_interlocking_stud_follows_its_receiving_stud():
     m = {"E": _shift(E.T_world_stud, dx=0.0025)}  # along D: D must follow, and B with it
     r = retarget_structure(plan, m)
     assert r.excess_m == 0.0
-    assert r.corrections["D"].isclose(r.corrections["B"], atol_m=1e-12, atol_rad=1e-12)
     assert r.params["D"][0] == pytest.approx(0.0025 - AIM_MARGIN_M, abs=2e-6)
+    # D lies between B's shoulders (along B's normal, world x) within half the play
+    assert r.params["D"][0] - r.params["B"][0] == pytest.approx(INTERLOCK_MARGIN_M, abs=2e-6)
+
+
+def test_an_interlocking_stud_turns_in_its_joints_play_to_meet_a_later_crossing():
+    # B built as drawn; D, inserted into B at its end, must meet E 0.35 m further on,
+    # built 2.5 mm along itself (across D): only a turn of D in the joint can do it
+    D = _stud("D", 0.2, 0.25, 0.0)
+    E = _stud("E", 0.35, 0.25, 90.0)
+    bd = _joint("BD", "interlocking", "D", "B", 0.0, 0.25)
+    ed = _joint("ED", "layered", "D", "E", 0.35, 0.25)
+    plan = _plan([B, D, E], [bd, ed])
+    m = {"B": B.T_world_stud, "E": _shift(E.T_world_stud, dy=0.0025)}
+    r = retarget_structure(plan, m)
+    assert r.excess_m == 0.0
+    q = r.params["D"]
+    assert q[2] > 0.0  # turned towards E
+    # the joint within half its play, the crossing with E within the margin
+    (jbd,) = [c for c in crossings(plan) if c.joint == "BD"]
+    (jed,) = [c for c in crossings(plan) if c.joint == "ED"]
+    cD, cB, cE = (np.asarray(x.T_world_stud.position[:2]) for x in (D, B, E))
+    qB = np.zeros(3)
+    qE = planar_params(E.T_world_stud, m["E"])
+    assert max(slot_offsets(jbd, q, cD, qB, cB)) <= INTERLOCK_MARGIN_M + 2e-5
+    assert max(slot_offsets(jed, q, cD, qE, cE)) <= AIM_MARGIN_M + 2e-5
+    # without the joint's play (a margin of nothing) it could not
+    r0 = retarget_structure(plan, m, interlock_margin_m=1e-9)
+    assert r0.excess_m > 0.0
 
 
 def test_a_look_at_the_crossing_overrides_the_partner_as_localized():

@@ -15,19 +15,24 @@ re-targets the whole rest of the structure after each stud it localizes: one pla
 correction per stud not yet built (a translation in x, y and a turn about its design
 centre), the least in total (the turn weighted by a lever), such that every layered
 crossing not yet closed keeps each offset within ``margin_m`` (half the play; the other
-half is left to the placement's and the localization's noise). An interlocking stud
-follows its receiving stud (the learned insertion aims at the joint frame on the
-receiving stud as localized, so it moves with it). Crossings between two built studs
-are what they are. Where no correction keeps every crossing within the margin, the one
-with the least largest excess over it. The stud about to be placed (``now``) is not only
-kept within the margin at its crossings with studs already built, which close now under
-the placement's noise, but centred in those slots as well as the rest allows.
+half is left to the placement's and the localization's noise). An interlocking
+joint is a crossing of the same form with the joint's own play: the inserted stud lies
+between the receiving stud's shoulders, ``c`` (0.5 mm) from each, and its hole about
+the neck, ``c`` from it, so it may turn against the receiving stud by up to ``2c`` over
+the receiving stud's width (0.95°: 3-8 mm at a crossing 0.2-0.5 m away). The twin aims
+within half that play (``interlock_margin_m``) and uses it: the turn that brings the
+interlocking stud's later layered crossings where the structure needs them.
+Crossings between two built studs are what they are. Where no correction keeps every
+crossing within the margin, the one with the least largest excess over it. The stud
+about to be placed (``now``) is not only kept within the margin at its crossings with
+studs already built, which close now under the placement's noise, but centred in those
+slots as well as the rest allows.
 
 The conditions are linear in the corrections for small turns (a crossing 0.5 m from the
 centre moves by 0.02 mm less than the linear model at 1°), so the solve is a linear
 program (the least largest excess; then, for ``now``, the least largest offset) and then
-a quadratic one (the least correction),
-both with SciPy. Units: metres, radians; world frame, z up (the layer's plane is x, y).
+a quadratic one (the least correction), both with SciPy. Units: metres, radians; world
+frame, z up (the layer's plane is x, y).
 """
 
 from __future__ import annotations
@@ -43,9 +48,11 @@ from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
 __all__ = [
     "AIM_MARGIN_M",
+    "INTERLOCK_MARGIN_M",
     "LEVER_M",
     "Crossing",
     "Retarget",
+    "crossings",
     "layered_crossings",
     "planar_params",
     "retarget_structure",
@@ -57,6 +64,11 @@ __all__ = [
 #: placement's and the localization's noise. Chosen a priori, not tuned.
 AIM_MARGIN_M = 0.001
 
+#: How close the twin aims each offset of an interlocking joint [m]: half the joint's
+#: clearance (``CrossLapJoint.clearance_m``, 0.5 mm), the other half left to the
+#: insertion's own error. Chosen a priori, not tuned.
+INTERLOCK_MARGIN_M = 0.25e-3
+
 #: The lever that weighs a turn against a translation in the least correction [m]: a
 #: stud's crossings lie 0.2-0.5 m from its centre. Chosen a priori, not tuned.
 LEVER_M = 0.3
@@ -64,8 +76,9 @@ LEVER_M = 0.3
 
 @dataclass(frozen=True)
 class Crossing:
-    """A layered joint between studs ``a`` and ``b`` at the design point ``p`` (x, y);
-    ``n_a``, ``n_b`` the in-plane normals of their axes, ``w_a``, ``w_b`` their widths."""
+    """A joint between studs ``a`` (inserted) and ``b`` (receiving) at the design point
+    ``p`` (x, y); ``n_a``, ``n_b`` the in-plane normals of their axes, ``w_a``, ``w_b``
+    their widths; ``kind`` the plan's (``layered`` or ``interlocking``)."""
 
     joint: str
     a: str
@@ -75,6 +88,7 @@ class Crossing:
     n_b: tuple[float, float]
     w_a: float
     w_b: float
+    kind: str = "layered"
 
 
 def _normal(T: Pose) -> np.ndarray:
@@ -85,10 +99,17 @@ def _normal(T: Pose) -> np.ndarray:
 
 def layered_crossings(plan: Any) -> list[Crossing]:
     """The plan's layered joints as :class:`Crossing`."""
+    return [c for c in crossings(plan) if c.kind == "layered"]
+
+
+def crossings(plan: Any) -> list[Crossing]:
+    """The plan's joints, layered and interlocking, as :class:`Crossing`."""
     studs = {s.name: s for s in plan.studs}
     out = []
     for j in plan.joints:
-        if j.kind != "layered" or j.receiving not in studs or j.inserted not in studs:
+        if j.kind not in ("layered", "interlocking"):
+            continue
+        if j.receiving not in studs or j.inserted not in studs:
             continue
         a, b = studs[j.inserted], studs[j.receiving]
         p = np.asarray(j.T_world_joint.position[:2], float)
@@ -103,6 +124,7 @@ def layered_crossings(plan: Any) -> list[Crossing]:
                 (float(nb[0]), float(nb[1])),
                 float(a.width_m),
                 float(b.width_m),
+                str(j.kind),
             )
         )
     return out
@@ -157,8 +179,8 @@ class Retarget:
         params: the same as ``(tx, ty, yaw)`` about the stud's design centre.
         excess_m: the largest slot offset beyond the margin (0 when every crossing not
             yet closed can keep within it).
-        worst: per stud not yet built, its largest slot offset [m] at crossings with
-            studs already built, as aimed.
+        worst: per stud not yet built, its largest slot offset [m] at layered crossings
+            with studs already built, as aimed.
     """
 
     corrections: dict[str, Pose] = field(default_factory=dict)
@@ -172,6 +194,7 @@ def retarget_structure(
     measured: Mapping[str, Pose],
     *,
     margin_m: float = AIM_MARGIN_M,
+    interlock_margin_m: float = INTERLOCK_MARGIN_M,
     lever_m: float = LEVER_M,
     seen_at: Mapping[str, tuple[str, Pose]] | None = None,
     now: str | None = None,
@@ -181,7 +204,8 @@ def retarget_structure(
     Args:
         plan: an :class:`~timbertwin.design.plan.AssemblyPlan`.
         measured: the studs built so far, by name: each one's pose as localized (world).
-        margin_m: the largest slot offset aimed at.
+        margin_m: the largest slot offset aimed at, layered crossings.
+        interlock_margin_m: the same for interlocking joints.
         lever_m: the turn's weight against a translation in the least correction.
         seen_at: by joint name, a built stud and its pose as seen by a look at that
             crossing (the position there within the localization's position noise, not
@@ -194,60 +218,38 @@ def retarget_structure(
     """
     from scipy.optimize import linprog, minimize
 
-    if margin_m <= 0.0 or lever_m <= 0.0:
-        raise ValueError("margin_m and lever_m must be positive")
+    if margin_m <= 0.0 or interlock_margin_m <= 0.0 or lever_m <= 0.0:
+        raise ValueError("margin_m, interlock_margin_m and lever_m must be positive")
     studs = {s.name: s for s in plan.studs}
     centre = {n: np.asarray(s.T_world_stud.position[:2], float) for n, s in studs.items()}
-    # an interlocking stud follows its receiving stud (the first interlocking joint)
-    follows: dict[str, str] = {}
-    for j in plan.joints:
-        if j.kind == "interlocking" and j.inserted not in follows:
-            follows[j.inserted] = j.receiving
-
     fixed: dict[str, np.ndarray] = {
         n: planar_params(studs[n].T_world_stud, T) for n, T in measured.items() if n in studs
     }
-
-    def root(n: str) -> str:
-        seen = set()
-        while n not in fixed and n in follows and n not in seen:
-            seen.add(n)
-            n = follows[n]
-        return n
-
-    # the free variables: one (tx, ty, yaw) per root not built
-    free = sorted({root(n) for n in studs if n not in fixed and root(n) not in fixed})
+    # the free variables: one (tx, ty, yaw) about its design centre per stud not built
+    free = sorted(n for n in studs if n not in fixed)
     col = {n: 3 * i for i, n in enumerate(free)}
     nv = 3 * len(free)
-
     seen = {
         j: (n, planar_params(studs[n].T_world_stud, T))
         for j, (n, T) in (seen_at or {}).items()
         if n in fixed
     }
 
-    def fixed_follow(n: str, joint: str = "") -> tuple[np.ndarray, np.ndarray] | None:
-        """A stud's correction and its centre when it is fixed (built, or follows a
-        built stud): the follower turns with its receiving stud about that one's centre."""
+    def fixed_q(n: str, joint: str = "") -> np.ndarray:
         if joint in seen and seen[joint][0] == n:
-            return seen[joint][1], centre[n]
-        r = root(n)
-        if r in fixed:
-            return fixed[r], centre[r]
-        return None
+            return seen[joint][1]
+        return fixed[n]
 
     rows: list[np.ndarray] = []
     rhs: list[float] = []
+    mrow: list[float] = []  # each row's margin
     now_rows: list[bool] = []  # the row is a crossing of ``now`` with a built stud
-    crossings = layered_crossings(plan)
     open_crossings = []
-    for cr in crossings:
-        if cr.a in measured and cr.b in measured:
+    for cr in crossings(plan):
+        if cr.a in fixed and cr.b in fixed:
             continue  # closed: what it is
-        ra, rb = root(cr.a), root(cr.b)
-        if ra == rb:
-            continue  # both move together
         open_crossings.append(cr)
+        m = margin_m if cr.kind == "layered" else interlock_margin_m
         p = np.asarray(cr.p, float)
         # d = C_a(p) - C_b(p) = d0 + G x ; delta = delta0 + h x
         d0 = np.zeros(2)
@@ -255,36 +257,40 @@ def retarget_structure(
         delta0 = 0.0
         h = np.zeros(nv)
         for stud, sign in ((cr.a, 1.0), (cr.b, -1.0)):
-            fx = fixed_follow(stud, cr.joint)
-            if fx is not None:
-                q, c = fx
-                d0 += sign * _moved(q, c, p)
+            if stud in fixed:
+                q = fixed_q(stud, cr.joint)
+                d0 += sign * _moved(q, centre[stud], p)
                 delta0 += sign * float(q[2])
             else:
-                r = root(stud)
-                k = col[r]
-                v = p - centre[r]
+                k = col[stud]
+                v = p - centre[stud]
                 d0 += sign * p
                 G[0, k] += sign
                 G[1, k + 1] += sign
                 G[:, k + 2] += sign * np.array([-v[1], v[0]])
                 h[k + 2] += sign
-        closes_now = now in (cr.a, cr.b) and (cr.b if cr.a == now else cr.a) in measured
+        closes_now = (
+            cr.kind == "layered"
+            and now in (cr.a, cr.b)
+            and (cr.b if cr.a == now else cr.a) in fixed
+        )
         for n, w in ((np.asarray(cr.n_a), cr.w_b), (np.asarray(cr.n_b), cr.w_a)):
             for s1 in (1.0, -1.0):
                 for s2 in (1.0, -1.0):
                     # s1 (n·d) + s2 (w/2) delta <= margin
                     rows.append(s1 * (n @ G) + s2 * 0.5 * w * h)
-                    rhs.append(margin_m - s1 * float(n @ d0) - s2 * 0.5 * w * delta0)
+                    rhs.append(m - s1 * float(n @ d0) - s2 * 0.5 * w * delta0)
+                    mrow.append(m)
                     now_rows.append(closes_now)
     out = Retarget()
     x = np.zeros(nv)
     if rows and nv:
         A = np.array(rows)
         b = np.array(rhs)
-        slack = 0.0
+        mr = np.array(mrow)
         on = np.array(now_rows, bool)
         if np.any(b < -1e-12) or np.any(on):
+            slack = 0.0
             # the least largest excess: min s, A x - s <= b, s >= 0
             lp = linprog(
                 np.r_[np.zeros(nv), 1.0],
@@ -300,16 +306,15 @@ def retarget_structure(
             if np.any(on):
                 # the crossings that close now centred as well as the rest allows: min
                 # t, their offsets <= t, every other row within its allowance
-                tcol = np.where(on, -1.0, 0.0)
                 lp2 = linprog(
                     np.r_[np.zeros(nv), 1.0],
-                    A_ub=np.column_stack([A, tcol]),
-                    b_ub=np.where(on, b - margin_m, bb),
+                    A_ub=np.column_stack([A, np.where(on, -1.0, 0.0)]),
+                    b_ub=np.where(on, b - mr, bb),
                     bounds=[(None, None)] * nv + [(0.0, None)],
                     method="highs",
                 )
                 if lp2.status == 0:
-                    bb = np.where(on, np.minimum(bb, b - margin_m + float(lp2.x[-1]) + 1e-7), bb)
+                    bb = np.where(on, np.minimum(bb, b - mr + float(lp2.x[-1]) + 1e-7), bb)
                     x = np.asarray(lp2.x[:nv], float)
             # the least correction with that allowed
             wts = np.tile([1.0, 1.0, lever_m**2], len(free))
@@ -323,33 +328,20 @@ def retarget_structure(
             )
             if qp.success and float(np.max(A @ qp.x - bb)) <= 1e-7:
                 x = np.asarray(qp.x, float)
-        else:
-            x = np.zeros(nv)
         # (the solve's own allowance, 1e-7 m, is not an excess)
         out.excess_m = max(0.0, float(np.max(A @ x - b)) - 1e-6)
-    # the corrections, followers with their roots
-    for n in studs:
-        if n in measured:
-            continue
-        r = root(n)
-        if r in fixed:
-            q, c = fixed[r], centre[r]
-        else:
-            q, c = x[col[r] : col[r] + 3], centre[r]
-        out.corrections[n] = _correction_pose(q, c)
-        # as (tx, ty, yaw) about the stud's own centre
-        cn = centre[n]
-        moved = _moved(q, c, cn)
-        out.params[n] = np.array([moved[0] - cn[0], moved[1] - cn[1], float(q[2])])
+    for n in free:
+        q = x[col[n] : col[n] + 3]
+        out.corrections[n] = _correction_pose(q, centre[n])
+        out.params[n] = np.array(q, float)
     for cr in open_crossings:
+        if cr.kind != "layered":
+            continue
         for me, other in ((cr.a, cr.b), (cr.b, cr.a)):
-            if me in measured or other not in measured:
+            if me in fixed or other not in fixed:
                 continue
-            qc = [
-                (out.params[n], centre[n]) if n in out.params else fixed_follow(n, cr.joint)
-                for n in (cr.a, cr.b)
-            ]
-            assert qc[0] is not None and qc[1] is not None
-            w = max(slot_offsets(cr, qc[0][0], qc[0][1], qc[1][0], qc[1][1]))
+            qa = out.params[cr.a] if cr.a in out.params else fixed_q(cr.a, cr.joint)
+            qb = out.params[cr.b] if cr.b in out.params else fixed_q(cr.b, cr.joint)
+            w = max(slot_offsets(cr, qa, centre[cr.a], qb, centre[cr.b]))
             out.worst[me] = max(out.worst.get(me, 0.0), w)
     return out

@@ -635,8 +635,34 @@ class SimAssemblyCell:
             # stud settles lower in its seats, or sags towards a crossing it does not
             # rest on, by more than that)
             dz = float(T_look.position[2] - T_world_joint.position[2])
+            if self.place_physics:
+                # the structure aims its studs (the place steps in physics): the joint's
+                # play used to bring the stud's later crossings where they are needed
+                C = self._structure_joint_aim(step, k, receiving, T_look_r)
+                if C is not None:
+                    target = C @ T_world_joint
             target = Pose((0.0, 0.0, dz)) @ target
         return target, target.inverse() @ T_true_joint, receiving
+
+    def _structure_joint_aim(
+        self, step: Any, k: int, receiving: str, T_look_r: Pose
+    ) -> Pose | None:
+        """The interlocking stud's correction in the structure re-targeted as a whole
+        (:func:`~timbertwin.twin.retarget.retarget_structure`, the joint's play half
+        used: within half its clearance of the receiving stud as looked at), the built
+        studs looked at at their open crossings first."""
+        from timbertwin.twin.retarget import retarget_structure
+        from timbertwin.twin.sim.place_step import crossing_looks
+
+        seen = crossing_looks(self.plan, self.built, (self.localization, self.joint_look_rng))
+        seen[str(step.joints[k])] = (receiving, T_look_r)
+        r = retarget_structure(
+            self.plan,
+            {n: b.T_world_measured for n, b in self.built.items()},
+            seen_at=seen,
+            interlock_margin_m=0.5 * self.joint.clearance_m,
+        )
+        return r.corrections.get(str(step.stud))
 
     def request(self, service: str, step: Any, attempt: int) -> Any:
         st = self._state

@@ -43,9 +43,33 @@ from timbertwin.twin.services import ServiceContext, ServiceResponse
 __all__ = [
     "PlaceState",
     "PlaceStepPhysics",
+    "crossing_looks",
     "held_stud_look",
     "structure_aim",
 ]
+
+
+def crossing_looks(
+    plan: Any, built: Mapping[str, Any], look: tuple[Any, np.random.Generator]
+) -> dict[str, tuple[str, Pose]]:
+    """One look at each built stud at each of its joints with a stud not yet built (the
+    localization's stated noise there): by joint name, the built stud and its pose as
+    that look puts it (``seen_at`` of
+    :func:`~timbertwin.twin.retarget.retarget_structure`)."""
+    studs = {s.name: s for s in plan.studs}
+    seen: dict[str, tuple[str, Pose]] = {}
+    for j in plan.joints:
+        if j.kind not in ("layered", "interlocking"):
+            continue
+        if (j.receiving in built) == (j.inserted in built):
+            continue
+        name = str(j.receiving if j.receiving in built else j.inserted)
+        if name not in studs:
+            continue
+        T_r_j = studs[name].T_world_stud.inverse() @ j.T_world_joint
+        T_look = measure_pose(built[name].T_world_true @ T_r_j, look[0], look[1])
+        seen[str(j.name)] = (name, T_look @ T_r_j.inverse())
+    return seen
 
 
 def structure_aim(
@@ -67,18 +91,7 @@ def structure_aim(
     margin [m]."""
     from timbertwin.twin.retarget import retarget_structure
 
-    seen: dict[str, tuple[str, Pose]] = {}
-    if look is not None:
-        studs = {s.name: s for s in plan.studs}
-        for j in plan.joints:
-            if j.kind != "layered" or (j.receiving in built) == (j.inserted in built):
-                continue
-            name = str(j.receiving if j.receiving in built else j.inserted)
-            if name not in studs:
-                continue
-            T_r_j = studs[name].T_world_stud.inverse() @ j.T_world_joint
-            T_look = measure_pose(built[name].T_world_true @ T_r_j, look[0], look[1])
-            seen[str(j.name)] = (name, T_look @ T_r_j.inverse())
+    seen = crossing_looks(plan, built, look) if look is not None else {}
     measured = {n: b.T_world_measured for n, b in built.items()}
     r = retarget_structure(plan, measured, seen_at=seen, now=str(step.stud))
     name = str(step.stud)
@@ -92,24 +105,33 @@ def held_stud_look(
     look: tuple[Any, np.random.Generator],
 ) -> Pose:
     """The held stud as the twin sees it before it is lowered (``T_stud``, true, in the
-    frame of ``T_joints``, the stud's design crossings, and ``T_stud_design``): one look
-    at the stud (its height and tilt, and its pose if it has fewer than two crossings),
-    then, with two or more crossings, one look at the stud at each crossing, and the
-    look's planar pose (x, y, the turn about the vertical) fitted to those points
-    (least squares). So the crossings are where they close seen within the position
-    noise of a look, not its angle noise over the 0.2-0.5 m from the stud's centre."""
+    frame of ``T_joints``, the stud's design joints, and ``T_stud_design``): one look at
+    the stud, then one at the stud at each joint, combined: the planar pose (x, y, the
+    turn about the vertical) that best agrees with the centre look's position and turn
+    and the joints' positions, each weighted by its stated noise (weighted least squares,
+    small turns). So the crossings are seen within about a look's position noise, not its
+    angle noise over the 0.2-0.5 m from the stud's centre; joints close together on one
+    end add little to the turn, and the centre look keeps it."""
     cfg, rng = look
     M = measure_pose(T_stud, cfg, rng)
-    if len(T_joints) < 2:
+    sp, sa = float(cfg.noise_position_m), float(cfg.noise_angle_rad)
+    if not T_joints or sp <= 0.0:
         return M
     local = [T_stud_design.inverse().transform_points(T.position) for T in T_joints]
-    src = np.array([M.transform_points(p) for p in local])[:, :2]
-    dst = np.array([measure_pose(T_stud @ Pose(p), cfg, rng).position for p in local])[:, :2]
-    ca, cb = src.mean(axis=0), dst.mean(axis=0)
-    A, B = src - ca, dst - cb
-    yaw = math.atan2(float(np.sum(A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0])), float(np.sum(A * B)))
-    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
-    fit = Pose((float(cb[0]), float(cb[1]), 0.0)) @ R @ Pose((-float(ca[0]), -float(ca[1]), 0.0))
+    c = np.asarray(M.position[:2], float)
+    rows, rhs = [np.array([1.0, 0.0, 0.0]) / sp, np.array([0.0, 1.0, 0.0]) / sp], [0.0, 0.0]
+    if sa > 0.0:
+        rows.append(np.array([0.0, 0.0, 1.0]) / sa)
+        rhs.append(0.0)
+    for p in local:
+        pred = np.asarray(M.transform_points(p), float)[:2]
+        seen = np.asarray(measure_pose(T_stud @ Pose(p), cfg, rng).position, float)[:2]
+        v = pred - c
+        rows += [np.array([1.0, 0.0, -v[1]]) / sp, np.array([0.0, 1.0, v[0]]) / sp]
+        rhs += [float(seen[0] - pred[0]) / sp, float(seen[1] - pred[1]) / sp]
+    u = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), float(u[2])))
+    fit = Pose((c[0] + u[0], c[1] + u[1], 0.0)) @ R @ Pose((-c[0], -c[1], 0.0))
     return fit @ M
 
 
@@ -273,9 +295,11 @@ class PlaceStepPhysics:
             st.T_stud_aim = st.T_world_base.inverse() @ aim @ step.T_world_stud_target
         st.tries += 1
         if c.targets == "as_built":  # look at the stud in the gripper: the grasp as it is
+            # at every joint of the stud, those it receives too: spread along it
+            mine = [j for j in c.plan.joints if str(step.stud) in (j.inserted, j.receiving)]
             M = held_stud_look(
                 robot.stud_pose(INSERTED_STUD),
-                [st.T_world_base.inverse() @ T for T in step.T_world_joints],
+                [st.T_world_base.inverse() @ j.T_world_joint for j in mine],
                 st.T_stud_design,
                 (c.localization, c.localization_rng),
             )
