@@ -151,3 +151,51 @@ def test_the_held_stud_is_seen_at_its_crossings_within_a_looks_position_noise():
     # one look carries 0.1° over 0.5 m (0.9 mm); the fit about the crossings' own noise
     assert np.median(err_fit) < 0.6 * np.median(err_one)
     assert np.median(err_fit) < 0.5e-3
+
+
+def test_an_interlocking_stud_is_aimed_within_its_joints_play_to_meet_a_built_partner(planned):
+    """S13 goes into S12 (interlocking) and onto S16 (layered), both built before it: with
+    S16 built 2 mm off across S13, the twin turns S13 in its joint's play towards it."""
+    import numpy as np
+
+    from timbertwin.twin.localization import LocalizationConfig
+    from timbertwin.twin.retarget import (
+        AIM_MARGIN_M,
+        INTERLOCK_MARGIN_M,
+        crossings,
+        planar_params,
+        slot_offsets,
+    )
+    from timbertwin.twin.sim.assembly import BuiltStud
+
+    plan = planned.plan
+    cell = assembly_cell(plan, targets="as_built", place_physics=True)
+    cell.localization = LocalizationConfig(noise_position_m=0.0, noise_angle_rad=0.0)
+    step = next(s for s in plan.steps if s.stud == "S13")
+    k = step.joints.index(step.primary_joint)
+    assert step.mode == "insert_skill" and step.receiving[k] == "S12"
+    studs = {s.name: s for s in plan.studs}
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    (j22,) = [c for c in crossings(plan) if {c.a, c.b} == {"S13", "S16"}]
+    (j16,) = [c for c in crossings(plan) if {c.a, c.b} == {"S13", "S12"}]
+    n13 = np.asarray(j22.n_a if j22.a == "S13" else j22.n_b)
+    T16 = Pose((2e-3 * n13[0], 2e-3 * n13[1], 0.0)) @ studs["S16"].T_world_stud
+    cell.built["S16"] = BuiltStud("S16", 13, "drawn", T16, T16)
+    C = cell._structure_joint_aim(step, k, "S12", studs["S12"].T_world_stud)
+    assert C is not None
+    c = {n: np.asarray(studs[n].T_world_stud.position[:2]) for n in ("S12", "S13", "S16")}
+    q13 = planar_params(studs["S13"].T_world_stud, C @ studs["S13"].T_world_stud)
+    q16 = planar_params(studs["S16"].T_world_stud, T16)
+    z = np.zeros(3)
+
+    def off(cr, q):
+        qa, qb = (q, q16 if cr is j22 else z) if cr.a == "S13" else (q16 if cr is j22 else z, q)
+        return max(slot_offsets(cr, qa, c[cr.a], qb, c[cr.b]))
+
+    assert off(j22, z) == pytest.approx(2e-3, abs=1e-6)  # aimed at the design: 2 mm
+    # turned towards S16, to within the margin there, within half the joint's play of S12
+    assert off(j22, q13) <= AIM_MARGIN_M + 2e-5
+    assert off(j16, q13) <= INTERLOCK_MARGIN_M + 2e-5
+    assert abs(q13[2]) > 1e-4
