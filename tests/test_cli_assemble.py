@@ -35,10 +35,12 @@ def files(tmp_path_factory):
 
 
 def _assemble(files: Path, db: Path, *extra: str, plan: Path | None = None) -> int:
+    """``timbertwin assemble``; the place steps kinematic (no simulator for them) unless
+    ``--place-physics`` is given: these tests are about the command, not the physics."""
     plan = plan or files / "design" / "plan.json"
-    return main(
-        ["assemble", str(plan), "--skill", str(files / "skill.json"), "--db", str(db), *extra]
-    )
+    mode = () if "--place-physics" in extra else ("--kinematic-place",)
+    skill = str(files / "skill.json")
+    return main(["assemble", str(plan), "--skill", skill, "--db", str(db), *mode, *extra])
 
 
 def _json_out(capsys) -> dict:
@@ -137,7 +139,8 @@ def test_a_new_plan_in_the_same_folder_is_not_resumed_as_the_old_one(files, tmp_
     captured = capsys.readouterr()
     assert "steps completed" not in captured.out
     err = captured.err
-    assert "assembly 'design-paper-0' already exists with a different configuration" in err
+    name = "design-paper-0-kinematic-place"
+    assert f"assembly '{name}' already exists with a different configuration" in err
     assert "plan (the content of the plan file): stored sha256" in err
     assert "skill" not in err.split("(", 2)[2].split(";")[0]  # only the plan differs
     assert "give another --name to start a new assembly" in err
@@ -302,17 +305,18 @@ def test_a_crash_is_recorded_as_failed_and_a_later_run_resumes(
         assert record.finished_at is not None
 
 
-def test_place_physics_lays_the_first_stud_in_physics_and_is_a_run_of_its_own(
+def test_place_steps_run_in_physics_by_default_and_kinematic_place_is_a_run_of_its_own(
     files, tmp_path, capsys
 ):
     pytest.importorskip("mujoco")
     db = tmp_path / "p.db"
-    assert _assemble(files, db, "--steps", "1", "--json") == 0
+    assert _assemble(files, db, "--steps", "1", "--json") == 0  # --kinematic-place
     kinematic = _json_out(capsys)
     assert kinematic["studs_physics"] == 0 and kinematic["studs_placed"] == 1
+    assert kinematic["assembly"].endswith("-kinematic-place")
     assert _assemble(files, db, "--steps", "1", "--place-physics", "--json") == 0
     s = _json_out(capsys)
-    assert s["assembly"].endswith("-place-physics")  # not a resume of the kinematic run
+    assert not s["assembly"].endswith("-kinematic-place")  # not a resume of that run
     assert s["steps_completed"] == 1 and s["status"] == "finished"
     assert s["studs_physics"] == 1 and s["studs_placed_physics"] == 1
     assert s["robot_contacts"] == 0 and s["false_accepts"] == 0

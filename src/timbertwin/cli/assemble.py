@@ -55,10 +55,18 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--place-physics",
+        dest="place_physics",
         action="store_true",
-        help="lay the place steps' studs in physics (the notched stud lowered onto its "
-        "seat, screwed where it lies) instead of checking them kinematically with a drawn "
-        "placement error",
+        default=True,
+        help="lay the place steps' studs in physics: the notched stud lowered onto its "
+        "seat, looked at, retried if not seated, screwed where it lies (the default)",
+    )
+    p.add_argument(
+        "--kinematic-place",
+        dest="place_physics",
+        action="store_false",
+        help="check the place steps kinematically instead, their studs as built the "
+        "design with a drawn placement error (no simulator for them; faster)",
     )
     p.add_argument(
         "--render",
@@ -119,9 +127,13 @@ def run_assembly(
     targets: str = "as_built",
     as_built: Path | None = None,
     render: bool = False,
-    place_physics: bool = False,
+    place_physics: bool = True,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
+
+    ``place_physics`` (default): the place steps in physics too; False: checked
+    kinematically (an assembly of its own: the default name ends in
+    ``-kinematic-place``; under a name given, resuming the other mode is refused).
 
     ``render``: also render the build step by step
     (:func:`timbertwin.experiments.build_render.render_build`; ``summary["render"]``).
@@ -139,11 +151,12 @@ def run_assembly(
 
     plan = load_plan(plan_path)
     skill = load_skill(skill_path)
+    default_name = name is None
     name = name or f"{plan_path.parent.name or 'plan'}-{profile}-{seed}"
     if targets != "as_built":
         name = name if name.endswith(f"-{targets}") else f"{name}-{targets}"
-    if place_physics:
-        name = name if name.endswith("-place-physics") else f"{name}-place-physics"
+    if not place_physics and default_name:  # a name given is used as it is
+        name = f"{name}-kinematic-place"
     summary = run_plan_assembly(
         plan,
         skill,
@@ -236,8 +249,8 @@ def run(args: argparse.Namespace) -> int:
         )
         sched = summary.get("schedule")
         print(
-            "robot contacts (physics in interlocking steps, and in place steps with "
-            "--place-physics, else their link model): "
+            "robot contacts (physics; in place steps with --kinematic-place, their link "
+            "model): "
             f"{summary.get('robot_contacts', 0)}; "
             f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
             + (
