@@ -42,7 +42,7 @@ def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -
         if not sel:
             continue
         x = [r["step"] + 1 for r in sel]
-        label = "interlocking (physics)" if source == "physics" else "place (drawn error)"
+        label = "in physics" if source == "physics" else "place, kinematic (drawn error)"
         ax_p.plot(x, [r["true_deviation_mm"] for r in sel], marker, color=color, label=label)
         ax_p.plot(x, [r["deviation_mm"] for r in sel], marker, mfc="none", color=color, ms=10)
         ax_a.plot(x, [r["true_deviation_deg"] for r in sel], marker, color=color)
@@ -55,7 +55,7 @@ def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -
     ax_a.set_xlabel("assembly step (numbered from 1)")
     ax_p.plot([], [], "o", mfc="none", color="k", ms=10, label="as measured (localization)")
     ax_p.plot([], [], "o", color="k", label="true (simulation)")
-    ax_p.legend(fontsize=8, loc="upper left")
+    ax_p.legend(fontsize=8, loc="best", framealpha=0.7)
     from matplotlib.ticker import MaxNLocator
 
     for ax in (ax_p, ax_a):
