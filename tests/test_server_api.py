@@ -219,6 +219,10 @@ def test_an_assembly_runs_and_its_records_and_as_built_are_read(client, files):
     assert built["schema"] == "timbertwin.assembly_plan"
     states = [s["as_built"]["status"] for s in built["studs"]]
     assert states.count("done") == 3 and states.count("pending") == len(states) - 3
+    # the three place steps ran in physics (the default, as in timbertwin assemble)
+    done = [s["as_built"] for s in built["studs"] if s["as_built"]["status"] == "done"]
+    assert [b["source"] for b in done] == ["physics"] * 3
+    assert all(b["truth"]["placed"] for b in done)
     scene = client.get("/api/assembly/scene").json()
     assert len(scene["studs"]) == len(built["studs"])
     # a second start while none runs is fine; a mismatched resume is a 409

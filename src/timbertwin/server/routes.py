@@ -75,6 +75,11 @@ class AssemblyStart(BaseModel):
     collaboration: bool = True
     adaptation: bool = True
     stop_on_failure: bool = True
+    place_physics: bool = Field(
+        default=True,
+        description="lay the place steps' studs in physics (as timbertwin assemble does); "
+        "false: check them kinematically",
+    )
     operator: Literal["web", "simulated"] = Field(
         default="web",
         description="who answers collaboration mode: the page (web) or the simulated human",
