@@ -2,11 +2,13 @@
 
 Runs the plan's steps in order through the twin's sequencer: pick, approach, the
 demonstrated insertion skill with force adaptation (interlocking joints, simulated in
-physics), place (layered joints, checked kinematically), release, screw. A failed
-insertion is retried (back out, re-grasp) and then handed to the (simulated) human
-in collaboration mode. Every step is recorded in the database; running the same
-``--name`` again resumes after the last completed step. See
-``timbertwin.twin.sim.assembly`` for exactly what is simulated.
+physics), place (layered joints, the notched stud lowered into its slots in physics;
+``--kinematic-place``: checked kinematically), release, screw. A failed insertion is
+retried (back out, re-grasp) and then handed to the (simulated) human in
+collaboration mode; a stud not seated in its slots is lifted and placed again. Every
+step is recorded in the database; running the same ``--name`` again resumes after the
+last completed step. See ``timbertwin.twin.sim.assembly`` for exactly what is
+simulated.
 """
 
 from __future__ import annotations
