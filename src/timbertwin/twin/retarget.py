@@ -54,6 +54,7 @@ __all__ = [
     "Retarget",
     "crossings",
     "layered_crossings",
+    "planar_correction",
     "planar_params",
     "retarget_structure",
     "slot_offsets",
@@ -139,6 +140,21 @@ def planar_params(T_design: Pose, T_measured: Pose) -> np.ndarray:
     return np.array([float(d[0]), float(d[1]), yaw])
 
 
+def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
+    """The in-plane part of a localized stud's deviation, as a world-frame correction.
+
+    A stud lies on its supports (or the layer below) at its design height; what the
+    vision localization adds is where it lies in the layer: its position along x, y and
+    its yaw. The correction ``C`` (``C @ T_design`` keeps the design's height, roll and
+    pitch, and takes the measured x, y and yaw) moves a design frame on the stud, e.g.
+    a joint's, to the stud as built. Its measured height, roll and pitch are not used:
+    their noise (0.1° over a 0.5 m lever is 0.9 mm) would be larger than the seat's
+    depth tolerance.
+    """
+    q = planar_params(T_design, T_measured)
+    return _correction_pose(q, np.asarray(T_design.position[:2], float))
+
+
 def _correction_pose(q: np.ndarray, c: np.ndarray) -> Pose:
     """The world-frame planar motion: turn ``q[2]`` about the point ``c``, then move
     by ``q[:2]``."""
@@ -218,8 +234,13 @@ def retarget_structure(
     """
     from scipy.optimize import linprog, minimize
 
+    from timbertwin.errors import ConfigurationError
+
     if margin_m <= 0.0 or interlock_margin_m <= 0.0 or lever_m <= 0.0:
-        raise ValueError("margin_m, interlock_margin_m and lever_m must be positive")
+        raise ConfigurationError(
+            "margin_m, interlock_margin_m and lever_m must be positive, got "
+            f"{margin_m}, {interlock_margin_m}, {lever_m}"
+        )
     studs = {s.name: s for s in plan.studs}
     centre = {n: np.asarray(s.T_world_stud.position[:2], float) for n, s in studs.items()}
     fixed: dict[str, np.ndarray] = {

@@ -62,6 +62,7 @@ from timbertwin.twin.admittance import AdaptationConfig
 from timbertwin.twin.evaluation import EvaluationThresholds, GroundTruth
 from timbertwin.twin.localization import LocalizationConfig, measure_pose
 from timbertwin.twin.probe import ProbeConfig
+from timbertwin.twin.retarget import planar_correction
 from timbertwin.twin.services import (
     GripperRequest,
     ScrewRequest,
@@ -259,29 +260,6 @@ class BuiltStud:
             dict(d.get("localization", {})),
             dict(d.get("truth", {})),
         )
-
-
-def planar_correction(T_design: Pose, T_measured: Pose) -> Pose:
-    """The in-plane part of a localized stud's deviation, as a world-frame correction.
-
-    A stud lies on its supports (or the layer below) at its design height; what the
-    vision localization adds is where it lies in the layer: its position along x, y and
-    its yaw. The correction ``C`` (``C @ T_design`` keeps the design's height, roll and
-    pitch, and takes the measured x, y and yaw) moves a design frame on the stud, e.g.
-    a joint's, to the stud as built. Its measured height, roll and pitch are not used:
-    their noise (0.1° over a 0.5 m lever is 0.9 mm) would be larger than the seat's
-    depth tolerance.
-    """
-    from timbertwin.spatial import quat_wxyz_from_axis_angle
-
-    d = T_measured.position - T_design.position
-    x_d, x_m = T_design.rotation_matrix[:, 0], T_measured.rotation_matrix[:, 0]
-    yaw = math.atan2(
-        x_d[0] * x_m[1] - x_d[1] * x_m[0], x_d[0] * x_m[0] + x_d[1] * x_m[1]
-    )  # the stud axis' turn about world z
-    R = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
-    about = Pose(T_design.position) @ R @ Pose(-T_design.position)
-    return Pose((float(d[0]), float(d[1]), 0.0)) @ about
 
 
 #: What an interlocking step targets: the design's joint frame (``"nominal"``) or the

@@ -8,12 +8,14 @@ in it, service by service:
   start (as for an interlocking step);
 * ``place``: with as-built targets, the twin aims the stud where the structure as
   localized, re-targeted all at once, wants it (:func:`structure_aim`: its crossings
-  with the studs built within half the slots' play, and the crossings still to come
-  kept within it too) and looks at the stud in the gripper first (the localization's
-  noise, 0.3 mm / 0.1°), so that the grasp offset is corrected; with nominal targets
-  it aims at the design with the nominal grasp. The stud is lowered
-  (:func:`~.place_cell.lower_stud`), then localized while held: not seated
-  (:func:`~.place_cell.is_seated`) fails the step;
+  with the studs built centred in the slots as far as the rest allows, and the
+  crossings still to come kept within half the play) and looks at the stud in the
+  gripper first, at its centre and at each of its joints (:func:`held_stud_look`), so
+  that the grasp offset is corrected; with nominal targets it aims at the design with
+  the nominal grasp. The stud is lowered (:func:`~.place_cell.lower_stud`), then
+  localized while held: not seated (:func:`~.place_cell.is_seated`) fails the call,
+  and the sequencer's retry lifts it back to its start (:meth:`PlaceStepPhysics.lift`)
+  for another ``place`` with fresh looks;
 * ``release``: the stud is screwed where it lies before the gripper opens (a fixing
   weld at its pose: a stud screwed to one support, or resting on crossings to one side
   of its centre, would tip once let go; the plan's ``screw`` comes after ``release``,
@@ -82,8 +84,8 @@ def structure_aim(
     :func:`~timbertwin.twin.retarget.retarget_structure` of everything not yet built
     against the studs built so far as *localized* (``T_world_measured``). With ``look``
     (a :class:`~timbertwin.twin.localization.LocalizationConfig` and its generator),
-    each built stud is first looked at at each of its layered crossings with a stud not
-    yet built, just before the step (the stated noise there, as for an interlocking
+    each built stud is first looked at at each of its joints with a stud not yet built
+    (:func:`crossing_looks`), just before the step (the stated noise there, as for an interlocking
     step's receiving stud): a crossing 0.5 m from the stud's centre would otherwise carry
     the localization's angle noise over that lever (0.1° is 0.9 mm, half the slot's
     play). Returns the correction, the stud's largest slot offset at crossings with
@@ -105,7 +107,8 @@ def held_stud_look(
     look: tuple[Any, np.random.Generator],
 ) -> Pose:
     """The held stud as the twin sees it before it is lowered (``T_stud``, true, in the
-    frame of ``T_joints``, the stud's design joints, and ``T_stud_design``): one look at
+    frame of ``T_joints``, the stud's design joints, and ``T_stud_design``: the robot's
+    base frame, z up as the designer places every base, the plane x, y): one look at
     the stud, then one at the stud at each joint, combined: the planar pose (x, y, the
     turn about the vertical) that best agrees with the centre look's position and turn
     and the joints' positions, each weighted by its stated noise (weighted least squares,
