@@ -83,7 +83,7 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
 @pytest.mark.sim
 def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
     pytest.importorskip("mujoco")
-    from timbertwin.twin.sim.assembly import BuiltStud, SimulatedHuman
+    from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
     cell = assembly_cell(plan, targets="as_built", place_physics=True)
@@ -99,8 +99,6 @@ def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
         st.T_stud_aim = Tb.inverse() @ Pose((0.004, 0.0, 0.0)) @ Tb @ st.T_stud_aim
         first = cell.registry.call("place", ctx, cell.request("place", step, 0))
         assert not first.ok and "rests +" in first.message
-        # collaboration mode cannot help here: the simulated human declines
-        assert SimulatedHuman(cell).assist(ctx, step, first.message) is False
         lifted = cell.registry.call("back_out", ctx, cell.request("back_out", step, 0))
         assert lifted.ok, lifted.message
         dp, _ = ctx.robot.get_tcp_pose().distance(st.T_tcp_start)
@@ -117,6 +115,56 @@ def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
     b = cell.built["S06"]
     assert b.truth["placed"]
     assert b.T_world_true.distance(step.T_world_stud_target)[0] < 1.5e-3
+
+
+@pytest.mark.sim
+def test_collaboration_mode_guides_a_stud_the_twin_misaimed_into_its_slots_by_hand(planned):
+    pytest.importorskip("mujoco")
+    from timbertwin.twin.sim.assembly import BuiltStud, SimulatedHuman
+    from timbertwin.twin.sim.human_push import HAND_FORCE_N
+
+    plan = planned.plan
+    # nominal targets: the twin aims at the design, its partners lie 4 mm off
+    cell = assembly_cell(plan, targets="nominal", place_physics=True)
+    step = next(s for s in plan.steps if s.stud == "S06")
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    for name in ("S00", "S01"):
+        T = Pose((0.004, 0.0, 0.0)) @ cell.built[name].T_world_true
+        cell.built[name] = BuiltStud(name, 0, "drawn", T, T)
+    ctx = cell.begin_step(step)
+    try:
+        first = cell.registry.call("place", ctx, cell.request("place", step, 0))
+        assert not first.ok and "rests +" in first.message
+        assert cell.registry.call("back_out", ctx, cell.request("back_out", step, 0)).ok
+        # the human sees the slots where they truly are and guides the stud in by hand
+        assert SimulatedHuman(cell).assist(ctx, step, first.message) is True
+        guide = cell.human_guides[-1]
+        assert guide["seated"] and 1 <= guide["tries"] <= 3
+        assert guide["peak_force_n"] <= HAND_FORCE_N + 5.0  # the hand's bound (one period)
+        # the twin does not move it again: it looks, and judges it seated
+        again = cell.registry.call("place", ctx, cell.request("place", step, 0))
+        assert again.ok and again.message == "guided by hand", again.message
+        for name in step.services[step.services.index("place") + 1 :]:
+            assert cell.registry.call(name, ctx, cell.request(name, step, 0)).ok
+    finally:
+        record = cell.end_step(step)
+    assert record["human_guides"] == cell.human_guides
+    b = cell.built["S06"]
+    assert b.truth["placed"]
+    dx = b.T_world_true.position[0] - step.T_world_stud_target.position[0]
+    assert 0.002 < dx < 0.006  # where its partners' slots are, not the design
+
+
+def test_the_operator_is_told_what_to_do_by_the_steps_kind(planned):
+    from timbertwin.twin.sim.assembly import hand_instructions
+
+    steps = planned.plan.steps
+    place = next(s for s in steps if "insert_skill" not in s.services)
+    insert = next(s for s in steps if "insert_skill" in s.services)
+    assert "guide it by hand over the slots" in hand_instructions(place)
+    assert "Realign the receiving stud" in hand_instructions(insert)
 
 
 def _held(yaw_deg: float = 3.0):

@@ -259,7 +259,7 @@ class AssemblyRun:
 
         if not self._web_human:
             return SimulatedHuman(cell)
-        self.human = WebHuman(self._on_prompt, on_confirm=cell.realign_receiving)
+        self.human = WebHuman(self._on_prompt, on_confirm=cell.assist_by_hand)
         return self.human
 
     def _make_cell(self, plan: Any, skill: Any, **kwargs: Any) -> LiveCell:

@@ -137,19 +137,36 @@ class KinematicCheckService:
 
 
 class SimulatedHuman:
-    """Collaboration mode in the simulated cell: realign the receiving stud, confirm."""
+    """Collaboration mode in the simulated cell: realign the receiving stud by hand, or
+    guide a layered stud into its slots by hand (:meth:`SimAssemblyCell.assist_by_hand`),
+    and confirm."""
 
     def __init__(self, cell: SimAssemblyCell) -> None:
         self.cell = cell
         self.assisted: list[int] = []
 
     def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
-        if self.cell.placing_in_physics:
-            # a hand guiding a layered stud into its slots is not modelled: no help
-            ctx.emit("human", "the simulated human does not guide a layered stud", {})
-            return False
         self.assisted.append(int(step.index))
-        return self.cell.realign_receiving(ctx)
+        return self.cell.assist_by_hand(ctx)
+
+
+def hand_instructions(step: Any) -> str:
+    """What the operator is asked to do in collaboration mode for ``step``: guide a
+    layered stud into its slots in free drive, or realign an interlocking step's
+    receiving stud."""
+    label = step_label(step.index, step.stud)
+    if "insert_skill" not in tuple(getattr(step, "services", ())):
+        return (
+            f"{label} would not drop into its slots after the automatic retries. The robot "
+            "holds it above its seat in free drive: guide it by hand over the slots of the "
+            "studs below and lower it in, then confirm: the twin looks at it and screws it. "
+            "Abort fails the step."
+        )
+    return (
+        f"{label} failed after the automatic retries. Realign the receiving stud to its "
+        "design position by hand and check the stud in the gripper, then confirm: the "
+        "robot backs out, re-grasps and inserts once more. Abort fails the step."
+    )
 
 
 class ConsoleHuman:
@@ -158,7 +175,7 @@ class ConsoleHuman:
     def assist(self, ctx: ServiceContext, step: Any, reason: str) -> bool:
         answer = input(
             f"{step_label(step.index, step.stud)} needs help: {reason}\n"
-            "Realign the stud by hand, then type 'ok' (anything else aborts): "
+            f"{hand_instructions(step)}\nType 'ok' when done (anything else aborts): "
         )
         return answer.strip().lower() == "ok"
 
@@ -170,8 +187,8 @@ class WebHuman:
     ``label``), ``reason`` (what failed) and ``instructions`` (what to do), then blocks
     until :meth:`answer` is called (from the server's thread) or :meth:`cancel` (an
     abort). On confirmation ``on_confirm(ctx)`` runs, if given: in the simulated cell
-    the stud is realigned as the operator's hands would have (nobody can reach into the
-    simulation), :meth:`SimAssemblyCell.realign_receiving`; on a real cell, nothing.
+    the hand does what the operator's would have (nobody can reach into the
+    simulation), :meth:`SimAssemblyCell.assist_by_hand`; on a real cell, nothing.
     """
 
     def __init__(
@@ -193,12 +210,7 @@ class WebHuman:
                 "stud": str(step.stud),
                 "label": label,
                 "reason": reason,
-                "instructions": (
-                    f"{label} failed after the automatic retries. Realign the receiving stud "
-                    "to its design position by hand and check the stud in the gripper, then "
-                    "confirm: the robot backs out, re-grasps and inserts once more. Abort "
-                    "fails the step."
-                ),
+                "instructions": hand_instructions(step),
             }
         )
         ok = self._answers.get()
@@ -418,6 +430,10 @@ class SimAssemblyCell:
         self._traced: Any = None
         #: every push of the simulated human (:meth:`realign_receiving`), in order
         self.human_pushes: list[dict[str, Any]] = []
+        #: every layered stud the simulated human guided by hand, in order
+        self.human_guides: list[dict[str, Any]] = []
+        #: the simulated human's hand, a generator of its own
+        self.human_rng = rng.spawn(1)[0]
         #: step index -> the physics' ground truth after the gripper opened (``release``)
         self.released: dict[int, dict[str, Any]] = {}
         self.registry: ServiceRegistry = default_registry()
@@ -727,6 +743,9 @@ class SimAssemblyCell:
         pushes = [p for p in self.human_pushes if p["step"] == int(step.index)]
         if pushes:
             record["human_pushes"] = pushes
+        guides = [g for g in self.human_guides if g["step"] == int(step.index)]
+        if guides:
+            record["human_guides"] = guides
         built = self.built.get(str(step.stud))
         if built is not None and built.step == int(step.index):
             record["as_built"] = built.to_dict()
@@ -959,6 +978,15 @@ class SimAssemblyCell:
     def placing_in_physics(self) -> bool:
         """A physics place step is in progress."""
         return self._placer.state is not None
+
+    def assist_by_hand(self, ctx: ServiceContext) -> bool:
+        """What the simulated human's hand does in collaboration mode: a physics place
+        step's stud guided into its slots (:meth:`PlaceStepPhysics.guide
+        <timbertwin.twin.sim.place_step.PlaceStepPhysics.guide>`), or an interlocking
+        step's receiving stud realigned (:meth:`realign_receiving`)."""
+        if self.placing_in_physics:
+            return self._placer.guide(ctx, self._current)
+        return self.realign_receiving(ctx)
 
     def realign_receiving(self, ctx: ServiceContext) -> bool:
         """The simulated human pushes the receiving stud towards where the step aims,

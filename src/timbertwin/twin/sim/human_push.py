@@ -1,4 +1,5 @@
-"""The simulated human of collaboration mode moving a built stud by hand, with bounded force.
+"""The simulated human of collaboration mode: a built stud moved by hand, a held stud guided
+by hand, both with bounded force.
 
 In the paper's collaboration mode the operator realigns the studs by hand and confirms.
 In the simulated cell the stud is part of the structure (a fixed body): the hand moves
@@ -8,8 +9,21 @@ moment what it pushes against (the stud in the gripper, a stud still in the join
 pushes back harder than a hand pushes (:data:`HAND_FORCE_N`), the hand yields to its
 last pose and stops there. It never teleports the stud, and it may not get all the way.
 
+A layered stud that would not drop into its slots is guided by hand
+(:func:`guide_held_stud`): the robot is in free drive and follows the hand, so the
+hand's path is servoed as the TCP's (the arm's own dynamics under the hand are not
+modelled). The hand holds the stud itself, so the grasp's offset does not matter; the
+human sees where the slots of the structure truly are and brings the stud over them
+with the hand's own error (:data:`HAND_POSITION_SD_M`, :data:`HAND_TURN_SD_RAD`, one
+draw per try), lowers it at hand speed and stops when the structure pushes back
+harder than :data:`HAND_FORCE_N`. A stud that did not drop in is lifted and tried
+again, at most :data:`HAND_TRIES` times in all.
+
 The constants are chosen a priori, not tuned: 50 N is a firm one-handed push (and the
-force of the ground truth's pull test), 20 mm/s and 5°/s a careful hand's pace.
+force of the ground truth's pull test), 20 mm/s and 5°/s a careful hand's pace; a
+fitter lining a notch up with the slot under it by eye, from close by, is within about
+half a millimetre and a tenth of a degree (0.9 mm over the 0.5 m from a stud's centre
+to its farthest joint, inside the slot's 2 mm of play); three tries before giving up.
 """
 
 from __future__ import annotations
@@ -22,11 +36,25 @@ import numpy as np
 
 from timbertwin.spatial import Pose, quat_slerp
 
-__all__ = ["HAND_FORCE_N", "HAND_SPEED_M_S", "HAND_TURN_RAD_S", "Push", "push_fixed_stud"]
+__all__ = [
+    "HAND_FORCE_N",
+    "HAND_POSITION_SD_M",
+    "HAND_SPEED_M_S",
+    "HAND_TRIES",
+    "HAND_TURN_RAD_S",
+    "HAND_TURN_SD_RAD",
+    "Guide",
+    "Push",
+    "guide_held_stud",
+    "push_fixed_stud",
+]
 
 HAND_FORCE_N = 50.0
 HAND_SPEED_M_S = 0.02
 HAND_TURN_RAD_S = math.radians(5.0)
+HAND_POSITION_SD_M = 0.5e-3
+HAND_TURN_SD_RAD = math.radians(0.1)
+HAND_TRIES = 3
 
 
 @dataclass(frozen=True)
@@ -104,3 +132,94 @@ def push_fixed_stud(
         stopped,
         (k_done + (1 if stopped else 0)) * dt,
     )
+
+
+@dataclass(frozen=True)
+class Guide:
+    """What guiding a held stud by hand did: ``seated`` (as the human sees it, the
+    physics' pose), ``tries``, per try the hand's aim error (``aim_mm``, ``aim_deg``)
+    and what stopped the lowering (``stopped_by``: "" reached, "contact" the structure
+    pushed back, or a protective stop), ``peak_force_n`` over all tries."""
+
+    seated: bool
+    tries: int
+    aim_mm: tuple[float, ...]
+    aim_deg: tuple[float, ...]
+    stopped_by: tuple[str, ...]
+    peak_force_n: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "seated": self.seated,
+            "tries": self.tries,
+            "aim_mm": [round(v, 3) for v in self.aim_mm],
+            "aim_deg": [round(v, 3) for v in self.aim_deg],
+            "stopped_by": list(self.stopped_by),
+            "peak_force_n": round(self.peak_force_n, 2),
+        }
+
+
+def _hand_error(rng: np.random.Generator) -> Pose:
+    """One draw of the hand's planar error (the base frame: z up)."""
+    from timbertwin.spatial import quat_wxyz_from_axis_angle
+
+    dx, dy = rng.normal(0.0, HAND_POSITION_SD_M, 2)
+    yaw = float(rng.normal(0.0, HAND_TURN_SD_RAD))
+    return Pose((float(dx), float(dy), 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
+
+
+def guide_held_stud(
+    robot: Any,
+    name: str,
+    T_stud_goal: Pose,
+    seated: Any,
+    rng: np.random.Generator,
+    *,
+    tries: int = HAND_TRIES,
+    force_n: float = HAND_FORCE_N,
+    speed_m_s: float = HAND_SPEED_M_S,
+) -> Guide:
+    """Guide the stud ``name`` held in a connected SimRobot's gripper by hand into its
+    seat ``T_stud_goal`` (the robot's base frame, z up), from where the TCP is (above
+    the seat); ``seated(T_stud)`` tells whether a stud pose is seated. The module
+    docstring says how."""
+    from timbertwin.twin.sim.place_cell import lower_stud
+
+    T_tcp_up = robot.get_tcp_pose()
+    aim_mm: list[float] = []
+    aim_deg: list[float] = []
+    stops: list[str] = []
+    peak = 0.0
+    for k in range(1, tries + 1):
+        if robot.get_safety_status().protective_stop:
+            robot.step_idle(0.1)
+            robot.reset_protective_stop()
+        err = _hand_error(rng)
+        c = T_stud_goal.position
+        aim = Pose(c) @ err @ Pose(-c) @ T_stud_goal  # turned about the stud's centre
+        dp, da = aim.distance(T_stud_goal)
+        aim_mm.append(dp * 1e3)
+        aim_deg.append(math.degrees(da))
+        T_stud_tcp = robot.stud_pose(name).inverse() @ robot.get_tcp_pose()
+        T_tcp_goal = aim @ T_stud_tcp
+        over = Pose(
+            (
+                float(T_tcp_goal.position[0]),
+                float(T_tcp_goal.position[1]),
+                float(T_tcp_up.position[2]),
+            ),
+            T_tcp_goal.quat_wxyz,
+        )
+        moved = lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
+        peak = max(peak, float(moved["peak_force_n"]))
+        down = lower_stud(robot, T_tcp_goal, speed_m_s=speed_m_s, force_n=force_n)
+        peak = max(peak, float(down["peak_force_n"]))
+        stops.append(str(moved["stopped_by"] or down["stopped_by"]))
+        if seated(robot.stud_pose(name)):
+            return Guide(True, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak)
+        if k < tries:
+            if robot.get_safety_status().protective_stop:
+                robot.step_idle(0.1)
+                robot.reset_protective_stop()
+            lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
+    return Guide(False, tries, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak)

@@ -98,11 +98,16 @@ def is_seated(T_stud: Pose, T_design: Pose) -> bool:
 
 
 def lower_stud(
-    robot: Any, T_tcp_goal: Pose, *, speed_m_s: float = LOWER_SPEED_M_S
+    robot: Any,
+    T_tcp_goal: Pose,
+    *,
+    speed_m_s: float = LOWER_SPEED_M_S,
+    force_n: float = SEAT_FORCE_N,
 ) -> dict[str, Any]:
     """Take the TCP from where it is to ``T_tcp_goal`` in a straight line at ``speed_m_s``
     (servo, one pose per control period), stopping once the measured force along the
-    motion opposes it by more than :data:`SEAT_FORCE_N`, or at a protective stop.
+    motion opposes it by more than ``force_n`` (:data:`SEAT_FORCE_N`), or at a
+    protective stop.
 
     Returns ``reached`` (the goal, without the seat pushing back), ``stopped_by`` (""
     , ``"contact"`` or the protective stop's reason), ``travel_m`` and ``peak_force_n``
@@ -133,7 +138,7 @@ def lower_stud(
         f: FloatArray = np.asarray(robot.get_wrench_ext()[:3], dtype=np.float64)
         opposing = float(-(f @ u))
         peak = max(peak, opposing)
-        if opposing > SEAT_FORCE_N:
+        if opposing > force_n:
             stopped_by = "contact"
             break
     robot.step_idle(0.05)

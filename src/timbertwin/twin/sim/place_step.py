@@ -153,6 +153,7 @@ class PlaceState:
     screwed: bool = False
     T_tcp_start: Pose | None = None  # the path's start, where a retry lifts the stud to
     tries: int = 0  # the place service's calls in this step
+    guided: dict[str, Any] | None = None  # the human's hand guide (collaboration mode)
 
 
 class PlaceStepPhysics:
@@ -285,11 +286,13 @@ class PlaceStepPhysics:
     def place(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
         """Aim, lower, look: see the module docstring."""
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD
-        from timbertwin.twin.sim.place_cell import lower_stud, seat_deviation
+        from timbertwin.twin.sim.place_cell import lower_stud
 
         c, st = self.cell, self.state
         robot: Any = ctx.robot
         assert st is not None and robot is not None
+        if st.guided is not None:  # the human has laid it by hand: the twin only looks
+            return self._look_seated(robot, st, "guided by hand")
         if st.tries > 0 and c.targets == "as_built":
             # a retry: the structure looked at again (its crossings, fresh looks)
             aim, st.aim_miss_m, st.excess_m = structure_aim(
@@ -317,6 +320,14 @@ class PlaceStepPhysics:
             return ServiceResponse(
                 ok=False, message=f"protective stop: {robot.get_safety_status().reason}"
             )
+        return self._look_seated(robot, st, "placed in physics")
+
+    def _look_seated(self, robot: Any, st: PlaceState, done: str) -> ServiceResponse:
+        """The held stud localized: seated at its design height and tilt, or why not."""
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import seat_deviation
+
+        c = self.cell
         seen = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
         dz, tilt = seat_deviation(seen, st.T_stud_design)
         from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
@@ -337,7 +348,44 @@ class PlaceStepPhysics:
                     f"{why}"
                 ),
             )
-        return ServiceResponse(ok=True, message="placed in physics")
+        return ServiceResponse(ok=True, message=done)
+
+    def guide(self, ctx: ServiceContext, step: Any) -> bool:
+        """Collaboration mode: the human guides the held stud into its slots by hand
+        (:func:`~timbertwin.twin.sim.human_push.guide_held_stud`), aiming where the
+        structure as it truly lies wants it (the re-targeting of
+        :func:`structure_aim` on the built studs' true poses: the human sees the slots,
+        not the twin's localization of them). True when the human sees it seated (and
+        confirms); the next ``place`` then only looks at it."""
+        from timbertwin.twin.sim.human_push import guide_held_stud
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import is_seated
+
+        c, st = self.cell, self.state
+        robot: Any = ctx.robot
+        if st is None or robot is None:
+            return False
+        seen = {n: replace(b, T_world_measured=b.T_world_true) for n, b in c.built.items()}
+        C, _, _ = structure_aim(step, c.plan, seen)
+        T_goal = st.T_world_base.inverse() @ C @ step.T_world_stud_target
+        g = guide_held_stud(
+            robot,
+            INSERTED_STUD,
+            T_goal,
+            lambda T: is_seated(T, st.T_stud_design),
+            c.human_rng,
+        )
+        record = {"step": int(step.index), **g.to_dict()}
+        c.human_guides.append(record)
+        ctx.emit(
+            "human",
+            f"{step_label(step.index, step.stud)} guided by hand"
+            + ("" if g.seated else ": it would not drop into its slots"),
+            record,
+        )
+        if g.seated:
+            st.guided = record
+        return g.seated
 
     def lift(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
         """The place step's back-out: the held stud lifted straight back to the path's
