@@ -16,14 +16,16 @@ speed along the step's poses, the gripper, the skill's duration, each screw), ch
 priori and the same for the sequential and the parallel schedule, so the share of time
 saved depends on the plan and not on the model's absolute speed.
 
-This is a plan: the simulated cell runs the steps one after another (each interlocking
-step in a cell of its own, docs/twin.md), so the saving is that of the schedule, not a
-measured one.
+:func:`schedule_plan` is the plan's schedule on the model's times. The simulated cell
+dispatches a build's steps with the same :class:`Dispatcher` as they run, each step's time
+the one measured in its physics (:mod:`timbertwin.twin.sim.assembly`): the two robots'
+steps overlap on the build's timeline, while their physics run one after another.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -138,6 +140,20 @@ def step_duration(step: Any, config: ScheduleConfig) -> float:
     return t + config.screw_s * len(step.screws)
 
 
+def unsimulated_duration(step: Any, config: ScheduleConfig) -> float:
+    """The motion model's time of what a step's physics in the simulated cell does not
+    run [s]: the pick at the stock feed (down, the gripper closing, up) and the carry
+    to the approach, where the physics takes the stud over, and each screw driven."""
+    travel = float(
+        np.linalg.norm(
+            np.asarray(step.T_world_tcp_approach.position)
+            - np.asarray(step.T_world_tcp_pick.position)
+        )
+    )
+    t = (travel + 2.0 * config.lift_m) / config.tcp_speed_m_s + config.gripper_s
+    return t + config.screw_s * len(step.screws)
+
+
 def step_zone(
     step: Any, stud_length_m: float, T_world_base: Any, config: ScheduleConfig
 ) -> FloatArray:
@@ -165,57 +181,153 @@ def zones_apart(a: FloatArray, b: FloatArray, config: ScheduleConfig) -> bool:
     return bool(np.min(d2) >= (2.0 * config.zone_radius_m) ** 2)
 
 
-def schedule_plan(plan: Any, config: ScheduleConfig | None = None) -> Schedule:
-    """Schedule ``plan`` (an :class:`~timbertwin.design.plan.AssemblyPlan`) on its robots.
+class Dispatcher:
+    """Steps dispatched to two robots at once with a shared-zone reservation, in the
+    plan's order, as they run.
 
-    Steps are taken in the plan's order (a topological order of the precedence graph);
-    each starts at the earliest time at which its stud's predecessors are in place, its
-    robot is free, and no step of another robot whose zone it meets is running.
-
-    Raises:
-        ConfigurationError: a step has no robot (an unreachable step cannot be scheduled).
+    :meth:`start` gives the time at which a step may start: once every stud that
+    precedes its stud is in place, its robot is free, the step before it in the plan has
+    started (steps start in the plan's order, so that a twin which runs the steps' physics
+    one after another in that order meets, at each step, exactly the studs in place at its
+    start), and no step of another robot whose zone meets its zone is still running (a
+    reservation of its zone until it ends; it waits for the first such step to end and
+    looks again). :meth:`finish` records how long it took: the motion model's time for a
+    plan, the time measured in the simulated cell for a build. No step's own duration is
+    needed to start it, as for a real cell's reservation.
     """
-    config = config or ScheduleConfig()
-    bases = {r.name: r.T_world_base for r in plan.cell.robots}
-    length = {s.name: float(s.length_m) for s in plan.studs}
-    preds: dict[str, set[str]] = {}
-    for a, b in plan.precedence:
-        preds.setdefault(str(b), set()).add(str(a))
-    done_at: dict[str, float] = {}
-    robot_free: dict[str, float] = {}
-    placed: list[tuple[ScheduledStep, FloatArray]] = []
-    out: list[ScheduledStep] = []
-    sequential = 0.0
-    for step in plan.steps:
+
+    def __init__(self, plan: Any, config: ScheduleConfig | None = None) -> None:
+        self.config = config or ScheduleConfig()
+        self._bases = {r.name: r.T_world_base for r in plan.cell.robots}
+        self._length = {s.name: float(s.length_m) for s in plan.studs}
+        self._preds: dict[str, set[str]] = {}
+        for a, b in plan.precedence:
+            self._preds.setdefault(str(b), set()).add(str(a))
+        self._done_at: dict[str, float] = {}
+        self._robot_free: dict[str, float] = {}
+        self._last_start = 0.0
+        self._open: dict[int, tuple[ScheduledStep, FloatArray]] = {}
+        self._done: list[tuple[ScheduledStep, FloatArray]] = []
+        self._pending: set[str] = set()
+        self.steps: list[ScheduledStep] = []
+
+    def _zone(self, step: Any) -> FloatArray:
+        return step_zone(step, self._length[str(step.stud)], self._bases[step.robot], self.config)
+
+    def _earliest(self, step: Any) -> tuple[float, str, FloatArray]:
         if step.robot is None:
             raise ConfigurationError(
                 f"step {step.index + 1} ({step.stud}) has no robot: the plan cannot be scheduled"
             )
-        dur = step_duration(step, config)
-        sequential += dur
-        zone = step_zone(step, length[step.stud], bases[step.robot], config)
-        t = max([done_at.get(p, 0.0) for p in preds.get(step.stud, ())] + [0.0])
-        t = max(t, robot_free.get(step.robot, 0.0))
+        zone = self._zone(step)
+        t = max([self._done_at.get(p, 0.0) for p in self._preds.get(str(step.stud), ())] + [0.0])
+        t = max(t, self._robot_free.get(step.robot, 0.0), self._last_start)
         ready = t
         waited = ""
         while True:
             clash = [
                 o
-                for o, z in placed
+                for o, z in self._done
                 if o.robot != step.robot
-                and o.start_s < t + dur
-                and t < o.end_s
-                and not zones_apart(zone, z, config)
+                and o.start_s <= t < o.end_s
+                and not zones_apart(zone, z, self.config)
             ]
             if not clash:
                 break
-            t = max(o.end_s for o in clash)
+            t = min(o.end_s for o in clash)
             waited = "the zone of step " + ", ".join(str(o.index + 1) for o in clash)
-        s = ScheduledStep(
-            int(step.index), str(step.stud), str(step.robot), t, dur, waited if t > ready else ""
+        return t, (waited if t > ready else ""), zone
+
+    def ready(self, step: Any) -> bool:
+        """Every stud that precedes ``step``'s stud has had its step finished (placed, or
+        failed), of those in this dispatch; studs outside it count as in place."""
+        return all(
+            p in self._done_at or p not in self._pending
+            for p in self._preds.get(str(step.stud), ())
         )
-        placed.append((s, zone))
-        out.append(s)
-        done_at[step.stud] = s.end_s
-        robot_free[step.robot] = s.end_s
-    return Schedule(tuple(out), sequential, config)
+
+    def next_step(self, steps: Sequence[Any]) -> Any:
+        """Of ``steps`` (not yet run, in the plan's order), the one to run next: of those
+        :meth:`ready`, the one that can start first (the plan's order breaks ties), so
+        that the robots' steps interleave where the precedence lets them.
+
+        Raises:
+            ConfigurationError: none is ready (a precedence cycle, or a step of a stud
+                whose predecessor is not among them and not finished).
+        """
+        self._pending = {str(s.stud) for s in steps} | {str(s.stud) for s, _ in self._open.values()}
+        best = None
+        for s in steps:
+            if not self.ready(s):
+                continue
+            t = self._earliest(s)[0]
+            if best is None or t < best[0] - 1e-9:
+                best = (t, s)
+        if best is None:
+            raise ConfigurationError("no step is ready to run: the precedence has a cycle")
+        return best[1]
+
+    def start(self, step: Any) -> float:
+        """The time [s] at which ``step`` starts (the class docstring); asking again for
+        a step started and not finished gives the same time.
+
+        Raises:
+            ConfigurationError: the step has no robot.
+        """
+        if int(step.index) in self._open:
+            return self._open[int(step.index)][0].start_s
+        t, waited, zone = self._earliest(step)
+        s = ScheduledStep(int(step.index), str(step.stud), str(step.robot), t, 0.0, waited)
+        self._open[int(step.index)] = (s, zone)
+        self._last_start = t
+        return t
+
+    def finish(self, step: Any, duration_s: float) -> ScheduledStep:
+        """``step`` (started) took ``duration_s``: its stud is in place at its end."""
+        if int(step.index) not in self._open:
+            self.start(step)
+        if not (math.isfinite(duration_s) and duration_s >= 0):
+            raise ConfigurationError(f"a step's duration must be >= 0, got {duration_s}")
+        s, zone = self._open.pop(int(step.index))
+        s = ScheduledStep(s.index, s.stud, s.robot, s.start_s, float(duration_s), s.waited_for)
+        self._done.append((s, zone))
+        self.steps.append(s)
+        self._done_at[s.stud] = s.end_s
+        self._robot_free[s.robot] = s.end_s
+        return s
+
+    def in_place_by(self, t: float) -> set[str]:
+        """The studs of the steps finished by time ``t``."""
+        return {s.stud for s in self.steps if s.end_s <= t}
+
+    def schedule(self) -> Schedule:
+        """The steps finished so far: their times, and their sum one at a time."""
+        return Schedule(
+            tuple(self.steps), float(sum(s.duration_s for s in self.steps)), self.config
+        )
+
+
+def schedule_plan(
+    plan: Any, config: ScheduleConfig | None = None, *, interleave: bool = True
+) -> Schedule:
+    """Schedule ``plan`` (an :class:`~timbertwin.design.plan.AssemblyPlan`) on its robots
+    with the motion model's step times (:class:`Dispatcher`): the next step the one that
+    can start first (:meth:`Dispatcher.next_step`), or with ``interleave=False`` the
+    plan's own order.
+
+    Raises:
+        ConfigurationError: a step has no robot (an unreachable step cannot be scheduled).
+    """
+    for step in plan.steps:
+        if step.robot is None:
+            raise ConfigurationError(
+                f"step {step.index + 1} ({step.stud}) has no robot: the plan cannot be scheduled"
+            )
+    d = Dispatcher(plan, config)
+    todo = list(plan.steps)
+    while todo:
+        step = d.next_step(todo) if interleave else todo[0]
+        todo.remove(step)
+        d.start(step)
+        d.finish(step, step_duration(step, d.config))
+    return d.schedule()

@@ -137,6 +137,8 @@ class Cell(Protocol):
         """Close the step; what it returns is stored with the step (or None)."""
         ...
 
+    # optional: ``next_step(remaining) -> step`` picks the order the steps run in
+
 
 class Human(Protocol):
     """The person in collaboration mode."""
@@ -199,14 +201,19 @@ class Sequencer:
             self.store.add_event(kind, message, data, assembly_id=self.assembly_id)
 
     def run(self, steps: Sequence[Any]) -> list[StepResult]:
-        """Run the steps in order, skipping those the store has as completed."""
+        """Run the steps, skipping those the store has as completed: in order, or in the
+        order the cell's ``next_step(remaining)`` picks if it has one (two robots at
+        once: :meth:`SimAssemblyCell.next_step
+        <timbertwin.twin.sim.assembly.SimAssemblyCell.next_step>`)."""
         done: set[int] = set()
         if self.store is not None and self.assembly_id is not None:
             done = self.store.completed_steps(self.assembly_id)
         results: list[StepResult] = []
-        for step in steps:
-            if step.index in done:
-                continue
+        pick = getattr(self.cell, "next_step", None)
+        remaining = [s for s in steps if s.index not in done]
+        while remaining:
+            step = pick(remaining) if pick is not None else remaining[0]
+            remaining.remove(step)
             if self.before_step is not None:
                 self.before_step(step)
             result = self.run_step(step)

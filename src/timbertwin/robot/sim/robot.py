@@ -86,6 +86,9 @@ class SimRobot(SceneMixin, Robot):
             for :meth:`arm_contacts`, and its contacts with anything but these studs (by
             name: the stud it is joined to) are arm contacts too ("stud_inserted touches
             stud_S05"); None (the default) leaves the held stud out.
+        record_motion: keep the arm's joints and the grasped stud's pose at each read of
+            ``arm_contact_hz`` in :attr:`motion_log` (what the arm swept: the twin
+            checks that two robots working at once never came near each other).
     """
 
     def __init__(
@@ -97,7 +100,14 @@ class SimRobot(SceneMixin, Robot):
         arm_contact_hz: float | None = None,
         stop_on_arm_contact: bool = False,
         held_stud_may_touch: Iterable[str] | None = None,
+        record_motion: bool = False,
     ) -> None:
+        if record_motion and arm_contact_hz is None:
+            raise ConfigurationError("record_motion needs arm_contact_hz (its sampling rate)")
+        #: ``(time [s], joints [rad], grasped stud's name or None, its pose or None)`` at
+        #: each read of ``arm_contact_hz`` (``record_motion``), in order
+        self.motion_log: list[tuple[float, tuple[float, ...], str | None, Pose | None]] = []
+        self._record_motion = bool(record_motion)
         if arm_contact_hz is not None and not (
             math.isfinite(arm_contact_hz) and arm_contact_hz > 0
         ):
@@ -274,6 +284,16 @@ class SimRobot(SceneMixin, Robot):
             if self._contact_countdown <= 0:
                 self._contact_countdown = self._contact_every
                 self._read_arm_contacts()
+                if self._record_motion:
+                    g = self._grasped
+                    self.motion_log.append(
+                        (
+                            float(self._data.time),
+                            tuple(self._qpos6.tolist()),
+                            g,
+                            None if g is None else self.stud_pose(g),
+                        )
+                    )
 
     def _read_arm_contacts(self) -> None:
         hits = self.arm_contacts(grasp_stud=self._grasped or self._gripping)

@@ -386,6 +386,7 @@ class SimAssemblyCell:
         localization: LocalizationConfig | None = None,
         structure: bool = True,
         place_physics: bool = False,
+        interleave: bool = True,
     ) -> None:
         if targets not in TARGETS:
             raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
@@ -422,6 +423,25 @@ class SimAssemblyCell:
         self.robot_contacts: dict[int, list[dict[str, Any]]] = {}
         #: simulated seconds of every physics cell opened (interlocking steps)
         self.sim_time_s = 0.0
+        #: step index -> simulated seconds of its physics cells
+        self.step_sim_s: dict[int, float] = {}
+        #: step index -> what its robot swept in its physics
+        #: (:func:`~timbertwin.twin.sim.sweep.sweep_of`, the world frame)
+        self.sweeps: dict[int, list[Any]] = {}
+        from timbertwin.design.schedule import Dispatcher
+
+        #: the two robots at once (:class:`~timbertwin.design.schedule.Dispatcher`):
+        #: each step's start on the build's timeline, the studs in place by then; None
+        #: when a step has no robot
+        self.dispatch: Dispatcher | None = (
+            Dispatcher(plan) if all(s.robot is not None for s in plan.steps) else None
+        )
+        #: run the steps in the order that lets the two robots work at once
+        #: (:meth:`next_step`); False: in the plan's order
+        self.interleave = bool(interleave)
+        #: studs built by steps still running on the timeline at the current step's
+        #: start (the other robot's): not yet in place for it
+        self._running: set[str] = set()
         #: step index -> per insertion attempt, the measured |F| [N] and |M| [N·m] over
         #: time [s] (downsampled), for the assembly report
         self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
@@ -454,11 +474,35 @@ class SimAssemblyCell:
         check_skill_fits_plan(skill, plan)
 
     # --- cell protocol --------------------------------------------------------------
+    def next_step(self, steps: list[Any]) -> Any:
+        """The step to run next, of ``steps`` (those not yet run, in the plan's order):
+        with :attr:`interleave`, the one that can start first on the two robots'
+        timeline (:meth:`~timbertwin.design.schedule.Dispatcher.next_step`), so that one
+        robot's steps run while the other's do where the precedence and the zones allow;
+        otherwise the plan's next."""
+        if self.dispatch is None or not self.interleave:
+            return steps[0]
+        try:
+            return self.dispatch.next_step(steps)
+        except ConfigurationError:
+            return steps[0]
+
+    @property
+    def standing(self) -> dict[str, BuiltStud]:
+        """The studs in place at the current step's start on the two robots' timeline
+        (:attr:`built` but those the other robot is still placing)."""
+        if not self._running:
+            return self.built
+        return {n: b for n, b in self.built.items() if n not in self._running}
+
     def begin_step(self, step: Any) -> ServiceContext:
         self._close_robot()
         self._current = step
         if step.robot is None:
             raise UnreachableError(f"{step_label(step.index, step.stud)}: {step.unreachable}")
+        if self.dispatch is not None:
+            t0 = self.dispatch.start(step)
+            self._running = {s.stud for s in self.dispatch.steps if s.end_s > t0}
         T_base_world = self._bases[step.robot].inverse()
         self._state = _StepState()
         if step.mode != "insert_skill":
@@ -509,7 +553,7 @@ class SimAssemblyCell:
 
             others = built_stud_scene_studs(
                 self.plan,
-                self.built,
+                self.standing,
                 (receiving, str(step.stud)),
                 T_base_world,
                 self._placer.pieces() if self.place_physics else None,
@@ -536,6 +580,7 @@ class SimAssemblyCell:
             arm_contact_hz=ARM_CONTACT_HZ,
             stop_on_arm_contact=True,
             held_stud_may_touch=held_may_touch,
+            record_motion=self.dispatch is not None,
         )
         robot.arm_contact_log.clear()  # the start branch's choice is not a contact
         payload, stud = payloads_for_cell(spec)
@@ -611,7 +656,7 @@ class SimAssemblyCell:
         T_world_joint = step.T_world_joints[k]
         # aligned with step.joints
         receiving = str(step.receiving[k]) if k < len(step.receiving) else ""
-        built = self.built.get(receiving)
+        built = self.standing.get(receiving)
         if built is None:
             return T_world_joint, d.placement_error, receiving
         T_design_r = {st.name: st for st in self.plan.studs}[receiving].T_world_stud
@@ -648,11 +693,11 @@ class SimAssemblyCell:
         from timbertwin.twin.retarget import retarget_structure
         from timbertwin.twin.sim.place_step import crossing_looks
 
-        seen = crossing_looks(self.plan, self.built, (self.localization, self.joint_look_rng))
+        seen = crossing_looks(self.plan, self.standing, (self.localization, self.joint_look_rng))
         seen[str(step.joints[k])] = (receiving, T_look_r)
         r = retarget_structure(
             self.plan,
-            {n: b.T_world_measured for n, b in self.built.items()},
+            {n: b.T_world_measured for n, b in self.standing.items()},
             seen_at=seen,
             interlock_margin_m=0.5 * self.joint.clearance_m,
         )
@@ -725,7 +770,16 @@ class SimAssemblyCell:
             return
         log = self.robot_contacts.setdefault(st.step, [])
         log.extend({"t": t, "arm": a, "other": o} for t, a, o in st.robot.arm_contact_log)
-        self.sim_time_s += float(st.robot.get_time())
+        t = float(st.robot.get_time())
+        self.sim_time_s += t
+        self.step_sim_s[st.step] = self.step_sim_s.get(st.step, 0.0) + t
+        if st.robot.motion_log and st.T_world_base is not None:
+            from timbertwin.twin.sim.sweep import sweep_of
+
+            pieces = {x.name: x.pieces for x in st.robot.cell.studs}
+            self.sweeps.setdefault(st.step, []).append(
+                sweep_of(st.robot.motion_log, st.T_world_base, pieces)
+            )
         st.robot.disconnect()
         self._state = _StepState()
         self._placer.state = None
@@ -733,6 +787,24 @@ class SimAssemblyCell:
     def end_step(self, step: Any) -> dict[str, Any] | None:
         self._close_robot()
         record: dict[str, Any] = {}
+        if self.dispatch is not None:
+            from timbertwin.design.schedule import step_duration, unsimulated_duration
+
+            cfg = self.dispatch.config
+            i = int(step.index)
+            took = (
+                self.step_sim_s[i] + unsimulated_duration(step, cfg)
+                if i in self.step_sim_s
+                else step_duration(step, cfg)  # no physics: the motion model's time
+            )
+            s = self.dispatch.finish(step, took)
+            self._running = set()
+            record["timeline"] = {
+                "start_s": round(s.start_s, 3),
+                "duration_s": round(s.duration_s, 3),
+                "measured": i in self.step_sim_s,
+                "waited_for": s.waited_for,
+            }
         contacts = self.robot_contacts.get(int(step.index), [])
         traces = self.wrench_traces.get(int(step.index))
         if traces:
@@ -750,6 +822,52 @@ class SimAssemblyCell:
         if built is not None and built.step == int(step.index):
             record["as_built"] = built.to_dict()
         return record or None
+
+    def two_robots(self) -> dict[str, Any] | None:
+        """The build on the two robots' timeline (:attr:`dispatch`): each step's start and
+        time (its physics' simulated seconds and the motion model's for what the physics
+        does not run; the model's alone for a step without physics), the makespan against
+        the same steps one after another, and, for every two steps of different robots
+        that overlap on the timeline, the least clearance between what their robots
+        swept (:func:`~timbertwin.twin.sim.sweep.clearance`; None where a step ran no
+        physics). None without a dispatcher."""
+        if self.dispatch is None:
+            return None
+        import numpy as np
+
+        from timbertwin.twin.sim.sweep import Sweep, clearance
+
+        def merged(i: int) -> Sweep | None:
+            parts = self.sweeps.get(i)
+            if not parts:
+                return None
+            return Sweep(
+                np.concatenate([p.points_m for p in parts]),
+                np.concatenate([p.radii_m for p in parts]),
+            )
+
+        sched = self.dispatch.schedule()
+        out = sched.to_dict()
+        pairs: list[dict[str, Any]] = []
+        S = sorted(sched.steps, key=lambda x: x.start_s)
+        for k, a in enumerate(S):
+            for b in S[k + 1 :]:
+                if a.robot == b.robot or not (a.start_s < b.end_s and b.start_s < a.end_s):
+                    continue
+                sa, sb = merged(a.index), merged(b.index)
+                c = None if sa is None or sb is None else clearance(sa, sb)
+                pairs.append(
+                    {
+                        "steps": [a.index, b.index],
+                        "overlap_s": round(min(a.end_s, b.end_s) - max(a.start_s, b.start_s), 3),
+                        "clearance_m": None if c is None else round(c, 4),
+                    }
+                )
+        known = [float(p["clearance_m"]) for p in pairs if p["clearance_m"] is not None]
+        out["concurrent_pairs"] = pairs
+        out["min_clearance_m"] = min(known) if known else None
+        out["timing"] = "measured"
+        return out
 
     def restore_built(self, records: list[dict[str, Any]]) -> None:
         """Studs built by an earlier run of this assembly (resume): their
@@ -821,7 +939,7 @@ class SimAssemblyCell:
                 b.T_world_true,
                 name=f"stud {b.stud}",
             )
-            for b in self.built.values()
+            for b in self.standing.values()
             if b.stud != str(step.stud) and b.stud in studs
         ]
         T_base_world = self._bases[step.robot].inverse()

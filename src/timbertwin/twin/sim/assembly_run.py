@@ -202,6 +202,8 @@ def run_plan_assembly(
         summary.update(_robot_contacts(store.steps(assembly_id)))
         summary["sim_time_s"] = float(getattr(cell, "sim_time_s", math.nan))
         summary["schedule"] = _schedule(plan)
+        if hasattr(cell, "two_robots"):
+            summary["two_robots"] = cell.two_robots()
         summary["deviations"] = deviations(built)
         if as_built_path is not None:
             from pathlib import Path

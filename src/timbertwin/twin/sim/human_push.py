@@ -16,14 +16,22 @@ modelled). The hand holds the stud itself, so the grasp's offset does not matter
 human sees where the slots of the structure truly are and brings the stud over them
 with the hand's own error (:data:`HAND_POSITION_SD_M`, :data:`HAND_TURN_SD_RAD`, one
 draw per try), lowers it at hand speed and stops when the structure pushes back
-harder than :data:`HAND_FORCE_N`. A stud that did not drop in is lifted and tried
-again, at most :data:`HAND_TRIES` times in all.
+harder than :data:`HAND_FORCE_N`. Resting on an edge instead of in its slots, it is
+felt for them: lifted a millimetre and lowered again at points around the aim
+(:data:`HAND_FEEL_PITCH_M` apart out to :data:`HAND_FEEL_RADIUS_M`, the slot's play),
+as a fitter slides a notch over its slot until it drops. A stud that did not drop in
+is lifted and tried again, at most :data:`HAND_TRIES` times in all.
 
 The constants are chosen a priori, not tuned: 50 N is a firm one-handed push (and the
 force of the ground truth's pull test), 20 mm/s and 5°/s a careful hand's pace; a
 fitter lining a notch up with the slot under it by eye, from close by, is within about
 half a millimetre and a tenth of a degree (0.9 mm over the 0.5 m from a stud's centre
-to its farthest joint, inside the slot's 2 mm of play); three tries before giving up.
+to its farthest joint, inside the slot's 2 mm of play); three tries before giving up;
+the feel covers the slot's 2 mm of play at the eye's half millimetre, lifting a
+millimetre (a notch edge is 30 mm deep: the stud clears it and stays on the slot).
+The feel was added after the nominal-target ablation on tuning seeds 1-2 showed the
+hand missing a fit with 0.4 mm to spare three times in a row; its constants are the
+geometry's, not tuned.
 """
 
 from __future__ import annotations
@@ -37,6 +45,8 @@ import numpy as np
 from timbertwin.spatial import Pose, quat_slerp
 
 __all__ = [
+    "HAND_FEEL_PITCH_M",
+    "HAND_FEEL_RADIUS_M",
     "HAND_FORCE_N",
     "HAND_POSITION_SD_M",
     "HAND_SPEED_M_S",
@@ -55,6 +65,9 @@ HAND_TURN_RAD_S = math.radians(5.0)
 HAND_POSITION_SD_M = 0.5e-3
 HAND_TURN_SD_RAD = math.radians(0.1)
 HAND_TRIES = 3
+HAND_FEEL_RADIUS_M = 2.0e-3
+HAND_FEEL_PITCH_M = 0.5e-3
+HAND_FEEL_LIFT_M = 1.0e-3
 
 
 @dataclass(frozen=True)
@@ -139,7 +152,8 @@ class Guide:
     """What guiding a held stud by hand did: ``seated`` (as the human sees it, the
     physics' pose), ``tries``, per try the hand's aim error (``aim_mm``, ``aim_deg``)
     and what stopped the lowering (``stopped_by``: "" reached, "contact" the structure
-    pushed back, or a protective stop), ``peak_force_n`` over all tries."""
+    pushed back, or a protective stop), ``peak_force_n`` over all tries, ``probes``
+    the feel's probes for the slots over all tries."""
 
     seated: bool
     tries: int
@@ -147,10 +161,12 @@ class Guide:
     aim_deg: tuple[float, ...]
     stopped_by: tuple[str, ...]
     peak_force_n: float
+    probes: int = 0  # the feel's probes for the slots (all tries)
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "seated": self.seated,
+            "probes": self.probes,
             "tries": self.tries,
             "aim_mm": [round(v, 3) for v in self.aim_mm],
             "aim_deg": [round(v, 3) for v in self.aim_deg],
@@ -166,6 +182,43 @@ def _hand_error(rng: np.random.Generator) -> Pose:
     dx, dy = rng.normal(0.0, HAND_POSITION_SD_M, 2)
     yaw = float(rng.normal(0.0, HAND_TURN_SD_RAD))
     return Pose((float(dx), float(dy), 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), yaw))
+
+
+def _feel_for_the_slots(
+    robot: Any,
+    name: str,
+    T_tcp_aim: Pose,
+    seated: Any,
+    speed_m_s: float,
+    force_n: float,
+) -> tuple[int, float]:
+    """The stud rests on an edge near its slots: the hand lifts it a millimetre and
+    lowers it again at points around the aim, on rings :data:`HAND_FEEL_PITCH_M` apart
+    out to :data:`HAND_FEEL_RADIUS_M`, the points on a ring as far apart, until it drops
+    in. Returns the probes made and the largest opposing force felt [N]."""
+    from timbertwin.twin.sim.place_cell import lower_stud
+
+    here = np.asarray(robot.get_tcp_pose().position, float)
+    n = 0
+    peak = 0.0
+    rings = round(HAND_FEEL_RADIUS_M / HAND_FEEL_PITCH_M)
+    for i in range(1, rings + 1):
+        r = i * HAND_FEEL_PITCH_M
+        m = max(6, math.ceil(2.0 * math.pi * r / HAND_FEEL_PITCH_M))
+        for a in np.arange(m) * (2.0 * math.pi / m):
+            d = np.array([r * math.cos(a), r * math.sin(a), 0.0])
+            hover = Pose(here + d + (0.0, 0.0, HAND_FEEL_LIFT_M), T_tcp_aim.quat_wxyz)
+            if robot.get_safety_status().protective_stop:
+                robot.step_idle(0.1)
+                robot.reset_protective_stop()
+            lower_stud(robot, hover, speed_m_s=speed_m_s, force_n=force_n)
+            probe = Pose(np.asarray(T_tcp_aim.position) + d, T_tcp_aim.quat_wxyz)
+            out = lower_stud(robot, probe, speed_m_s=speed_m_s, force_n=force_n)
+            n += 1
+            peak = max(peak, float(out["peak_force_n"]))
+            if seated(robot.stud_pose(name)):
+                return n, peak
+    return n, peak
 
 
 def guide_held_stud(
@@ -190,6 +243,7 @@ def guide_held_stud(
     aim_deg: list[float] = []
     stops: list[str] = []
     peak = 0.0
+    probes = 0
     for k in range(1, tries + 1):
         if robot.get_safety_status().protective_stop:
             robot.step_idle(0.1)
@@ -215,11 +269,15 @@ def guide_held_stud(
         down = lower_stud(robot, T_tcp_goal, speed_m_s=speed_m_s, force_n=force_n)
         peak = max(peak, float(down["peak_force_n"]))
         stops.append(str(moved["stopped_by"] or down["stopped_by"]))
+        if not seated(robot.stud_pose(name)) and down["stopped_by"] == "contact":
+            n, f = _feel_for_the_slots(robot, name, T_tcp_goal, seated, speed_m_s, force_n)
+            probes += n
+            peak = max(peak, f)
         if seated(robot.stud_pose(name)):
-            return Guide(True, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak)
+            return Guide(True, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)
         if k < tries:
             if robot.get_safety_status().protective_stop:
                 robot.step_idle(0.1)
                 robot.reset_protective_stop()
             lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
-    return Guide(False, tries, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak)
+    return Guide(False, tries, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)

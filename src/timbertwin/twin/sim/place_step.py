@@ -46,6 +46,7 @@ __all__ = [
     "PlaceState",
     "PlaceStepPhysics",
     "crossing_looks",
+    "hand_aim",
     "held_stud_look",
     "structure_aim",
 ]
@@ -98,6 +99,30 @@ def structure_aim(
     r = retarget_structure(plan, measured, seen_at=seen, now=str(step.stud))
     name = str(step.stud)
     return r.corrections.get(name, Pose()), r.worst.get(name, 0.0), r.excess_m
+
+
+def hand_aim(step: Any, plan: Any, true: Mapping[str, Pose]) -> Pose:
+    """Where a human fitting the stud of ``step`` by hand puts it (a planar correction
+    of its design pose, world): centred in the slots of the studs built under and over
+    it, as they truly lie (``true``, by name), as far as they agree; what is not built
+    yet plays no part (a fitter fits what is in front of them). The re-targeting of
+    :func:`~timbertwin.twin.retarget.retarget_structure` on the stud and its built
+    partners alone."""
+    from types import SimpleNamespace
+
+    from timbertwin.twin.retarget import retarget_structure
+
+    name = str(step.stud)
+    joints = [
+        j
+        for j in plan.joints
+        if name in (j.inserted, j.receiving)
+        and (j.receiving if j.inserted == name else j.inserted) in true
+    ]
+    keep = {name} | {str(j.receiving) for j in joints} | {str(j.inserted) for j in joints}
+    sub = SimpleNamespace(studs=[s for s in plan.studs if s.name in keep], joints=joints)
+    r = retarget_structure(sub, {n: true[n] for n in keep if n in true}, now=name)
+    return r.corrections.get(name, Pose())
 
 
 def held_stud_look(
@@ -195,7 +220,7 @@ class PlaceStepPhysics:
         T_world_base = c._bases[step.robot]
         T_base_world = T_world_base.inverse()
         aim, worst, excess = (
-            structure_aim(step, c.plan, c.built, (c.localization, c.joint_look_rng))
+            structure_aim(step, c.plan, c.standing, (c.localization, c.joint_look_rng))
             if c.targets == "as_built"
             else (Pose(), 0.0, 0.0)
         )
@@ -213,7 +238,7 @@ class PlaceStepPhysics:
             friction=d.friction,
             rgba=(0.62, 0.74, 0.86, 1.0),
         )
-        others = built_stud_scene_studs(c.plan, c.built, (str(step.stud),), T_base_world, pieces)
+        others = built_stud_scene_studs(c.plan, c.standing, (str(step.stud),), T_base_world, pieces)
         blocks = support_scene_studs(c._support_blocks(), T_base_world)
         scene = SimSceneSpec(
             table=None,
@@ -222,7 +247,7 @@ class PlaceStepPhysics:
         )
         studs = {s.name: s for s in c.plan.studs}
         may_touch = tuple(
-            [f"{BUILT_PREFIX}{n}" for n in step.receiving if str(n) in c.built]
+            [f"{BUILT_PREFIX}{n}" for n in step.receiving if str(n) in c.standing]
             + [support_scene_name(n) for n in getattr(studs[str(step.stud)], "supports", ())]
         )
         from timbertwin.twin.sim.assembly import ARM_CONTACT_HZ, sensor_of
@@ -261,6 +286,7 @@ class PlaceStepPhysics:
                 arm_contact_hz=ARM_CONTACT_HZ,
                 stop_on_arm_contact=True,
                 held_stud_may_touch=may_touch,
+                record_motion=c.dispatch is not None,
             )
             dp, da = robot.get_tcp_pose().distance(start_tcp)
             clear = not robot.arm_contacts(grasp_stud=INSERTED_STUD)
@@ -296,7 +322,7 @@ class PlaceStepPhysics:
         if st.tries > 0 and c.targets == "as_built":
             # a retry: the structure looked at again (its crossings, fresh looks)
             aim, st.aim_miss_m, st.excess_m = structure_aim(
-                step, c.plan, c.built, (c.localization, c.joint_look_rng)
+                step, c.plan, c.standing, (c.localization, c.joint_look_rng)
             )
             st.T_stud_aim = st.T_world_base.inverse() @ aim @ step.T_world_stud_target
         st.tries += 1
@@ -352,9 +378,8 @@ class PlaceStepPhysics:
 
     def guide(self, ctx: ServiceContext, step: Any) -> bool:
         """Collaboration mode: the human guides the held stud into its slots by hand
-        (:func:`~timbertwin.twin.sim.human_push.guide_held_stud`), aiming where the
-        structure as it truly lies wants it (the re-targeting of
-        :func:`structure_aim` on the built studs' true poses: the human sees the slots,
+        (:func:`~timbertwin.twin.sim.human_push.guide_held_stud`), aiming where its
+        slots in the built studs truly are (:func:`hand_aim`: the human sees the slots,
         not the twin's localization of them). True when the human sees it seated (and
         confirms); the next ``place`` then only looks at it."""
         from timbertwin.twin.sim.human_push import guide_held_stud
@@ -365,8 +390,7 @@ class PlaceStepPhysics:
         robot: Any = ctx.robot
         if st is None or robot is None:
             return False
-        seen = {n: replace(b, T_world_measured=b.T_world_true) for n, b in c.built.items()}
-        C, _, _ = structure_aim(step, c.plan, seen)
+        C = hand_aim(step, c.plan, {n: b.T_world_true for n, b in c.standing.items()})
         T_goal = st.T_world_base.inverse() @ C @ step.T_world_stud_target
         g = guide_held_stud(
             robot,
