@@ -98,8 +98,9 @@ def table(results: dict[str, dict[Any, dict[str, Any]]]) -> str:
 
     out = [
         "| arm | complete builds | studs placed | false accepts | robot contacts | "
-        "failed steps (builds) | wall per build (median, range) | simulated (median), RTF |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "failed steps (builds) | steps assisted | wall per build (median, range) | "
+        "simulated (median), RTF |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for arm, seeds in results.items():
         rs = list(seeds.values())
@@ -122,12 +123,43 @@ def table(results: dict[str, dict[Any, dict[str, Any]]]) -> str:
         ms = statistics.median(r.get("sim_time_s", float("nan")) for r in rs)
         contacts = sum(r.get("robot_contacts", 0) for r in rs)
         hit = sum(r.get("robot_contacts", 0) > 0 for r in rs)
+        assisted = sum(_assisted(r) for r in rs)
         out.append(
             f"| `{arm}` | {complete}/{len(rs)} | {placed}/{total} | "
             f"{sum(r['false_accepts'] for r in rs)} in "
             f"{sum(r['steps_requested'] for r in rs)} steps | {contacts} ({hit} builds) | "
-            f"{failed or 'none'} | {mw:.0f} s ({min(walls):.0f}-{max(walls):.0f}) | "
+            f"{failed or 'none'} | {assisted} | {mw:.0f} s ({min(walls):.0f}-{max(walls):.0f}) | "
             f"{ms:.0f} s, {ms / mw:.1f} |"
+        )
+    return "\n".join(out)
+
+
+def _assisted(summary: dict[str, Any]) -> int:
+    return sum(x["status"] == "assisted" for x in summary.get("ran_now", []))
+
+
+def two_robot_table(results: dict[str, dict[Any, dict[str, Any]]]) -> str:
+    """Per arm, the builds on the two robots' timeline (``summary["two_robots"]``): the
+    steps one after another against two robots at once (medians), the share saved, the
+    overlapping steps of the two robots and the least clearance between what they swept."""
+    out = [
+        "| arm | one at a time (median) | two robots at once (median) | saved (median, range) "
+        "| overlapping step pairs (all builds) | least clearance between the robots |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for arm, seeds in results.items():
+        tr = [r["two_robots"] for r in seeds.values() if r.get("two_robots")]
+        if not tr:
+            continue
+        saved = [100.0 * t["saved_share"] for t in tr]
+        pairs = sum(len(t.get("concurrent_pairs", [])) for t in tr)
+        cl = [t["min_clearance_m"] for t in tr if t.get("min_clearance_m") is not None]
+        least = f"{1e3 * min(cl):.0f} mm" if cl else "n/a"
+        out.append(
+            f"| `{arm}` | {statistics.median(t['sequential_s'] for t in tr):.0f} s | "
+            f"{statistics.median(t['two_robots_s'] for t in tr):.0f} s | "
+            f"{statistics.median(saved):.1f} % ({min(saved):.1f}-{max(saved):.1f}) | "
+            f"{pairs} | {least} |"
         )
     return "\n".join(out)
 
@@ -157,6 +189,8 @@ def main() -> int:
             for arm, seeds in json.loads(f.read_text()).items():
                 merged.setdefault(arm, {}).update(seeds)
         print(table(merged))
+        print()
+        print(two_robot_table(merged))
         return 0
 
     from timbertwin.cli.assemble import load_plan
@@ -220,6 +254,18 @@ def main() -> int:
                 f"{_failed(s)}",
                 flush=True,
             )
+            tr = s.get("two_robots") or {}
+            if tr:
+                cl = tr.get("min_clearance_m")
+                print(
+                    f"{'':>20} two robots at once: {tr['two_robots_s']:.0f} s against "
+                    f"{tr['sequential_s']:.0f} s one at a time "
+                    f"({100 * tr['saved_share']:.1f} % saved), "
+                    f"{len(tr.get('concurrent_pairs', []))} overlapping step pairs, least "
+                    f"clearance {'n/a' if cl is None else f'{1e3 * cl:.0f} mm'}; "
+                    f"{_assisted(s)} steps assisted",
+                    flush=True,
+                )
     print("\nper arm:")
     for arm in arms:
         rs = list(results[arm].values())

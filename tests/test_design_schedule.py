@@ -99,3 +99,57 @@ def test_an_unassigned_step_and_bad_settings_are_refused():
         schedule_plan(_plan([_step(0, "A", None, 0.0, 0.0)]))
     with pytest.raises(ConfigurationError, match="tcp_speed_m_s"):
         ScheduleConfig(tcp_speed_m_s=0.0)
+
+
+def test_the_dispatcher_runs_another_robots_ready_step_first_when_it_can_start_first():
+    from timbertwin.design.schedule import Dispatcher
+
+    # B (robot a) must wait for A; C (robot b) is free and far away: it goes next
+    steps = [
+        _step(0, "A", "a", 0.0, 0.0),
+        _step(1, "B", "a", 0.5, 0.0),
+        _step(2, "C", "b", 0.0, 4.0),
+    ]
+    plan = _plan(steps, precedence=(("A", "B"),))
+    d = Dispatcher(plan)
+    order, starts = [], []
+    todo = list(steps)
+    while todo:
+        s = d.next_step(todo)
+        todo.remove(s)
+        starts.append(d.start(s))
+        order.append(s.stud)
+        d.finish(s, 10.0)
+    assert order == ["A", "C", "B"]
+    assert starts == sorted(starts)  # the steps start in the order they run
+    assert starts == [0.0, 0.0, 10.0]
+    assert d.in_place_by(9.9) == set() and d.in_place_by(10.0) == {"A", "C"}
+    s = d.schedule()
+    assert s.sequential_s == pytest.approx(30.0) and s.makespan_s == pytest.approx(20.0)
+
+
+def test_a_step_not_ready_is_never_dispatched_and_a_bad_duration_is_refused():
+    from timbertwin.design.schedule import Dispatcher
+
+    steps = [_step(0, "A", "a", 0.0, 0.0), _step(1, "B", "b", 0.0, 4.0)]
+    d = Dispatcher(_plan(steps, precedence=(("A", "B"),)))
+    assert d.next_step([steps[1], steps[0]]) is steps[0]  # B waits for A, listed or not
+    assert d.ready(steps[0]) and not d.ready(steps[1])
+    d.start(steps[0])
+    with pytest.raises(ConfigurationError, match="duration"):
+        d.finish(steps[0], -1.0)
+    with pytest.raises(ConfigurationError, match="no robot"):
+        d.start(_step(2, "C", None, 0.0, 0.0))
+
+
+def test_interleaving_saves_time_the_plans_own_order_does_not():
+    steps = [
+        _step(0, "A", "a", 0.0, 0.0),
+        _step(1, "B", "a", 0.5, 0.0),
+        _step(2, "C", "b", 0.0, 4.0, mode="insert_skill"),  # the longest: first is best
+    ]
+    plan = _plan(steps, precedence=(("A", "B"),))
+    in_order = schedule_plan(plan, interleave=False)
+    mixed = schedule_plan(plan)
+    assert mixed.makespan_s < in_order.makespan_s
+    assert mixed.sequential_s == pytest.approx(in_order.sequential_s)

@@ -247,3 +247,47 @@ def test_an_interlocking_stud_is_aimed_within_its_joints_play_to_meet_a_built_pa
     assert off(j22, q13) <= AIM_MARGIN_M + 2e-5
     assert off(j16, q13) <= INTERLOCK_MARGIN_M + 2e-5
     assert abs(q13[2]) > 1e-4
+
+
+@pytest.mark.sim
+def test_two_robots_work_at_once_on_the_timeline_never_near_each_other(planned):
+    """The first place steps of both robots: the dispatcher interleaves them, each
+    step meets only the studs in place at its start, and what the two robots swept
+    while their steps overlapped stays apart."""
+    pytest.importorskip("mujoco")
+    from timbertwin.twin.sequencer import RetryPolicy, Sequencer
+
+    plan = planned.plan
+    cell = assembly_cell(plan, targets="as_built", place_physics=True)
+    seen: dict[int, set[str]] = {}
+    begin = cell.begin_step
+
+    def spy(step):
+        ctx = begin(step)
+        seen[int(step.index)] = set(cell.standing)
+        return ctx
+
+    cell.begin_step = spy
+    steps = [s for s in plan.steps[:6] if s.mode == "place"]
+    assert {s.robot for s in steps} == {"ur10e_a", "ur10e_b"}
+    policy = RetryPolicy(collaboration=False, recoverable=frozenset({"insert_skill", "place"}))
+    results = Sequencer(cell, policy=policy).run(steps)
+    assert all(r.status.value == "done" for r in results), [r.message for r in results]
+    ran = [r.index for r in results]
+    assert sorted(ran) == [s.index for s in steps]
+    tr = cell.two_robots()
+    by_index = {s["index"]: s for s in tr["steps"]}
+    starts = [by_index[i]["start_s"] for i in ran]
+    assert starts == sorted(starts)  # run in the order they start
+    assert ran != sorted(ran)  # a step of robot a ran before robot b's earlier steps
+    # each step's time is its physics' and the unsimulated rest's, not the model's alone
+    assert all(s["duration_s"] > cell.step_sim_s[s["index"]] > 0 for s in tr["steps"])
+    for i in ran:
+        t0 = by_index[i]["start_s"]
+        in_place = {s["stud"] for s in tr["steps"] if s["start_s"] + s["duration_s"] <= t0 + 1e-9}
+        assert seen[i] == in_place, (i, seen[i], in_place)
+    assert tr["concurrent_pairs"], "no two steps of the robots overlapped"
+    for p in tr["concurrent_pairs"]:
+        assert p["clearance_m"] is not None and p["clearance_m"] > 0.05, p
+    assert tr["two_robots_s"] < tr["sequential_s"]
+    assert tr["saved_share"] == pytest.approx(1 - tr["two_robots_s"] / tr["sequential_s"])

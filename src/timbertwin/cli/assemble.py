@@ -249,20 +249,23 @@ def run(args: argparse.Namespace) -> int:
             f"{summary['studs_physics']} studs in physics); as built: "
             f"{summary.get('as_built')}; report: {summary.get('report')}"
         )
-        sched = summary.get("schedule")
+        tr = summary.get("two_robots")
         print(
             "robot contacts (physics; in place steps with --kinematic-place, their link "
             "model): "
             f"{summary.get('robot_contacts', 0)}; "
             f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
-            + (
-                f"; on two robots at once the plan takes {sched['two_robots_s']:.0f} s against "
-                f"{sched['sequential_s']:.0f} s one at a time ({100 * sched['saved_share']:.0f} % "
-                "saved; a schedule, the cell runs one step at a time)"
-                if sched
-                else ""
-            )
         )
+        if tr and tr.get("steps"):
+            cl = tr.get("min_clearance_m")
+            print(
+                f"two robots at once (the steps' measured times on a shared-zone "
+                f"reservation; the physics ran them one after another): "
+                f"{tr['two_robots_s']:.0f} s against {tr['sequential_s']:.0f} s one at a time "
+                f"({100 * tr['saved_share']:.0f} % saved); "
+                f"{len(tr.get('concurrent_pairs', []))} overlapping step pairs, the robots at "
+                + ("no time at once" if cl is None else f"least {1e3 * cl:.0f} mm apart")
+            )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")
         if summary["lost_after_release"]:

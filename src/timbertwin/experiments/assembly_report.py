@@ -99,10 +99,16 @@ def wrench_figure(step: Mapping[str, Any], path: Path) -> Path | None:
     return path
 
 
-def schedule_figure(schedule: Mapping[str, Any], path: Path) -> Path:
+def schedule_figure(
+    schedule: Mapping[str, Any],
+    path: Path,
+    *,
+    xlabel: str = "time [s] (motion model, design.schedule)",
+) -> Path:
     """The two-robot schedule (:mod:`timbertwin.design.schedule`) as a Gantt chart
     (PNG): one row per robot, each step a bar labelled with its number; below it the
-    same steps one after another, for comparison."""
+    same steps one after another, for comparison. A build's timeline
+    (``summary["two_robots"]``) is drawn the same way, its steps' measured times."""
     plt = _plt()
     steps = list(schedule.get("steps", []))
     robots = sorted({s["robot"] for s in steps})
@@ -122,7 +128,7 @@ def schedule_figure(schedule: Mapping[str, Any], path: Path) -> Path:
         t += s["duration_s"]
     ax.set_yticks(range(len(robots) + 1), [*robots, "one at a time"])
     ax.invert_yaxis()
-    ax.set_xlabel("time [s] (motion model, design.schedule)")
+    ax.set_xlabel(xlabel)
     saved = 100.0 * float(schedule.get("saved_share", 0.0))
     ax.set_title(
         f"two robots with a shared-zone reservation: {schedule.get('two_robots_s', 0):.0f} s "
@@ -205,7 +211,36 @@ def write_assembly_report(
     img = base64.b64encode(fig.read_bytes()).decode("ascii")
     gantt = ""
     sched = summary.get("schedule")
-    if isinstance(sched, Mapping) and sched.get("steps"):
+    tr = summary.get("two_robots")
+    if isinstance(tr, Mapping) and tr.get("steps"):
+        g = schedule_figure(
+            tr,
+            out / "two_robots.png",
+            xlabel="time [s] (each step's physics, and the motion model for what it does not run)",
+        )
+        g64 = base64.b64encode(g.read_bytes()).decode("ascii")
+        cl = tr.get("min_clearance_m")
+        n_pairs = len(tr.get("concurrent_pairs", []))
+        if n_pairs == 0:
+            apart = "No two steps of the two robots overlapped."
+        elif cl is None:
+            apart = (
+                f"{n_pairs} pairs of steps of the two robots overlapped (no physics to compare)."
+            )
+        else:
+            apart = (
+                f"{n_pairs} pairs of steps of the two robots overlapped; what the robots and "
+                f"their studs swept in them stayed at least {1e3 * float(cl):.0f} mm apart."
+            )
+        gantt = (
+            "<p>The build on two robots at once: each step started once its studs' "
+            "predecessors were in place, its robot free and no step of the other robot "
+            "in its zone (a shared-zone reservation), in the order that can start first; "
+            "each step's time is the one measured in its physics (the physics ran the "
+            f"steps one after another). {apart}</p>"
+            f'<img src="data:image/png;base64,{g64}" alt="two robots" style="max-width:100%">'
+        )
+    elif isinstance(sched, Mapping) and sched.get("steps"):
         g = schedule_figure(sched, out / "schedule.png")
         g64 = base64.b64encode(g.read_bytes()).decode("ascii")
         gantt = (

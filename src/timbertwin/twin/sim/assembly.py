@@ -433,9 +433,14 @@ class SimAssemblyCell:
         #: the two robots at once (:class:`~timbertwin.design.schedule.Dispatcher`):
         #: each step's start on the build's timeline, the studs in place by then; None
         #: when a step has no robot
-        self.dispatch: Dispatcher | None = (
-            Dispatcher(plan) if all(s.robot is not None for s in plan.steps) else None
-        )
+        self.dispatch: Dispatcher | None = None
+        steps = getattr(plan, "steps", None)
+        if (
+            steps is not None
+            and hasattr(plan, "precedence")
+            and all(s.robot is not None for s in steps)
+        ):
+            self.dispatch = Dispatcher(plan)
         #: run the steps in the order that lets the two robots work at once
         #: (:meth:`next_step`); False: in the plan's order
         self.interleave = bool(interleave)
