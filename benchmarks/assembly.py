@@ -64,6 +64,13 @@ ARMS = {
         "place_physics": True,
     },
     "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
+    # the plan's own studs in the interlocking steps (experimental, --plan-studs)
+    "as_built_physics_plan_studs": {
+        "targets": "as_built",
+        "collaboration": True,
+        "place_physics": True,
+        "plan_studs": True,
+    },
 }
 TUNING_SEEDS = tuple(range(1, 11))
 SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 81))
@@ -169,7 +176,9 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 81-90)")
-    ap.add_argument("--arms", default=",".join(ARMS))
+    ap.add_argument(
+        "--arms", default=",".join(a for a in ARMS if a != "as_built_physics_plan_studs")
+    )
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
     ap.add_argument("--plan", type=Path, default=None, help="plan.json (default: design one)")
@@ -241,6 +250,7 @@ def main() -> int:
                 collaboration=bool(opt["collaboration"]),
                 targets=str(opt["targets"]),
                 place_physics=bool(opt.get("place_physics", False)),
+                plan_studs=bool(opt.get("plan_studs", False)),
                 stop_on_failure=False,
                 as_built_path=str(tmp / f"as_built-{arm}-{seed}.json"),
             )

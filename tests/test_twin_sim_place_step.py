@@ -3,6 +3,7 @@ twin's aim at the structure as built (issue 12)."""
 
 import math
 
+import numpy as np
 import pytest
 
 from support.truss_cell import assembly_cell, plan_default_truss
@@ -291,3 +292,45 @@ def test_two_robots_work_at_once_on_the_timeline_never_near_each_other(planned):
         assert p["clearance_m"] is not None and p["clearance_m"] > 0.05, p
     assert tr["two_robots_s"] < tr["sequential_s"]
     assert tr["saved_share"] == pytest.approx(1 - tr["two_robots_s"] / tr["sequential_s"])
+
+
+@pytest.mark.sim
+def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass(planned):
+    """``plan_studs``: the interlocking step's studs are the plan's notched ones, the
+    gripper holds the inserted stud where the plan grasps it, the skill runs at the
+    taught grasp's point over the crossing."""
+    pytest.importorskip("mujoco")
+    from timbertwin.robot.control_point import ControlPoint
+    from timbertwin.twin.sim.assembly import BuiltStud
+    from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+    from timbertwin.twin.sim.place_cell import stud_mass_kg
+
+    plan = planned.plan
+    cell = assembly_cell(plan, targets="as_built", place_physics=True, plan_studs=True)
+    step = next(s for s in plan.steps if s.mode == "insert_skill")
+    for s in plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    ctx = cell.begin_step(step)
+    try:
+        robot = ctx.robot
+        assert isinstance(robot, ControlPoint)
+        raw = robot.robot
+        geoms = cell._placer.geometries()
+        held = raw.cell.stud(INSERTED_STUD)
+        assert held.mass_kg == pytest.approx(stud_mass_kg(geoms[step.stud].collision_pieces))
+        assert held.mass_kg > 1.0  # the plan's 0.9-1.2 m stud, not the taught 0.5 m one
+        # the gripper where the plan grasps the stud (profile none: no grasp offset)
+        T_j_i = step.T_world_joints[0].inverse() @ step.T_world_stud_target
+        T_Ig_Ip = cell.joint.T_joint_inserted_final.inverse() @ T_j_i
+        want = T_Ig_Ip @ step.T_stud_tcp
+        got = raw.stud_pose(INSERTED_STUD).inverse() @ raw.get_tcp_pose()
+        dp, da = got.distance(want)
+        assert dp < 2e-3 and da < np.radians(0.5), (dp, da)
+        # the skill's point sits over the crossing, as taught
+        got_point = raw.stud_pose(INSERTED_STUD).inverse() @ robot.get_tcp_pose()
+        dp, _ = got_point.distance(cell.joint.T_inserted_tcp)
+        assert dp < 2e-3
+        assert np.linalg.norm(want.position - cell.joint.T_inserted_tcp.position) > 0.15
+    finally:
+        cell.end_step(step)

@@ -71,6 +71,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "design with a drawn placement error (no simulator for them; faster)",
     )
     p.add_argument(
+        "--plan-studs",
+        action="store_true",
+        help="insert the plan's own studs in the interlocking steps (their notched "
+        "geometry, mass and grasp, the skill run at the taught grasp's point) instead of "
+        "the taught pair; experimental: the plan's unscrewed cantilevered studs turn out "
+        "of their seats (docs/twin.md)",
+    )
+    p.add_argument(
         "--render",
         action="store_true",
         help="also render the build, step by step, in two views (PNG frames and GIFs in "
@@ -130,6 +138,7 @@ def run_assembly(
     as_built: Path | None = None,
     render: bool = False,
     place_physics: bool = True,
+    plan_studs: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
 
@@ -159,6 +168,8 @@ def run_assembly(
         name = name if name.endswith(f"-{targets}") else f"{name}-{targets}"
     if not place_physics and default_name:  # a name given is used as it is
         name = f"{name}-kinematic-place"
+    if plan_studs and default_name:
+        name = f"{name}-plan-studs"
     summary = run_plan_assembly(
         plan,
         skill,
@@ -166,6 +177,7 @@ def run_assembly(
         name=name,
         targets=targets,
         place_physics=place_physics,
+        plan_studs=plan_studs,
         as_built_path=str(as_built or plan_path.parent / f"as_built-{name}.json"),
         plan_source=str(plan_path),
         skill_source=str(skill_path),
@@ -233,6 +245,7 @@ def run(args: argparse.Namespace) -> int:
         as_built=args.as_built,
         render=args.render,
         place_physics=args.place_physics,
+        plan_studs=args.plan_studs,
     )
     failure = summary.get("failure")
     if args.json:

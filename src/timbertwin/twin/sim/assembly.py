@@ -387,6 +387,7 @@ class SimAssemblyCell:
         structure: bool = True,
         place_physics: bool = False,
         interleave: bool = True,
+        plan_studs: bool = False,
     ) -> None:
         if targets not in TARGETS:
             raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
@@ -398,6 +399,13 @@ class SimAssemblyCell:
         #: place steps in physics (:mod:`timbertwin.twin.sim.place_step`; needs
         #: ``structure``); False: checked kinematically, their studs drawn
         self.place_physics = bool(place_physics) and self.structure
+        #: interlocking steps insert the plan's own studs (their notched geometry, mass
+        #: and grasp; the skill at the taught grasp's point over the crossing) instead
+        #: of the taught pair (needs ``place_physics``, for the plan's geometries). Off by
+        #: default: on the tuning seeds the plan's long studs, cantilevered from their
+        #: one interlocking joint and not screwed, turn out of their seat once let go
+        #: (docs/twin.md, "The plan's own studs in interlocking steps")
+        self.plan_studs = bool(plan_studs) and self.place_physics
         from timbertwin.twin.sim.place_step import PlaceStepPhysics
 
         self._placer = PlaceStepPhysics(self)
@@ -537,14 +545,17 @@ class SimAssemblyCell:
             base = SimSceneSpec(
                 table=None, fixtures=step_fixtures(self.plan, step.robot, T_base_world)
             )
+        joint = receiving_as_planned(self.joint, self.plan, step)
+        as_planned = self._plan_studs_in_joint(step, k, joint, receiving) if self.plan_studs else {}
         spec = joint_cell_spec(
-            receiving_as_planned(self.joint, self.plan, step),
+            joint,
             T_world_joint,
             placement_error=placement_error,
             grasp_offset=d.grasp_offset,
             clearance_m=d.clearance_m,
             friction=d.friction,
             base=base,
+            **as_planned,
         )
         held_may_touch = None
         if self.structure:
@@ -572,10 +583,25 @@ class SimAssemblyCell:
             rests_on = getattr(studs.get(str(step.stud)), "supports", ())
             # its receiving stud, the supports it is screwed to, and its own feed's shelf
             # (where a re-grasp puts it down)
+            from timbertwin.twin.sim.execution_cell import BUILT_PREFIX
+
+            # with the plan's notched stud, its other partners built so far too (its
+            # layered notches rest on them)
+            partners = (
+                {
+                    f"{BUILT_PREFIX}{j.inserted if j.receiving == step.stud else j.receiving}"
+                    for j in self.plan.joints
+                    if step.stud in (j.inserted, j.receiving)
+                }
+                if self.plan_studs
+                else set()
+            )
+            names = {x.name for x in spec.cell.studs}
             held_may_touch = (
                 RECEIVING_STUD,
                 *(support_scene_name(n) for n in rests_on),
                 *(s.name for s in feeds if s.name == f"feed_{step.robot}"),
+                *sorted(n for n in partners if n in names),
             )
         sensor = sensor_of(d)
         robot = open_joint_cell(
@@ -588,6 +614,11 @@ class SimAssemblyCell:
             record_motion=self.dispatch is not None,
         )
         robot.arm_contact_log.clear()  # the start branch's choice is not a contact
+        if not spec.T_tcp_control.isclose(Pose(), atol_m=1e-9, atol_rad=1e-9):
+            from timbertwin.robot.control_point import ControlPoint
+
+            # the skill runs at the taught grasp's point over the crossing
+            robot = ControlPoint(robot, spec.T_tcp_control)
         payload, stud = payloads_for_cell(spec)
         aim = T_world_joint
         if self.targets == "as_built":
@@ -606,6 +637,43 @@ class SimAssemblyCell:
             T_world_joint_aim=aim,
         )
         return ServiceContext(robot=robot)
+
+    def _plan_studs_in_joint(
+        self, step: Any, k: int, joint: CrossLapJoint, receiving: str
+    ) -> dict[str, Any]:
+        """The step's two studs as the plan has them, for :func:`~timbertwin.twin.sim.
+        joint_cell.joint_cell_spec`: each stud's own notched pieces (the plan's
+        geometry, :meth:`PlaceStepPhysics.geometries
+        <timbertwin.twin.sim.place_step.PlaceStepPhysics.geometries>`) outside the
+        joint's region, in the joint cell's frames (R's, I's); the inserted stud's mass
+        (pine of its volume) and centre, and the plan's grasp on it."""
+        from timbertwin.design.geometry import transform_piece
+        from timbertwin.twin.sim.place_cell import stud_mass_kg
+
+        geoms = self._placer.geometries()
+        name_j = str(step.joints[k])
+        studs = {s.name: s for s in self.plan.studs}
+        T_j_i = step.T_world_joints[k].inverse() @ step.T_world_stud_target
+        T_Ig_Ip = joint.T_joint_inserted_final.inverse() @ T_j_i
+        T_j_r = step.T_world_joints[k].inverse() @ studs[receiving].T_world_stud
+        T_Rg_Rp = joint.T_joint_receiving.inverse() @ T_j_r
+
+        def body(name: str, T: Pose) -> tuple[Any, ...]:
+            g = geoms[name]
+            return tuple(
+                transform_piece(p, T)
+                for p, tag in zip(g.collision_pieces, g.collision_tags, strict=True)
+                if not tag.startswith(f"{name_j}:")
+            )
+
+        c = T_Ig_Ip.position
+        return {
+            "receiving_body": body(receiving, T_Rg_Rp),
+            "inserted_body": body(str(step.stud), T_Ig_Ip),
+            "T_inserted_tcp": T_Ig_Ip @ step.T_stud_tcp,
+            "stud_mass_kg": stud_mass_kg(tuple(geoms[str(step.stud)].collision_pieces)),
+            "com_in_inserted_m": (float(c[0]), float(c[1]), float(c[2])),
+        }
 
     def _grasp_aim(self, robot: Any, T_world_joint: Pose) -> Pose:
         """The joint frame the skill is aimed at so that the stud, not the TCP, reaches
@@ -1078,9 +1146,15 @@ class SimAssemblyCell:
         if step is None or st.T_world_base is None or st.T_Igen_Iplan is None:
             return ServiceResponse(ok=True)
         T_i = Pose.from_dict(truth["poses_at_rest"][INSERTED_STUD])
-        m_i, check = localize_released_pair(
-            truth, self.joint, self.localization, self.localization_rng
+        # the joint as this cell has it (the receiving stud's length and the crossing's
+        # place along it are the plan's), at the design's clearance (the twin does not
+        # know this pair's): the deviation then is the stud's, not the crossing's offset
+        design = (
+            self.joint
+            if st.built is None
+            else replace(st.built, clearance_m=self.joint.clearance_m)
         )
+        m_i, check = localize_released_pair(truth, design, self.localization, self.localization_rng)
         built = BuiltStud(
             str(step.stud),
             int(step.index),

@@ -32,6 +32,7 @@ RESUME_KEYS: tuple[str, ...] = (
     "adaptation",
     "targets",
     "place_physics",
+    "plan_studs",
 )
 RESUME_LABELS = {
     "plan_sha256": "plan (the content of the plan file)",
@@ -43,6 +44,7 @@ RESUME_LABELS = {
     "adaptation": "adaptation (--no-adaptation)",
     "targets": "--targets",
     "place_physics": "--place-physics",
+    "plan_studs": "--plan-studs",
 }
 
 
@@ -97,6 +99,7 @@ def run_plan_assembly(
     targets: str = "as_built",
     as_built_path: str | None = None,
     place_physics: bool = False,
+    plan_studs: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly ``name`` of ``plan`` with ``skill``; returns its summary.
 
@@ -128,6 +131,9 @@ def run_plan_assembly(
         place_physics: run the place steps in physics
             (:mod:`timbertwin.twin.sim.place_step`) instead of checking them
             kinematically with a drawn placement error.
+        plan_studs: the interlocking steps insert the plan's own studs (their notched
+            geometry, mass and grasp; needs ``place_physics``), not the taught pair
+            (:attr:`~timbertwin.twin.sim.assembly.SimAssemblyCell.plan_studs`).
         as_built_path: write the structure as built there
             (:func:`~timbertwin.twin.as_built.as_built_plan`; ``summary["as_built"]``).
     """
@@ -141,6 +147,7 @@ def run_plan_assembly(
 
     prof = get_profile(profile)
     todo = _steps_to_run(plan, steps, plan_source)
+    extra: dict[str, Any] = {"plan_studs": True} if plan_studs else {}
     cell = (make_cell or SimAssemblyCell)(
         plan,
         skill,
@@ -149,6 +156,7 @@ def run_plan_assembly(
         adaptation=AdaptationConfig() if adaptation else None,
         targets=targets,
         place_physics=place_physics,
+        **extra,
     )
     if any(s.robot is None for s in todo):
         raise unreachable_error(plan, todo)
@@ -166,6 +174,7 @@ def run_plan_assembly(
         "adaptation": adaptation,
         "targets": targets,
         "place_physics": bool(place_physics),
+        **({"plan_studs": True} if plan_studs else {}),
         "stop_on_failure": stop_on_failure,
     }
     t0 = time.perf_counter()

@@ -22,7 +22,7 @@ truth (seated and locked) read from the physics.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -59,6 +59,7 @@ __all__ = [
     "extraction_directions",
     "is_seated",
     "joint_deviation",
+    "joint_region_pieces",
     "joint_state",
     "localize_released_pair",
     "make_joint_cell",
@@ -107,6 +108,11 @@ class JointCellSpec:
         placement_error: R's error in the joint frame.
         grasp_offset: I's offset in the gripper, in I's frame.
         start_joints: arm joints (6,) [rad] with the TCP at the path's start.
+        T_tcp_control: the skill's control point in the TCP frame (identity: the TCP):
+            where the taught TCP is on I (``joint.T_inserted_tcp``, over the crossing)
+            when the gripper holds I elsewhere (a plan's grasp along a long stud); the
+            skill runs there (:class:`~timbertwin.robot.control_point.ControlPoint`).
+        com_in_inserted_m: I's centre of mass in I's frame, as designed [m].
     """
 
     cell: SimSceneSpec
@@ -115,6 +121,8 @@ class JointCellSpec:
     placement_error: Pose
     grasp_offset: Pose
     start_joints: FloatArray
+    T_tcp_control: Pose = field(default_factory=Pose)
+    com_in_inserted_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def T_world_joint_true(self) -> Pose:
@@ -123,8 +131,15 @@ class JointCellSpec:
 
     @property
     def start_tcp(self) -> Pose:
-        """Nominal ``T_world_tcp`` at the path's start."""
+        """Nominal ``T_world_tcp`` of the control point (the skill's TCP) at the path's
+        start."""
         return tcp_start_for_joint(self.joint, self.T_world_joint)
+
+    @property
+    def start_tcp_physical(self) -> Pose:
+        """Nominal ``T_world_tcp`` of the robot's own TCP at the path's start."""
+        T: Pose = self.start_tcp @ self.T_tcp_control.inverse()
+        return T
 
     @property
     def goal_tcp(self) -> Pose:
@@ -151,6 +166,10 @@ def joint_cell_spec(
     friction: float | None = None,
     base: SimSceneSpec | None = None,
     stud_mass_kg: float | None = None,
+    receiving_body: tuple[Any, ...] | None = None,
+    inserted_body: tuple[Any, ...] | None = None,
+    T_inserted_tcp: Pose | None = None,
+    com_in_inserted_m: tuple[float, float, float] | None = None,
 ) -> JointCellSpec:
     """Build the cell for one joint (see the module docstring for the disturbances).
 
@@ -163,6 +182,14 @@ def joint_cell_spec(
         friction: wood-on-wood friction (default: the ``SceneStud`` default).
         base: the cell to add the studs to (its own studs are dropped).
         stud_mass_kg: mass of I (default: pine at 500 kg/m³ of its bounding box).
+        receiving_body, inserted_body: the rest of a stud as a plan has it (convex
+            pieces in R's, I's frame; its other notches), around the joint's own
+            region: the joint's pieces there (:func:`joint_region_pieces`, with this
+            pair's clearance) and these elsewhere instead of the joint's plain studs.
+        T_inserted_tcp: the gripper's grasp on I (the TCP in I's frame; default the
+            taught ``joint.T_inserted_tcp``); the skill then runs at the taught grasp's
+            point (:attr:`JointCellSpec.T_tcp_control`).
+        com_in_inserted_m: I's centre of mass in I's frame (default its origin).
 
     Raises:
         ConfigurationError: unreachable start pose, a stud into the table, bad values.
@@ -180,16 +207,24 @@ def joint_cell_spec(
             raise ConfigurationError(f"friction must be >= 0, got {friction}")
         kw["friction"] = float(friction)
     T_world_r = T_world_joint @ placement_error @ joint.T_joint_receiving
-    receiving = SceneStud(
-        RECEIVING_STUD, tuple(joint.receiving_pieces()), T_world_r, fixed=True, **kw
+    r_region, i_region = joint_region_pieces(joint)
+    r_pieces = (
+        tuple(joint.receiving_pieces()) if receiving_body is None else (*receiving_body, *r_region)
     )
-    start_tcp = tcp_start_for_joint(joint, T_world_joint)
-    T_world_i = start_tcp @ joint.T_inserted_tcp.inverse() @ grasp_offset
+    i_pieces = (
+        tuple(joint.inserted_pieces()) if inserted_body is None else (*inserted_body, *i_region)
+    )
+    receiving = SceneStud(RECEIVING_STUD, r_pieces, T_world_r, fixed=True, **kw)
+    T_i_tcp = joint.T_inserted_tcp if T_inserted_tcp is None else T_inserted_tcp
+    T_tcp_control = T_i_tcp.inverse() @ joint.T_inserted_tcp
+    point = tcp_start_for_joint(joint, T_world_joint)  # the control point's start
+    T_world_i = point @ joint.T_inserted_tcp.inverse() @ grasp_offset
+    start_tcp = point @ T_tcp_control.inverse()
     if stud_mass_kg is None:
         stud_mass_kg = 500.0 * joint.width_m * joint.height_m * joint.inserted_length_m
     inserted = SceneStud(
         INSERTED_STUD,
-        tuple(joint.inserted_pieces()),
+        i_pieces,
         T_world_i,
         fixed=False,
         mass_kg=float(stud_mass_kg),
@@ -199,22 +234,63 @@ def joint_cell_spec(
     T_base_flange = base.base_pose.inverse() @ start_tcp @ base.tool.tcp_in_flange.inverse()
     q0 = inverse_kinematics(T_base_flange, READY_JOINTS_RAD)
     cell = replace(base, studs=(receiving, inserted), initial_joints=q0)
-    return JointCellSpec(cell, joint, T_world_joint, placement_error, grasp_offset, q0)
+    com = (0.0, 0.0, 0.0) if com_in_inserted_m is None else com_in_inserted_m
+    return JointCellSpec(
+        cell,
+        joint,
+        T_world_joint,
+        placement_error,
+        grasp_offset,
+        q0,
+        T_tcp_control,
+        (float(com[0]), float(com[1]), float(com[2])),
+    )
+
+
+def joint_region_pieces(joint: CrossLapJoint) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+    """The joint's own pieces around the crossing (R's neck and shoulders, I's hole and
+    channel) as short studs, in R's and I's frames: what a plan's stud has in the
+    joint's region, the rest of it being its own (``receiving_body``,
+    ``inserted_body`` of :func:`joint_cell_spec`). The short studs run 10 mm past the
+    region, the least :class:`~timbertwin.design.joint.CrossLapJoint` allows (a plan
+    leaves 14-15 mm there)."""
+    r_half = joint._shoulder_x + joint.lead_in_m + 0.0101
+    i_half = joint.profile_half_length_m + joint.lead_in_m + 0.0101
+    short = replace(
+        joint,
+        receiving_length_m=2.0 * r_half,
+        receiving_offset_m=0.0,
+        inserted_length_m=2.0 * i_half,
+        inserted_offset_m=0.0,
+    )
+    from timbertwin.design.geometry import transform_piece
+
+    at_r = Pose((joint.receiving_offset_m, 0.0, 0.0))
+    at_i = Pose((0.0, joint.inserted_offset_m, 0.0))
+    return (
+        tuple(transform_piece(p, at_r) for p in short.receiving_pieces()),
+        tuple(transform_piece(p, at_i) for p in short.inserted_pieces()),
+    )
 
 
 def payloads_for_cell(spec: JointCellSpec) -> tuple[Payload, Payload]:
     """``(tool + stud, stud)`` as the twin knows them (:class:`Payload`, TCP frame).
 
     The tool from its specification (mass, centre of mass in the flange frame, the TCP
-    offset along flange z); the stud from the design: its mass and its centre (the
-    origin of I's frame) held at the *nominal* grasp ``T_inserted_tcp``. The drawn grasp
-    offset is unknown to the twin and ignored (1 mm of COM error is 0.01 N·m).
+    offset along flange z); the stud from the design: its mass and its centre
+    (:attr:`JointCellSpec.com_in_inserted_m`) held at the *nominal* grasp. Both in the
+    frame of the skill's control point (:attr:`JointCellSpec.T_tcp_control`; the TCP
+    when the stud is held as taught). The drawn grasp offset is unknown to the twin and
+    ignored (1 mm of COM error is 0.01 N·m).
     """
 
     tool = spec.cell.tool
-    c = np.asarray(tool.com_m, dtype=np.float64) - np.array([0.0, 0.0, tool.tcp_offset_m])
+    c_tcp = np.asarray(tool.com_m, dtype=np.float64) - np.array([0.0, 0.0, tool.tcp_offset_m])
+    c = spec.T_tcp_control.inverse().transform_points(c_tcp)
     tool_load = Payload(float(tool.mass_kg), (float(c[0]), float(c[1]), float(c[2])))
-    com = spec.joint.T_inserted_tcp.inverse().position
+    com = spec.joint.T_inserted_tcp.inverse().transform_points(
+        np.asarray(spec.com_in_inserted_m, dtype=np.float64)
+    )
     stud = Payload(
         float(spec.cell.stud(INSERTED_STUD).mass_kg),
         (float(com[0]), float(com[1]), float(com[2])),
@@ -284,7 +360,7 @@ def start_branches(spec: JointCellSpec) -> list[FloatArray]:
 
 
 def _start_tcp(spec: JointCellSpec) -> Pose:
-    return tcp_start_for_joint(spec.joint, spec.T_world_joint)
+    return spec.start_tcp_physical
 
 
 def open_joint_cell(
