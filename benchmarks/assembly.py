@@ -31,9 +31,9 @@ through the robot at step 14), seeds 21-30 reported on 2026-12-17 and their fail
 are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's contact
 then diagnosed), 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
 nothing was chosen on them), 51-55 (a run stopped when seed 54 showed the re-grasp's
-transfer passing the base axis, then fixed), 61-70 and 71-80 (reported on 2026-12-22,
-their failures' kind then worked on, on the tuning seeds only); the default,
-``REPORT_SEEDS`` (81-90), chose nothing.
+transfer passing the base axis, then fixed), 61-70, 71-80 and 81-90 (reported on
+2026-12-22, their failures' kind then worked on, on the tuning seeds only); the
+default, ``REPORT_SEEDS`` (91-100), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -73,8 +73,8 @@ ARMS = {
     },
 }
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 81))
-REPORT_SEEDS = tuple(range(81, 91))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 91))
+REPORT_SEEDS = tuple(range(91, 101))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -175,7 +175,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 81-90)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 91-100)")
     ap.add_argument(
         "--arms", default=",".join(a for a in ARMS if a != "as_built_physics_plan_studs")
     )
