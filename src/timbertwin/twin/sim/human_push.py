@@ -19,8 +19,10 @@ draw per try), lowers it at hand speed and stops when the structure pushes back
 harder than :data:`HAND_FORCE_N`. Resting on an edge instead of in its slots, it is
 felt for them: lifted a millimetre and lowered again at points around the aim
 (:data:`HAND_FEEL_PITCH_M` apart out to :data:`HAND_FEEL_RADIUS_M`, the slot's play),
-as a fitter slides a notch over its slot until it drops. A stud that did not drop in
-is lifted and tried again, at most :data:`HAND_TRIES` times in all.
+as a fitter slides a notch over its slot until it drops; it stops feeling once the
+stud meets something it must not touch (a protective stop: a stud it is not joined
+to). A stud that did not drop in is lifted and tried again, at most
+:data:`HAND_TRIES` times in all.
 
 The constants are chosen a priori, not tuned: 50 N is a firm one-handed push (and the
 force of the ground truth's pull test), 20 mm/s and 5°/s a careful hand's pace; a
@@ -218,6 +220,10 @@ def _feel_for_the_slots(
             peak = max(peak, float(out["peak_force_n"]))
             if seated(robot.stud_pose(name)):
                 return n, peak
+            if robot.get_safety_status().protective_stop:
+                # it met what it must not touch (a stud it is not joined to): the hand
+                # stops feeling here rather than knock it again
+                return n, peak
     return n, peak
 
 
@@ -269,7 +275,11 @@ def guide_held_stud(
         down = lower_stud(robot, T_tcp_goal, speed_m_s=speed_m_s, force_n=force_n)
         peak = max(peak, float(down["peak_force_n"]))
         stops.append(str(moved["stopped_by"] or down["stopped_by"]))
-        if not seated(robot.stud_pose(name)) and down["stopped_by"] == "contact":
+        if (
+            not seated(robot.stud_pose(name))
+            and down["stopped_by"] == "contact"
+            and not robot.get_safety_status().protective_stop
+        ):
             n, f = _feel_for_the_slots(robot, name, T_tcp_goal, seated, speed_m_s, force_n)
             probes += n
             peak = max(peak, f)
