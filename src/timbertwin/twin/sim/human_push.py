@@ -19,10 +19,10 @@ draw per try), lowers it at hand speed and stops when the structure pushes back
 harder than :data:`HAND_FORCE_N`. Resting on an edge instead of in its slots, it is
 felt for them: lifted a millimetre and lowered again at points around the aim
 (:data:`HAND_FEEL_PITCH_M` apart out to :data:`HAND_FEEL_RADIUS_M`, the slot's play),
-as a fitter slides a notch over its slot until it drops; it stops feeling once the
-stud meets something it must not touch (a protective stop: a stud it is not joined
-to). A stud that did not drop in is lifted and tried again, at most
-:data:`HAND_TRIES` times in all.
+as a fitter slides a notch over its slot until it drops. A stud that did not drop in
+is lifted and tried again, at most :data:`HAND_TRIES` times in all; one that met
+something it must not touch (a protective stop: a stud it is not joined to) is not
+forced: the human stops there and does not confirm.
 
 The constants are chosen a priori, not tuned: 50 N is a firm one-handed push (and the
 force of the ground truth's pull test), 20 mm/s and 5°/s a careful hand's pace; a
@@ -285,6 +285,9 @@ def guide_held_stud(
             peak = max(peak, f)
         if seated(robot.stud_pose(name)):
             return Guide(True, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)
+        if robot.get_safety_status().protective_stop:
+            # it met a stud it is not joined to: the human does not force it (no try more)
+            return Guide(False, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)
         if k < tries:
             if robot.get_safety_status().protective_stop:
                 robot.step_idle(0.1)
