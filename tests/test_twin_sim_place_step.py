@@ -15,6 +15,15 @@ def planned():
     return plan_default_truss()
 
 
+def _built_before(cell, step):
+    """Every stud before ``step`` in the plan, built at its design pose (drawn)."""
+    from timbertwin.twin.sim.assembly import BuiltStud
+
+    for s in cell.plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+
+
 def _run_step(cell, step):
     """The step's services in order until one fails: ``(name, response)`` of each."""
     ctx = cell.begin_step(step)
@@ -61,9 +70,7 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
     cell = assembly_cell(plan, targets=targets, place_physics=True)
     step = next(s for s in plan.steps if s.stud == "S06")  # over S00 and S01
     assert step.mode == "place" and set(step.receiving) == {"S00", "S01"}
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    _built_before(cell, step)
     # S00 and S01 lie 4 mm off along world x (twice the slot's play), as measured
     for name in ("S00", "S01"):
         T = Pose((0.004, 0.0, 0.0)) @ cell.built[name].T_world_true
@@ -84,14 +91,11 @@ def test_a_layered_stud_over_a_misplaced_partner_needs_the_aim_at_the_structure_
 @pytest.mark.sim
 def test_a_stud_not_seated_is_lifted_and_placed_again_looked_at_anew(planned):
     pytest.importorskip("mujoco")
-    from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
     cell = assembly_cell(plan, targets="as_built", place_physics=True)
     step = next(s for s in plan.steps if s.stud == "S06")
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    _built_before(cell, step)
     ctx = cell.begin_step(step)
     try:
         st = cell._placer.state
@@ -128,9 +132,7 @@ def test_collaboration_mode_guides_a_stud_the_twin_misaimed_into_its_slots_by_ha
     # nominal targets: the twin aims at the design, its partners lie 4 mm off
     cell = assembly_cell(plan, targets="nominal", place_physics=True)
     step = next(s for s in plan.steps if s.stud == "S06")
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    _built_before(cell, step)
     for name in ("S00", "S01"):
         T = Pose((0.004, 0.0, 0.0)) @ cell.built[name].T_world_true
         cell.built[name] = BuiltStud(name, 0, "drawn", T, T)
@@ -224,9 +226,7 @@ def test_an_interlocking_stud_is_aimed_within_its_joints_play_to_meet_a_built_pa
     k = step.joints.index(step.primary_joint)
     assert step.mode == "insert_skill" and step.receiving[k] == "S12"
     studs = {s.name: s for s in plan.studs}
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    _built_before(cell, step)
     (j22,) = [c for c in crossings(plan) if {c.a, c.b} == {"S13", "S16"}]
     (j16,) = [c for c in crossings(plan) if {c.a, c.b} == {"S13", "S12"}]
     n13 = np.asarray(j22.n_a if j22.a == "S13" else j22.n_b)
@@ -301,16 +301,13 @@ def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass(planned
     taught grasp's point over the crossing."""
     pytest.importorskip("mujoco")
     from timbertwin.robot.control_point import ControlPoint
-    from timbertwin.twin.sim.assembly import BuiltStud
     from timbertwin.twin.sim.joint_cell import INSERTED_STUD
     from timbertwin.twin.sim.place_cell import stud_mass_kg
 
     plan = planned.plan
     cell = assembly_cell(plan, targets="as_built", place_physics=True, plan_studs=True)
     step = next(s for s in plan.steps if s.mode == "insert_skill")
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    _built_before(cell, step)
     ctx = cell.begin_step(step)
     try:
         robot = ctx.robot
