@@ -373,6 +373,10 @@ class SimAssemblyCell:
     coupling), as :class:`~timbertwin.twin.skill_services.InsertSkillRequest` does.
     """
 
+    #: studs built by steps of the other robot still running at the current step's
+    #: start (:attr:`standing`); none until a step starts
+    _running: frozenset[str] | set[str] = frozenset()
+
     def __init__(
         self,
         plan: Any,
@@ -452,9 +456,7 @@ class SimAssemblyCell:
         #: run the steps in the order that lets the two robots work at once
         #: (:meth:`next_step`); False: in the plan's order
         self.interleave = bool(interleave)
-        #: studs built by steps still running on the timeline at the current step's
-        #: start (the other robot's): not yet in place for it
-        self._running: set[str] = set()
+        self._running = set()
         #: step index -> per insertion attempt, the measured |F| [N] and |M| [N·m] over
         #: time [s] (downsampled), for the assembly report
         self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
