@@ -252,8 +252,9 @@ def write_assembly_report(
     if contacts is not None:
         where = summary.get("robot_contact_steps") or []
         gantt += (
-            "<p>Robot contacts (physics in interlocking steps, the link model in place "
-            "steps; each a protective stop): "
+            "<p>Robot contacts (the arm, the tool or the held stud touching what it must "
+            "not, read in the physics at 25 Hz; in place steps checked kinematically, the "
+            "link model's; each a protective stop): "
             f"<b>{int(contacts)}</b>{' at steps ' + html.escape(str(where)) if where else ''}"
             f"; simulated time {float(summary.get('sim_time_s', float('nan'))):.0f} s.</p>"
         )
