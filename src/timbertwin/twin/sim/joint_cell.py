@@ -381,18 +381,22 @@ def open_joint_cell(
     branch touches anything but the stud in its gripper (:meth:`SimRobot.arm_contacts`:
     a link through a stud, the table, a fixture), or does not hold the TCP within
     :data:`START_HOLD_TOLERANCE_M` / :data:`START_HOLD_TOLERANCE_RAD` of the path's
-    start once the stud is grasped; then the next branch of :func:`start_branches` that
-    does both is used, as a robot programmer would choose another arm configuration. If
-    no branch does, the spec's own is used (and the execution meets what it touches).
+    start once the stud is grasped (or its gripper does not reach the stud to grasp it);
+    then the next branch of :func:`start_branches` that does both is used, as a robot
+    programmer would choose another arm configuration. If no branch does, the spec's own
+    is used (and the execution meets what it touches).
     """
     if not isinstance(cell, JointCellSpec):
         return _open_and_grasp(cell, rng, sensor, wrench_limit, kwargs)
     branches = start_branches(cell)
     start = _start_tcp(cell)
     for q in branches:
-        robot = _open_and_grasp(
-            replace(cell.cell, initial_joints=q), rng, sensor, wrench_limit, kwargs
-        )
+        try:
+            robot = _open_and_grasp(
+                replace(cell.cell, initial_joints=q), rng, sensor, wrench_limit, kwargs
+            )
+        except ConfigurationError:  # the gripper does not reach the stud on this branch
+            continue
         contacts = robot.arm_contacts(grasp_stud=INSERTED_STUD)
         dp, da = robot.get_tcp_pose().distance(start)
         if not contacts and dp <= START_HOLD_TOLERANCE_M and da <= START_HOLD_TOLERANCE_RAD:
