@@ -331,3 +331,31 @@ def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass(planned
         assert np.linalg.norm(want.position - cell.joint.T_inserted_tcp.position) > 0.15
     finally:
         cell.end_step(step)
+
+
+@pytest.mark.sim
+def test_the_hand_does_not_force_a_stud_onto_one_it_is_not_joined_to(planned):
+    pytest.importorskip("mujoco")
+    from timbertwin.twin.sim.assembly import BuiltStud, SimulatedHuman
+
+    plan = planned.plan
+    cell = assembly_cell(plan, targets="nominal", place_physics=True)
+    step = next(s for s in plan.steps if s.stud == "S06")
+    _built_before(cell, step)
+    # a stud S06 is not joined to lies across its seat, 25 mm up: in the way of any aim
+    other = next(s for s in plan.studs if s.name not in (*step.receiving, "S06"))
+    T = Pose((0.0, 0.0, 0.025)) @ step.T_world_stud_target
+    cell.built[other.name] = BuiltStud(other.name, 99, "drawn", T, T)
+    ctx = cell.begin_step(step)
+    try:
+        first = cell.registry.call("place", ctx, cell.request("place", step, 0))
+        assert not first.ok
+        cell.registry.call("back_out", ctx, cell.request("back_out", step, 0))
+        assert SimulatedHuman(cell).assist(ctx, step, first.message) is False
+        guide = cell.human_guides[-1]
+        assert not guide["seated"]
+        assert guide["tries"] == 1  # it met the other stud: not tried again
+        assert guide["probes"] == 0  # nor felt around it
+        assert "arm contact" in guide["stopped_by"][0]
+    finally:
+        cell.end_step(step)
