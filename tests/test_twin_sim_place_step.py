@@ -329,6 +329,15 @@ def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass(planned
         dp, _ = got_point.distance(cell.joint.T_inserted_tcp)
         assert dp < 2e-3
         assert np.linalg.norm(want.position - cell.joint.T_inserted_tcp.position) > 0.15
+        # screwed while held: let go, it stays where it was held (no pull of the screw)
+        from timbertwin.twin.sim.joint_cell import release_and_read_ground_truth
+
+        before = raw.stud_pose(INSERTED_STUD)
+        truth = release_and_read_ground_truth(raw, cell._state.built, screwed=True)
+        assert truth["screwed"] and truth["pull_move_mm"] == {}
+        assert "withdraw_error" not in truth
+        dp, da = raw.stud_pose(INSERTED_STUD).distance(before)
+        assert dp < 1e-4 and da < np.radians(0.01)
     finally:
         cell.end_step(step)
 

@@ -75,8 +75,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="insert the plan's own studs in the interlocking steps (their notched "
         "geometry, mass and grasp, the skill run at the taught grasp's point) instead of "
-        "the taught pair; experimental: the plan's unscrewed cantilevered studs turn out "
-        "of their seats (docs/twin.md)",
+        "the taught pair, each screwed while held; experimental: studs grasped far from "
+        "their crossing stop at the wrist's wrench limit (docs/twin.md)",
     )
     p.add_argument(
         "--render",

@@ -405,10 +405,10 @@ class SimAssemblyCell:
         self.place_physics = bool(place_physics) and self.structure
         #: interlocking steps insert the plan's own studs (their notched geometry, mass
         #: and grasp; the skill at the taught grasp's point over the crossing) instead
-        #: of the taught pair (needs ``place_physics``, for the plan's geometries). Off by
-        #: default: on the tuning seeds the plan's long studs, cantilevered from their
-        #: one interlocking joint and not screwed, turn out of their seat once let go
-        #: (docs/twin.md, "The plan's own studs in interlocking steps")
+        #: of the taught pair (needs ``place_physics``, for the plan's geometries), each
+        #: screwed where it lies while held. Off by default: on the tuning seeds no build
+        #: completes, the studs grasped far from their crossing stopping at the wrist's
+        #: wrench limit (docs/twin.md, "The plan's own studs in interlocking steps")
         self.plan_studs = bool(plan_studs) and self.place_physics
         from timbertwin.twin.sim.place_step import PlaceStepPhysics
 
@@ -1116,6 +1116,12 @@ class SimAssemblyCell:
         the simulated screwdriver (no screw physics) of the other steps."""
         if ctx.robot is not None and self._placer.state is not None:
             return self._placer.screw(ctx, self._current)
+        if ctx.robot is not None and self.plan_studs:
+            ok = bool(self.released.get(self._state.step, {}).get("screwed"))
+            return ServiceResponse(
+                ok=ok,
+                message="screwed where it lay before the gripper opened" if ok else "not screwed",
+            )
         if self._screwdriver is None:
             return ServiceResponse(ok=False, message="no screwdriver service")
         resp: ServiceResponse = self._screwdriver(ctx, request)
@@ -1132,7 +1138,12 @@ class SimAssemblyCell:
         # the twin cannot see this (a real cell would not know): the physics' word on
         # whether the released stud stayed in place, kept beside the verdict
         try:
-            truth = release_and_read_ground_truth(robot, self._state.built, settle_s=0.3)
+            # the plan's own long stud hangs on its one joint: it is screwed there while
+            # held (its screws, or one at the joint where the plan has none), as a place
+            # step's stud is; the taught symmetric stud is let go and pulled
+            truth = release_and_read_ground_truth(
+                robot, self._state.built, settle_s=0.3, screwed=self.plan_studs
+            )
         except TimbertwinError as e:
             return ServiceResponse(ok=False, message=str(e))
         self.released[self._state.step] = truth

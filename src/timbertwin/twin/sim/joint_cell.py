@@ -538,7 +538,12 @@ def _withdraw_tool(robot: Any, *, duration_s: float = 0.3) -> str:
 
 
 def release_and_read_ground_truth(
-    robot: Any, built: CrossLapJoint, *, settle_s: float = 0.3, pull: bool = True
+    robot: Any,
+    built: CrossLapJoint,
+    *,
+    settle_s: float = 0.3,
+    pull: bool = True,
+    screwed: bool = False,
 ) -> dict[str, Any]:
     """Open the gripper, let the stud settle, withdraw the tool, pull: the ground truth.
 
@@ -557,6 +562,9 @@ def release_and_read_ground_truth(
         settle_s: physics time after the release before the stud is judged [s].
         pull: run the pull test (False: *locked* is the geometric check of
             :func:`joint_state`, e.g. where the tool cannot withdraw).
+        screwed: the stud is screwed where it is, held, before the gripper opens (a
+            fixing weld); the tool withdraws, and *locked* is the geometric check (a
+            pull would test the screw, not the lock).
 
     Returns:
         ``seated``, ``locked`` (interlocked by the pull test), ``placed`` (both),
@@ -573,9 +581,11 @@ def release_and_read_ground_truth(
     if robot.get_safety_status().protective_stop:
         robot.step_idle(0.1)
         robot.reset_protective_stop()
+    if screwed:
+        robot.fix_stud(INSERTED_STUD)
     robot.set_gripper(False)
     robot.step_idle(settle_s)
-    withdraw_error = _withdraw_tool(robot) if pull else "no pull test asked"
+    withdraw_error = _withdraw_tool(robot) if pull or screwed else "no pull test asked"
     rest = joint_deviation(robot, built)
     poses_at_rest = {
         RECEIVING_STUD: robot.stud_pose(RECEIVING_STUD).to_dict(),
@@ -584,7 +594,7 @@ def release_and_read_ground_truth(
     seated = is_seated(rest, limits)
     _, locked_geometric = joint_state(robot, built)
     pulls: dict[str, float] = {}
-    if not withdraw_error:
+    if not withdraw_error and not screwed:
         for name, d in extraction_directions(robot, built).items():
             pulls[name] = pull_test(robot, built, d) * 1e3
         play_mm = (2.0 * built.clearance_m + PULL_COMPLIANCE_M) * 1e3
@@ -613,6 +623,8 @@ def release_and_read_ground_truth(
     }
     if withdraw_error:
         out["withdraw_error"] = withdraw_error
+    if screwed:
+        out["screwed"] = True
     return out
 
 
