@@ -182,3 +182,22 @@ def test_the_tool_touching_a_fixture_is_an_arm_contact_named_by_the_fixture():
 def test_an_unknown_stud_the_held_one_may_touch_is_refused():
     with pytest.raises(ConfigurationError, match="not in the cell"):
         SimRobot(cell=SimSceneSpec(), held_stud_may_touch=("nope",))
+
+
+def test_a_proposed_cells_names_become_scene_names_that_stay_apart():
+    from timbertwin.robot.sim.cell import SceneStud
+    from timbertwin.twin.sim.execution_cell import (
+        built_scene_name,
+        feed_scene_name,
+        scene_name,
+        support_scene_name,
+    )
+
+    assert support_scene_name("support A") == "support_A"  # as before
+    assert built_scene_name("S05") == "built_S05" and feed_scene_name("ur10e_a") == "feed_ur10e_a"
+    odd = [support_scene_name("-1,1"), support_scene_name("-1.1"), feed_scene_name("robot a")]
+    assert len(set(odd)) == 3
+    from timbertwin.design.geometry import Box
+
+    for name in [*odd, scene_name("", "2nd")]:
+        SceneStud(name, (Box((0.1, 0.1, 0.1)),), Pose(), fixed=True)  # a valid scene name

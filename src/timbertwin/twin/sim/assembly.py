@@ -585,13 +585,13 @@ class SimAssemblyCell:
             rests_on = getattr(studs.get(str(step.stud)), "supports", ())
             # its receiving stud, the supports it is screwed to, and its own feed's shelf
             # (where a re-grasp puts it down)
-            from timbertwin.twin.sim.execution_cell import BUILT_PREFIX
+            from timbertwin.twin.sim.execution_cell import built_scene_name, feed_scene_name
 
             # with the plan's notched stud, its other partners built so far too (its
             # layered notches rest on them)
             partners = (
                 {
-                    f"{BUILT_PREFIX}{j.inserted if j.receiving == step.stud else j.receiving}"
+                    built_scene_name(j.inserted if j.receiving == step.stud else j.receiving)
                     for j in self.plan.joints
                     if step.stud in (j.inserted, j.receiving)
                 }
@@ -602,7 +602,7 @@ class SimAssemblyCell:
             held_may_touch = (
                 RECEIVING_STUD,
                 *(support_scene_name(n) for n in rests_on),
-                *(s.name for s in feeds if s.name == f"feed_{step.robot}"),
+                *(s.name for s in feeds if s.name == feed_scene_name(step.robot)),
                 *sorted(n for n in partners if n in names),
             )
         sensor = sensor_of(d)

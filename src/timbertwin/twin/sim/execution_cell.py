@@ -28,6 +28,8 @@ and with the support blocks the plan screws it to (it is meant to rest on them).
 
 from __future__ import annotations
 
+import hashlib
+import re
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -43,12 +45,15 @@ __all__ = [
     "BUILT_PREFIX",
     "FEED_SHELF_M",
     "PARKED_JOINTS_RAD",
+    "built_scene_name",
     "built_stud_scene_studs",
+    "feed_scene_name",
     "feed_scene_stud",
     "feed_scene_studs",
     "parked_robot_boxes",
     "parked_robot_fixture",
     "parked_robot_obstacles",
+    "scene_name",
     "step_fixtures",
     "support_blocks_of",
     "support_scene_name",
@@ -63,6 +68,8 @@ PARKED_JOINTS_RAD = HOME_JOINTS_RAD
 #: Scene name of a built stud: ``built_<plan name>`` (apart from the joint cell's
 #: ``receiving`` and ``inserted``).
 BUILT_PREFIX = "built_"
+_VALID = re.compile(r"^[A-Za-z][A-Za-z0-9_\-]*$")  # a SceneStud's name
+_UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 _BUILT_RGBA = (0.8, 0.66, 0.48, 1.0)
 _ROBOT_RGBA = (0.62, 0.66, 0.7, 1.0)
@@ -136,8 +143,9 @@ def feed_scene_stud(name: str, T_frame_feed: Pose, stud_height_m: float) -> Scen
     fixed body named ``feed_<robot>`` (a stud it holds may be put down on it)."""
     lx, ly, lz = FEED_SHELF_M
     centre = T_frame_feed @ Pose((0.0, 0.0, -0.5 * stud_height_m - 0.5 * lz))
-    box = Box(np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]), name=f"feed_{name}_box")
-    return SceneStud(f"feed_{name}", (box,), centre, fixed=True, rgba=(0.3, 0.55, 0.35, 1.0))
+    scene = feed_scene_name(name)
+    box = Box(np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]), name=f"{scene}_box")
+    return SceneStud(scene, (box,), centre, fixed=True, rgba=(0.3, 0.55, 0.35, 1.0))
 
 
 def feed_scene_studs(plan: Any, T_base_world: Pose) -> tuple[SceneStud, ...]:
@@ -182,7 +190,7 @@ def built_stud_scene_studs(
         )
         out.append(
             SceneStud(
-                f"{BUILT_PREFIX}{name}",
+                built_scene_name(name),
                 shape,
                 T_base_world @ built[name].T_world_true,
                 fixed=True,
@@ -202,9 +210,34 @@ def support_blocks_of(plan: Any) -> dict[str, Box]:
     return plan_support_blocks(plan)
 
 
+def scene_name(prefix: str, name: str) -> str:
+    """The scene's name for a cell's object named ``name`` (any string, e.g. a support
+    ``"-1,1"`` of a proposed cell): ``prefix + name`` if a scene name may be that
+    (:class:`~timbertwin.robot.sim.cell.SceneStud`: a letter, then letters, digits,
+    ``_`` or ``-``); otherwise every other character replaced by ``_`` and a short hash
+    of the name added, so that two names stay two."""
+    plain = f"{prefix}{name}"
+    if _VALID.match(plain):
+        return plain
+    digest = hashlib.sha1(str(name).encode()).hexdigest()[:6]
+    return f"{prefix or 'x_'}{_UNSAFE.sub('_', str(name))}_{digest}"
+
+
+def built_scene_name(stud: str) -> str:
+    """A built stud's scene name: ``"S05"`` -> ``"built_S05"``."""
+    return scene_name(BUILT_PREFIX, stud)
+
+
+def feed_scene_name(robot: str) -> str:
+    """A robot's stock feed's scene name: ``"ur10e_a"`` -> ``"feed_ur10e_a"``."""
+    return scene_name("feed_", robot)
+
+
 def support_scene_name(support: str) -> str:
-    """A support's scene name: ``"support A"`` -> ``"support_A"``."""
-    return support.replace(" ", "_")
+    """A support's scene name: ``"support A"`` -> ``"support_A"``; a name that cannot be
+    one (``"-1,1"``) -> ``"support__1_1_<hash>"``."""
+    plain = support.replace(" ", "_")
+    return plain if _VALID.match(plain) else scene_name("support_", support)
 
 
 def support_scene_studs(blocks: Mapping[str, Box], T_base_world: Pose) -> tuple[SceneStud, ...]:

@@ -206,7 +206,7 @@ class PlaceStepPhysics:
         from timbertwin.robot.sim import SimSceneSpec
         from timbertwin.robot.ur10e import READY_JOINTS_RAD, inverse_kinematics_all
         from timbertwin.twin.sim.execution_cell import (
-            BUILT_PREFIX,
+            built_scene_name,
             built_stud_scene_studs,
             step_fixtures,
             support_scene_name,
@@ -247,7 +247,7 @@ class PlaceStepPhysics:
         )
         studs = {s.name: s for s in c.plan.studs}
         may_touch = tuple(
-            [f"{BUILT_PREFIX}{n}" for n in step.receiving if str(n) in c.standing]
+            [built_scene_name(str(n)) for n in step.receiving if str(n) in c.standing]
             + [support_scene_name(n) for n in getattr(studs[str(step.stud)], "supports", ())]
         )
         from timbertwin.twin.sim.assembly import ARM_CONTACT_HZ, sensor_of
