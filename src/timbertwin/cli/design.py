@@ -106,6 +106,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--load-kn", type=float, default=1.0, help="tip load [kN], downwards")
     p.add_argument("--strength", default="C24", help="timber strength class (C16 C24 C30 GL24h)")
     p.add_argument(
+        "--interlock-grasp",
+        choices=("centre", "crossing"),
+        default="centre",
+        help="grasp interlocking studs at their centre (default) or over their "
+        "interlocking crossing, where the skill was taught to hold them (the reach "
+        "checked is then the skill's as it runs; for `assemble --plan-studs`)",
+    )
+    p.add_argument(
         "--offset-mm",
         type=float,
         default=None,
@@ -419,6 +427,11 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         "subdivisions": n,
         "tip_force_n": list(load),
         "strength": args.strength,
+        **(
+            {"interlock_grasp": args.interlock_grasp}
+            if getattr(args, "interlock_grasp", "centre") != "centre"
+            else {}
+        ),
         "offset_m": offset_mm / 1000.0,
         "overhang_m": args.overhang_mm / 1000.0,
         "clearance_m": args.clearance_mm / 1000.0,
@@ -432,7 +445,10 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         cell=cell,
         reach=reach,
         motion=motion,
-        options=PlanOptions(strength=args.strength),
+        options=PlanOptions(
+            strength=args.strength,
+            interlock_grasp=getattr(args, "interlock_grasp", "centre"),
+        ),
         design=design,
         place=getattr(args, "place", "default"),
         propose_robots=propose,

@@ -22,6 +22,10 @@ class PlanOptions:
         retreat_samples: samples of the retreat in the reach check.
         strength: timber strength class for the stress ratios.
         table_clearance_m: least height of a moving stud above the table top [m].
+        interlock_grasp: where an interlocking stud is grasped: ``"centre"`` (its top
+            face's centre, like every stud) or ``"crossing"`` (over its interlocking
+            joint's crossing, where the skill was taught to hold it: the reach checked
+            is then that of the skill as it runs).
     """
 
     path_samples: int = 24
@@ -35,3 +39,12 @@ class PlanOptions:
     retreat_samples: int = 3
     strength: str = "C24"
     table_clearance_m: float = 0.01
+    interlock_grasp: str = "centre"
+
+    def __post_init__(self) -> None:
+        if self.interlock_grasp not in ("centre", "crossing"):
+            from timbertwin.errors import ConfigurationError
+
+            raise ConfigurationError(
+                f"interlock_grasp must be 'centre' or 'crossing', got {self.interlock_grasp!r}"
+            )

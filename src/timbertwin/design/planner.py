@@ -352,7 +352,7 @@ def plan_design(
             structure, d, records_at, cell, reach, motion, opt
         )
     elif propose_robots:
-        made = step_motions(structure, d.paths, d.order, Tw, opt)
+        made = step_motions(structure, d.paths, d.order, Tw, opt, d.primary)
         motions = [m for _, m in made]
         records = records_at(Tw)
         obstacles = step_obstacles(cell, structure, Tw, records, d.order)

@@ -36,9 +36,23 @@ from timbertwin.spatial import FloatArray, Pose, format_position, quat_wxyz_from
 _R_STUD_TCP = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
 
-def grasp(height_m: float) -> Pose:
-    """``T_stud_tcp`` for a stud of that height."""
-    return Pose.from_rotation_matrix((0.0, 0.0, 0.5 * height_m), _R_STUD_TCP)
+def grasp(height_m: float, along_m: float = 0.0) -> Pose:
+    """``T_stud_tcp`` for a stud of that height, ``along_m`` from its centre along it."""
+    return Pose.from_rotation_matrix((float(along_m), 0.0, 0.5 * height_m), _R_STUD_TCP)
+
+
+def stud_grasp(
+    structure: ReciprocalStructure,
+    i: int,
+    primary: JointPlacement | None,
+    opt: PlanOptions,
+) -> Pose:
+    """The grasp of stud ``i``: its centre, or with ``opt.interlock_grasp ==
+    "crossing"`` an interlocking stud over its primary joint's crossing."""
+    if opt.interlock_grasp != "crossing" or primary is None:
+        return grasp(structure.height_m)
+    x = (structure.studs[i].T_truss_stud.inverse() @ primary.T_truss_joint).position[0]
+    return grasp(structure.height_m, float(x))
 
 
 def _poses(M: FloatArray) -> tuple[Pose, ...]:
@@ -184,9 +198,11 @@ def _assign(
         T_base_world = r.T_world_base.inverse()
         bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
-            if r.name not in picks:
-                picks[r.name] = PickChecks(follow, pick, T_base_world)
-            bad = picks[r.name].failure(k, obstacles)
+            # one robot's picks at one grasp share their answers
+            key = f"{r.name}@{float(T_stud_tcp.position[0]):.6f}"
+            if key not in picks:
+                picks[key] = PickChecks(follow, pick, T_base_world)
+            bad = picks[key].failure(k, obstacles)
         if bad is None:
             return r.name, pick, ""
         label, T, reason = bad
@@ -205,13 +221,16 @@ def step_motions(
     order: list[int],
     T_world_truss: Pose,
     opt: PlanOptions,
+    primary: Mapping[int, JointPlacement | None] | None = None,
 ) -> list[tuple[tuple[Pose, ...], list[tuple[str, Pose]]]]:
     """Per step (studs in ``order``): its TCP path in the world and the labelled poses a
-    robot follows for it (:func:`step_motion`), as :func:`make_steps` checks them."""
-    T_stud_tcp = grasp(structure.height_m)
-    M_world_truss, M_stud_tcp = T_world_truss.as_matrix(), T_stud_tcp.as_matrix()
+    robot follows for it (:func:`step_motion`), as :func:`make_steps` checks them (each
+    stud at :func:`stud_grasp`; ``primary``: its interlocking joint, if any)."""
+    M_world_truss = T_world_truss.as_matrix()
     out = []
     for i in order:
+        prim = primary.get(i) if primary is not None else None
+        M_stud_tcp = stud_grasp(structure, i, prim, opt).as_matrix()
         tcp_path = _poses(M_world_truss @ paths[i] @ M_stud_tcp)
         poses = step_motion(tcp_path, opt.reach_samples, opt.retreat_m, opt.retreat_samples)
         out.append((tcp_path, poses))
@@ -264,9 +283,8 @@ def make_steps(
             tables, the support blocks and the studs of steps ``0..k-1``.
     """
     studs = structure.studs
-    T_stud_tcp = grasp(structure.height_m)
     if motions is None:
-        motions = step_motions(structure, paths, order, T_world_truss, opt)
+        motions = step_motions(structure, paths, order, T_world_truss, opt, primary)
     if obstacles is None:
         obstacles = step_obstacles(cell, structure, T_world_truss, records, order)
     picks: dict[str, PickChecks] = {}
@@ -274,6 +292,7 @@ def make_steps(
     for k, i in enumerate(order):
         mine = sorted((jp for jp in decided.values() if jp.inserted == i), key=lambda j: j.crossing)
         prim = primary[i]
+        T_stud_tcp = stud_grasp(structure, i, prim, opt)
         T_world_stud = T_world_truss @ studs[i].T_truss_stud
         tcp_path, poses = motions[k]
         robot, pick, why = _assign(
