@@ -75,8 +75,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="insert the plan's own studs in the interlocking steps (their notched "
         "geometry, mass and grasp, the skill run at the taught grasp's point) instead of "
-        "the taught pair, each screwed while held; experimental: studs grasped far from "
-        "their crossing stop at the wrist's wrench limit (docs/twin.md)",
+        "the taught pair, each screwed while held; experimental: use a plan of "
+        "`timbertwin design --interlock-grasp crossing` (docs/twin.md)",
     )
     p.add_argument(
         "--render",

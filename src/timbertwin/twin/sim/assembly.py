@@ -406,9 +406,10 @@ class SimAssemblyCell:
         #: interlocking steps insert the plan's own studs (their notched geometry, mass
         #: and grasp; the skill at the taught grasp's point over the crossing) instead
         #: of the taught pair (needs ``place_physics``, for the plan's geometries), each
-        #: screwed where it lies while held. Off by default: on the tuning seeds no build
-        #: completes, the studs grasped far from their crossing stopping at the wrist's
-        #: wrench limit (docs/twin.md, "The plan's own studs in interlocking steps")
+        #: screwed where it lies while held. Off by default: with the default plan's
+        #: grasp at the stud's centre no build completes (the wrist's wrench limit); with
+        #: a plan grasping them over their crossing, 7 of 10 (docs/twin.md, "The plan's
+        #: own studs in interlocking steps")
         self.plan_studs = bool(plan_studs) and self.place_physics
         from timbertwin.twin.sim.place_step import PlaceStepPhysics
 
