@@ -11,7 +11,10 @@ step (``--continue-on-failure``) so that every stud is counted. Arms:
 * ``nominal``: the ablation, steps aimed at the design, collaboration mode on;
 * ``as_built_physics``, ``as_built_physics_alone``, ``nominal_physics``: the same
   three with the place steps in physics too (``--place-physics``:
-  :mod:`timbertwin.twin.sim.place_step`).
+  :mod:`timbertwin.twin.sim.place_step`; the default of ``timbertwin assemble``);
+* ``as_built_physics_plan_studs`` (not run unless named): the plan's own studs in the
+  interlocking steps (``--plan-studs``), for a plan of ``timbertwin design
+  --interlock-grasp crossing``.
 
 Prints per seed and arm: steps completed, studs placed by the simulation's account
 (studs in physics: seated and locked after the release), false accepts,
@@ -32,8 +35,10 @@ are ``SEEN_SEEDS``, and so are seeds 31-40 (reported on 2026-12-17, seed 31's co
 then diagnosed), 41-43 (a run on 2026-12-22 stopped to add the physical re-grasp;
 nothing was chosen on them), 51-55 (a run stopped when seed 54 showed the re-grasp's
 transfer passing the base axis, then fixed), 61-70, 71-80 and 81-90 (reported on
-2026-12-22, their failures' kind then worked on, on the tuning seeds only); the
-default, ``REPORT_SEEDS`` (91-100), chose nothing.
+2026-12-22, their failures' kind then worked on, on the tuning seeds only), 91-110
+(reported on 2026-12-22; the hand's contacts in the ablation at seeds 93 and 106 then
+worked on) and 111-120 (the plan's own studs, reported); the default,
+``REPORT_SEEDS`` (121-130), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -73,8 +78,8 @@ ARMS = {
     },
 }
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 91))
-REPORT_SEEDS = tuple(range(91, 101))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 121))
+REPORT_SEEDS = tuple(range(121, 131))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -175,7 +180,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 91-100)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 121-130)")
     ap.add_argument(
         "--arms", default=",".join(a for a in ARMS if a != "as_built_physics_plan_studs")
     )
