@@ -368,3 +368,10 @@ def test_the_hand_does_not_force_a_stud_onto_one_it_is_not_joined_to(planned):
         assert "arm contact" in guide["stopped_by"][0]
     finally:
         cell.end_step(step)
+
+
+def test_the_plans_own_studs_without_place_physics_are_refused(planned):
+    from timbertwin.errors import ConfigurationError
+
+    with pytest.raises(ConfigurationError, match="plan_studs needs the place steps in physics"):
+        assembly_cell(planned.plan, place_physics=False, plan_studs=True)

@@ -410,7 +410,12 @@ class SimAssemblyCell:
         #: grasp at the stud's centre no build completes (the wrist's wrench limit); with
         #: a plan grasping them over their crossing, 7 of 10 (docs/twin.md, "The plan's
         #: own studs in interlocking steps")
-        self.plan_studs = bool(plan_studs) and self.place_physics
+        if plan_studs and not self.place_physics:
+            raise ConfigurationError(
+                "plan_studs needs the place steps in physics (the plan's notched geometry): "
+                "drop --kinematic-place, or --plan-studs"
+            )
+        self.plan_studs = bool(plan_studs)
         from timbertwin.twin.sim.place_step import PlaceStepPhysics
 
         self._placer = PlaceStepPhysics(self)
