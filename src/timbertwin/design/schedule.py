@@ -182,18 +182,20 @@ def zones_apart(a: FloatArray, b: FloatArray, config: ScheduleConfig) -> bool:
 
 
 class Dispatcher:
-    """Steps dispatched to two robots at once with a shared-zone reservation, in the
-    plan's order, as they run.
+    """Steps dispatched to the robots at once with a shared-zone reservation, as they
+    run.
 
+    :meth:`next_step` picks which step runs next (the one that can start first).
     :meth:`start` gives the time at which a step may start: once every stud that
-    precedes its stud is in place, its robot is free, the step before it in the plan has
-    started (steps start in the plan's order, so that a twin which runs the steps' physics
-    one after another in that order meets, at each step, exactly the studs in place at its
-    start), and no step of another robot whose zone meets its zone is still running (a
-    reservation of its zone until it ends; it waits for the first such step to end and
-    looks again). :meth:`finish` records how long it took: the motion model's time for a
-    plan, the time measured in the simulated cell for a build. No step's own duration is
-    needed to start it, as for a real cell's reservation.
+    precedes its stud is in place, its robot is free, the step dispatched before it has
+    started (steps start in the order they are dispatched, so that a twin which runs the
+    steps' physics one after another in that order meets, at each step, exactly the
+    studs in place at its start), and no step of another robot whose zone meets its
+    zone is still running (a reservation of its zone until it ends; it waits for the
+    first such step to end and looks again). :meth:`finish` records how long it took:
+    the motion model's time for a plan, the time measured in the simulated cell for a
+    build. No step's own duration is needed to start it, as for a real cell's
+    reservation.
     """
 
     def __init__(self, plan: Any, config: ScheduleConfig | None = None) -> None:
@@ -318,11 +320,6 @@ def schedule_plan(
     Raises:
         ConfigurationError: a step has no robot (an unreachable step cannot be scheduled).
     """
-    for step in plan.steps:
-        if step.robot is None:
-            raise ConfigurationError(
-                f"step {step.index + 1} ({step.stud}) has no robot: the plan cannot be scheduled"
-            )
     d = Dispatcher(plan, config)
     todo = list(plan.steps)
     while todo:

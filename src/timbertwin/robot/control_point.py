@@ -29,7 +29,6 @@ class ControlPoint:
         self.T_tcp_point = T_tcp_point
         self._M = np.asarray(T_tcp_point.as_matrix(), dtype=np.float64)
         self._T_point_tcp = T_tcp_point.inverse()
-        self._Minv = np.asarray(self._T_point_tcp.as_matrix(), dtype=np.float64)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.robot, name)

@@ -406,10 +406,9 @@ class SimAssemblyCell:
         #: interlocking steps insert the plan's own studs (their notched geometry, mass
         #: and grasp; the skill at the taught grasp's point over the crossing) instead
         #: of the taught pair (needs ``place_physics``, for the plan's geometries), each
-        #: screwed where it lies while held. Off by default: with the default plan's
-        #: grasp at the stud's centre no build completes (the wrist's wrench limit); with
-        #: a plan grasping them over their crossing, 7 of 10 (docs/twin.md, "The plan's
-        #: own studs in interlocking steps")
+        #: screwed where it lies while held. Off by default: what it gives is measured
+        #: in BENCHMARKS.md ("Whole truss"; docs/twin.md, "The plan's own studs in
+        #: interlocking steps")
         if plan_studs and not self.place_physics:
             raise ConfigurationError(
                 "plan_studs needs the place steps in physics (the plan's notched geometry): "

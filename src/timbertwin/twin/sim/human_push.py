@@ -31,20 +31,22 @@ half a millimetre and a tenth of a degree (0.9 mm over the 0.5 m from a stud's c
 to its farthest joint, inside the slot's 2 mm of play); three tries before giving up;
 the feel covers the slot's 2 mm of play at the eye's half millimetre, lifting a
 millimetre (a notch edge is 30 mm deep: the stud clears it and stays on the slot).
-The feel was added after the nominal-target ablation on tuning seeds 1-2 showed the
-hand missing a fit with 0.4 mm to spare three times in a row; its constants are the
+The feel was added after the nominal-target ablation on tuning seeds 1-2 (BENCHMARKS.md,
+"Two robots at once, the hand guiding a layered stud"); its constants are the
 geometry's, not tuned.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from timbertwin.spatial import Pose, quat_slerp
+from timbertwin.twin.sim.joint_cell import clear_protective_stop
 
 __all__ = [
     "HAND_FEEL_PITCH_M",
@@ -190,7 +192,7 @@ def _feel_for_the_slots(
     robot: Any,
     name: str,
     T_tcp_aim: Pose,
-    seated: Any,
+    seated: Callable[[Pose], bool],
     speed_m_s: float,
     force_n: float,
 ) -> tuple[int, float]:
@@ -210,9 +212,6 @@ def _feel_for_the_slots(
         for a in np.arange(m) * (2.0 * math.pi / m):
             d = np.array([r * math.cos(a), r * math.sin(a), 0.0])
             hover = Pose(here + d + (0.0, 0.0, HAND_FEEL_LIFT_M), T_tcp_aim.quat_wxyz)
-            if robot.get_safety_status().protective_stop:
-                robot.step_idle(0.1)
-                robot.reset_protective_stop()
             lower_stud(robot, hover, speed_m_s=speed_m_s, force_n=force_n)
             probe = Pose(np.asarray(T_tcp_aim.position) + d, T_tcp_aim.quat_wxyz)
             out = lower_stud(robot, probe, speed_m_s=speed_m_s, force_n=force_n)
@@ -231,7 +230,7 @@ def guide_held_stud(
     robot: Any,
     name: str,
     T_stud_goal: Pose,
-    seated: Any,
+    seated: Callable[[Pose], bool],
     rng: np.random.Generator,
     *,
     tries: int = HAND_TRIES,
@@ -251,9 +250,7 @@ def guide_held_stud(
     peak = 0.0
     probes = 0
     for k in range(1, tries + 1):
-        if robot.get_safety_status().protective_stop:
-            robot.step_idle(0.1)
-            robot.reset_protective_stop()
+        clear_protective_stop(robot)
         err = _hand_error(rng)
         c = T_stud_goal.position
         aim = Pose(c) @ err @ Pose(-c) @ T_stud_goal  # turned about the stud's centre
@@ -289,8 +286,5 @@ def guide_held_stud(
             # it met a stud it is not joined to: the human does not force it (no try more)
             return Guide(False, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)
         if k < tries:
-            if robot.get_safety_status().protective_stop:
-                robot.step_idle(0.1)
-                robot.reset_protective_stop()
             lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
     return Guide(False, tries, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)

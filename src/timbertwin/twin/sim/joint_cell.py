@@ -56,6 +56,7 @@ __all__ = [
     "SEATED_TURN_SHARE",
     "JointCellSpec",
     "SeatedLimits",
+    "clear_protective_stop",
     "extraction_directions",
     "is_seated",
     "joint_deviation",
@@ -519,6 +520,14 @@ def pull_test(
     return moved
 
 
+def clear_protective_stop(robot: Any) -> None:
+    """A protective stop the robot is in is let come to rest (0.1 s) and reset, as the
+    operator's reset on the pendant; nothing if there is none."""
+    if robot.get_safety_status().protective_stop:
+        robot.step_idle(0.1)
+        robot.reset_protective_stop()
+
+
 def _withdraw_tool(robot: Any, *, duration_s: float = 0.3) -> str:
     """Move the open tool ``RETREAT_M`` straight up off the released stud (a smooth
     servo path over ``duration_s``); "" or why it could not."""
@@ -578,9 +587,7 @@ def release_and_read_ground_truth(
     limits = SeatedLimits.for_joint(built)
     held = joint_deviation(robot, built)
     held_seated, held_locked = joint_state(robot, built)
-    if robot.get_safety_status().protective_stop:
-        robot.step_idle(0.1)
-        robot.reset_protective_stop()
+    clear_protective_stop(robot)
     if screwed:
         robot.fix_stud(INSERTED_STUD)
     robot.set_gripper(False)

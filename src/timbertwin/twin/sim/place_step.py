@@ -430,15 +430,17 @@ class PlaceStepPhysics:
     def release(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
         """Screw, open, withdraw; the stud as built (see the module docstring)."""
         from timbertwin.twin.sim.assembly import BuiltStud
-        from timbertwin.twin.sim.joint_cell import INSERTED_STUD, _withdraw_tool
+        from timbertwin.twin.sim.joint_cell import (
+            INSERTED_STUD,
+            _withdraw_tool,
+            clear_protective_stop,
+        )
         from timbertwin.twin.sim.place_cell import is_seated, seat_deviation
 
         c, st = self.cell, self.state
         robot: Any = ctx.robot
         assert st is not None and robot is not None
-        if robot.get_safety_status().protective_stop:
-            robot.step_idle(0.1)
-            robot.reset_protective_stop()
+        clear_protective_stop(robot)
         robot.fix_stud(INSERTED_STUD)  # the screws, driven while the stud is held
         st.screwed = True
         robot.set_gripper(False)

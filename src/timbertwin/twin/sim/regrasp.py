@@ -28,6 +28,7 @@ import numpy as np
 
 from timbertwin.errors import TimbertwinError
 from timbertwin.spatial import Pose, quat_slerp
+from timbertwin.twin.sim.joint_cell import clear_protective_stop
 
 __all__ = [
     "APPROACH_M",
@@ -118,9 +119,7 @@ def regrasp_at_feed(
             retry passes the skill's start, so that a back-out that stopped short does
             not leave the next attempt unable to start.
     """
-    if robot.get_safety_status().protective_stop:  # left by the attempt: reset it first
-        robot.step_idle(0.1)
-        robot.reset_protective_stop()
+    clear_protective_stop(robot)  # left by the attempt: reset it first
     T_from = robot.get_tcp_pose()
     T_start = T_from if T_tcp_return is None else T_tcp_return
     lift = next(

@@ -106,7 +106,7 @@ def sweep_of(
     return _voxel(np.concatenate(pts), np.concatenate(rad), voxel_m)
 
 
-def clearance(a: Sweep, b: Sweep, chunk: int = 2048) -> float:
+def clearance(a: Sweep, b: Sweep, chunk: int = 256) -> float:
     """The least distance between the surfaces of two sweeps [m] (negative: they
     overlap); ``inf`` if either is empty."""
     if len(a) == 0 or len(b) == 0:
