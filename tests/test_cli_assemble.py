@@ -257,6 +257,26 @@ def test_an_unreachable_later_step_also_offers_the_steps_before_it(files, tmp_pa
     assert "or run only the 2 steps before it with --steps 2" in err
 
 
+def test_continue_on_failure_builds_past_an_unreachable_step_failed_at_once(
+    files, tmp_path, capsys
+):
+    path = _unreachable_plan(files, tmp_path, 1)
+    assert _assemble(files, tmp_path / "u.db", "--steps", "3", plan=path) == 1
+    assert "--continue-on-failure builds the others" in capsys.readouterr().err
+    code = _assemble(
+        files, tmp_path / "c.db", "--steps", "3", "--continue-on-failure", "--json", plan=path
+    )
+    a = _json_out(capsys)
+    assert code == 1 and a["steps_requested"] == 3 and a["steps_completed"] == 2
+    by_index = {s["index"]: s for s in a["ran_now"]}
+    assert by_index[0]["status"] == by_index[2]["status"] == "done"
+    failed = by_index[1]
+    assert failed["status"] == "failed" and len(failed["attempts"]) == 1  # no retry, no human
+    assert "no robot of the plan reaches it: ur10e_a cannot reach the target pose" in (
+        failed["message"]
+    )
+
+
 @pytest.mark.parametrize(
     ("exc", "code", "reason"),
     [

@@ -55,9 +55,16 @@ def test_the_default_stays_reachable_when_the_truss_is_placed_5_cm_off(
 def test_10_cm_off_the_retreat_of_one_step_is_out_of_reach_and_named(
     default_design: PlannedDesign,
 ) -> None:
-    # with the retreat after release checked, the default's margin is 5 cm, not 10 cm
+    # with the retreat after release checked, the margin of the default truss with every
+    # stud grasped at its centre is 5 cm, not 10 cm (S15's retreat; over their crossings,
+    # the default grasp, the interlocking studs are reachable 20 cm off)
     Tw = Pose((0.1, 0.0, 0.0)) @ default_design.plan.T_world_truss
-    pd = plan_design(default_design.structure, T_world_truss=Tw, reach=ur10e_reach())
+    pd = plan_design(
+        default_design.structure,
+        T_world_truss=Tw,
+        reach=ur10e_reach(),
+        options=PlanOptions(interlock_grasp="centre"),
+    )
     bad = pd.plan.unreachable_steps
     assert len(bad) == 1 and "cannot reach the retreat" in bad[0].unreachable
 
@@ -108,6 +115,21 @@ def test_a_truss_on_the_table_without_supports_is_refused_naming_stud_and_height
     msg = str(e.value)
     assert "below the table top" in msg and "interlocking at J" in msg
     assert "supports of at least 0.0" in msg and msg.startswith("stud S")
+
+
+def test_the_support_height_suggested_clears_the_path_and_exceeds_the_one_set(
+    default_design: PlannedDesign,
+) -> None:
+    # a gap just short of the clearance once suggested the height already set ("at
+    # least 0.100 m (now 0.100 m)", --offset-mm 80); the suggestion must be one that works
+    for h in (0.0, 0.05):
+        with pytest.raises(DesignError) as e:
+            plan_design(default_design.structure, cell=paper_cell(support_height_m=h))
+        msg = str(e.value)
+        need = float(msg.split("supports of at least ")[1].split(" m")[0])
+        assert need > h
+        pd = plan_design(default_design.structure, cell=paper_cell(support_height_m=need))
+        assert pd.extras["table_clearance_m"] >= PlanOptions().table_clearance_m - 1e-9
 
 
 def test_a_far_truss_reports_its_unreachable_steps_with_stud_robot_and_pose(

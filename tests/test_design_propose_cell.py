@@ -204,11 +204,23 @@ def test_steps_no_base_beside_the_tables_follows_are_given_a_base_on_a_table() -
 
 def test_a_base_in_an_opening_of_the_truss_is_named_as_such(tmp_path: Path) -> None:
     # the 50-stud net at depth 2.0 m, fan 50 deg (a tuning design of the proposal): its
-    # middle is out of reach of every base beside the tables (docs/design.md)
+    # middle is out of reach of every base beside the tables (docs/design.md). Grasped at
+    # their centres: over their crossings (the default), 3 interlocking studs of this net
+    # have the tool 10 mm from a neighbour, and no base reaches them (the next test)
     argv = ["design", "--depth", "2.0", "--fan-angle", "50", "--subdivisions", "4"]
+    argv += ["--interlock-grasp", "centre"]
     code, out, _ = _run([*argv, *QUIET, "--propose-cell", "--out", str(tmp_path)])
     assert code == 0 and "every step reachable" in out, out
     assert "or on a table" in out and "inside the truss's outline" in out, out
+
+
+def test_a_step_no_base_reaches_is_named_with_its_reason(tmp_path: Path) -> None:
+    # the same net with the interlocking studs held over their crossings, as the skill
+    # runs: in its dense middle the tool comes within 10 mm of a neighbouring stud
+    argv = ["design", "--depth", "2.0", "--fan-angle", "50", "--subdivisions", "4"]
+    code, out, _ = _run([*argv, *QUIET, "--propose-cell", "--out", str(tmp_path)])
+    assert code == 0 and "no candidate base reaches" in out and "UNREACHABLE:" in out, out
+    assert "tool beam meets stud" in out, out
 
 
 @pytest.mark.parametrize(

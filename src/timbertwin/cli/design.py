@@ -108,10 +108,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--interlock-grasp",
         choices=("centre", "crossing"),
-        default="centre",
-        help="grasp interlocking studs at their centre (default) or over their "
-        "interlocking crossing, where the skill was taught to hold them (the reach "
-        "checked is then the skill's as it runs; for `assemble --plan-studs`)",
+        default=PlanOptions.interlock_grasp,
+        help="grasp interlocking studs over their interlocking crossing, where the skill "
+        "was taught to hold them, so that the reach checked is the skill's as it runs "
+        "(default), or at their centre like the other studs (the reach then checked is "
+        "not that of the insertion the twin runs)",
     )
     p.add_argument(
         "--offset-mm",
@@ -427,11 +428,7 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         "subdivisions": n,
         "tip_force_n": list(load),
         "strength": args.strength,
-        **(
-            {"interlock_grasp": args.interlock_grasp}
-            if getattr(args, "interlock_grasp", "centre") != "centre"
-            else {}
-        ),
+        "interlock_grasp": getattr(args, "interlock_grasp", PlanOptions.interlock_grasp),
         "offset_m": offset_mm / 1000.0,
         "overhang_m": args.overhang_mm / 1000.0,
         "clearance_m": args.clearance_mm / 1000.0,
@@ -447,7 +444,7 @@ def build(args: argparse.Namespace) -> PlannedDesign:
         motion=motion,
         options=PlanOptions(
             strength=args.strength,
-            interlock_grasp=getattr(args, "interlock_grasp", "centre"),
+            interlock_grasp=getattr(args, "interlock_grasp", PlanOptions.interlock_grasp),
         ),
         design=design,
         place=getattr(args, "place", "default"),

@@ -22,10 +22,12 @@ class PlanOptions:
         retreat_samples: samples of the retreat in the reach check.
         strength: timber strength class for the stress ratios.
         table_clearance_m: least height of a moving stud above the table top [m].
-        interlock_grasp: where an interlocking stud is grasped: ``"centre"`` (its top
-            face's centre, like every stud) or ``"crossing"`` (over its interlocking
-            joint's crossing, where the skill was taught to hold it: the reach checked
-            is then that of the skill as it runs).
+        interlock_grasp: where an interlocking stud is grasped: ``"crossing"`` (the
+            default: over its interlocking joint's crossing, where the skill was taught
+            to hold it, so the reach checked is that of the skill as it runs) or
+            ``"centre"`` (its top face's centre, like every other stud; before
+            2026-12-22 the default, whose reach check did not match the insertion the
+            twin runs).
     """
 
     path_samples: int = 24
@@ -39,7 +41,7 @@ class PlanOptions:
     retreat_samples: int = 3
     strength: str = "C24"
     table_clearance_m: float = 0.01
-    interlock_grasp: str = "centre"
+    interlock_grasp: str = "crossing"
 
     def __post_init__(self) -> None:
         if self.interlock_grasp not in ("centre", "crossing"):

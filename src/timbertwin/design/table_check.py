@@ -70,13 +70,17 @@ def check_table(
             jp = primary.get(i)
             how = f"interlocking at {jp.name}" if jp is not None else "dropping"
             gap = float(low[k])
-            need = cell.support_height_m + clearance_m - gap
-            where = f"goes {-gap:.3f} m below" if gap < 0 else f"passes only {gap:.3f} m above"
+            # rounded up to the next millimetre: a gap just short of the clearance must
+            # not suggest the support height already set
+            need = math.ceil((cell.support_height_m + clearance_m - gap) * 1e3 - 1e-9) / 1e3
+            need = max(need, cell.support_height_m + 1e-3)
+            where = f"goes {-gap * 1e3:.1f} mm below" if gap < 0 else f"passes only {gap * 1e3:.1f} mm above"
             raise DesignError(
                 f"stud {structure.studs[i].name} ({how}) {where} the table top at path sample "
-                f"{k} of {len(low)}; {clearance_m:.3f} m is needed while it moves: lift the truss "
-                f"on supports of at least {need:.3f} m (cell support_height_m, now "
-                f"{cell.support_height_m:.3f} m) or raise T_world_truss"
+                f"{k} of {len(low)}; {clearance_m * 1e3:.1f} mm is needed while it moves: lift "
+                f"the truss on supports of at least {need:.3f} m (cell support_height_m, "
+                f"`timbertwin design --support-height-mm`, now {cell.support_height_m:.3f} m) "
+                f"or raise T_world_truss"
             )
         worst = min(worst, float(low[:-1].min()))
     return worst

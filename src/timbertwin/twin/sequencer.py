@@ -242,6 +242,12 @@ class Sequencer:
         start is a failed attempt like any other: tried again (a new pick) up to
         ``max_retries`` times, then the human is asked, then it fails.
         Returns the context (None: it could not start) and whether the human helped."""
+        if getattr(step, "robot", "") is None:  # the plan's: no robot reaches it
+            why = getattr(step, "unreachable", "") or "no robot reaches it"
+            msg = f"cannot start: no robot of the plan reaches it: {why}"
+            attempts.append(Attempt("begin", "first", False, message=msg))
+            self._emit("step", f"{step_label(step.index, step.stud)}: {msg}", {"mode": "first"})
+            return None, False  # neither a retry nor the human gives it a robot
         modes = ["first"] + ["retry"] * self.policy.max_retries
         if self.policy.collaboration:
             modes.append("collaboration")

@@ -500,6 +500,9 @@ class SimAssemblyCell:
         timeline (:meth:`~timbertwin.design.schedule.Dispatcher.next_step`), so that one
         robot's steps run while the other's do where the precedence and the zones allow;
         otherwise the plan's next."""
+        nobody = [s for s in steps if s.robot is None]
+        if nobody:  # fails at once and takes no robot's time (go on past failures only)
+            return nobody[0]
         if self.dispatch is None or not self.interleave:
             return steps[0]
         try:

@@ -70,6 +70,7 @@ def unreachable_error(plan: Any, todo: list[Any]) -> ConfigurationError:
     first = todo.index(s)
     if first > 0:
         hint += f", or run only the {first} steps before it with --steps {first}"
+    hint += "; --continue-on-failure builds the others, these steps failed"
     return ConfigurationError(
         f"{step_label(s.index, s.stud)} is unreachable: {s.unreachable or 'no robot reaches it'}"
         f" ({len(unreachable)} of the {len(todo)} requested steps are unreachable); {hint}"
@@ -158,7 +159,7 @@ def run_plan_assembly(
         place_physics=place_physics,
         **extra,
     )
-    if any(s.robot is None for s in todo):
+    if stop_on_failure and any(s.robot is None for s in todo):
         raise unreachable_error(plan, todo)
     plan_dict = json.loads(plan.to_json())
     config = {
