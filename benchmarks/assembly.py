@@ -13,8 +13,8 @@ step (``--continue-on-failure``) so that every stud is counted. Arms:
   three with the place steps in physics too (``--place-physics``:
   :mod:`timbertwin.twin.sim.place_step`; the default of ``timbertwin assemble``);
 * ``as_built_physics_plan_studs`` (not run unless named): the plan's own studs in the
-  interlocking steps (``--plan-studs``), for a plan of ``timbertwin design
-  --interlock-grasp crossing``.
+  interlocking steps (``--plan-studs``), for a plan that grasps them over their
+  crossing (``timbertwin design``'s default since 2026-12-22).
 
 Prints per seed and arm: steps completed, studs placed by the simulation's account
 (studs in physics: seated and locked after the release), false accepts,

@@ -272,8 +272,9 @@ def test_continue_on_failure_builds_past_an_unreachable_step_failed_at_once(
     assert by_index[0]["status"] == by_index[2]["status"] == "done"
     failed = by_index[1]
     assert failed["status"] == "failed" and len(failed["attempts"]) == 1  # no retry, no human
-    assert "no robot of the plan reaches it: ur10e_a cannot reach the target pose" in (
-        failed["message"]
+    assert (
+        "no robot of the plan reaches it: ur10e_a cannot reach the target pose"
+        in (failed["message"])
     )
 
 

@@ -295,16 +295,36 @@ def test_two_robots_work_at_once_on_the_timeline_never_near_each_other(planned):
 
 
 @pytest.mark.sim
-def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass(planned):
+def test_the_default_plan_grasps_an_interlocking_stud_where_the_skill_holds_it(planned):
+    # the planner's reach check is then the insertion's that runs
+    for step in (s for s in planned.plan.steps if s.mode == "insert_skill"):
+        T_j_i = step.T_world_joints[0].inverse() @ step.T_world_stud_target
+        from timbertwin.design.joint import CrossLapJoint
+
+        joint = CrossLapJoint()
+        T_Ig_Ip = joint.T_joint_inserted_final.inverse() @ T_j_i
+        plan_tcp = T_Ig_Ip @ step.T_stud_tcp
+        dp, _ = plan_tcp.distance(joint.T_inserted_tcp)
+        assert dp < 1e-6, (step.stud, dp)
+        # the same tool axis (the gripper may hold it turned half about that axis)
+        z_plan, z_taught = (
+            plan_tcp.rotation_matrix[:, 2],
+            joint.T_inserted_tcp.rotation_matrix[:, 2],
+        )
+        assert float(z_plan @ z_taught) > 1.0 - 1e-9, step.stud
+
+
+def test_the_plans_own_stud_is_inserted_at_the_plans_grasp_with_its_mass():
     """``plan_studs``: the interlocking step's studs are the plan's notched ones, the
     gripper holds the inserted stud where the plan grasps it, the skill runs at the
-    taught grasp's point over the crossing."""
+    taught grasp's point over the crossing. On a plan that grasps it at its centre, so
+    that the two differ."""
     pytest.importorskip("mujoco")
     from timbertwin.robot.control_point import ControlPoint
     from timbertwin.twin.sim.joint_cell import INSERTED_STUD
     from timbertwin.twin.sim.place_cell import stud_mass_kg
 
-    plan = planned.plan
+    plan = plan_default_truss("centre").plan
     cell = assembly_cell(plan, targets="as_built", place_physics=True, plan_studs=True)
     step = next(s for s in plan.steps if s.mode == "insert_skill")
     _built_before(cell, step)

@@ -24,15 +24,18 @@ DESIGN = {
 }
 
 
-def plan_default_truss() -> Any:
-    """The :class:`~timbertwin.design.planner.PlannedDesign` of :data:`DESIGN`."""
+def plan_default_truss(interlock_grasp: str | None = None) -> Any:
+    """The :class:`~timbertwin.design.planner.PlannedDesign` of :data:`DESIGN` (with the
+    planner's default grasp, or ``interlock_grasp``)."""
     from timbertwin.design.cell import paper_cell
     from timbertwin.design.michell import hencky_net
+    from timbertwin.design.options import PlanOptions
     from timbertwin.design.planner import plan_design
     from timbertwin.design.reciprocal import reciprocal_structure
 
     st = reciprocal_structure(hencky_net(1.8, FAN, 2), offset_m=0.065, overhang_m=0.15)
-    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN)
+    opt = PlanOptions() if interlock_grasp is None else PlanOptions(interlock_grasp=interlock_grasp)
+    return plan_design(st, cell=paper_cell(support_height_m=0.1), design=DESIGN, options=opt)
 
 
 def assembly_cell(plan: Any, **kwargs: Any) -> Any:

@@ -74,7 +74,11 @@ def check_table(
             # not suggest the support height already set
             need = math.ceil((cell.support_height_m + clearance_m - gap) * 1e3 - 1e-9) / 1e3
             need = max(need, cell.support_height_m + 1e-3)
-            where = f"goes {-gap * 1e3:.1f} mm below" if gap < 0 else f"passes only {gap * 1e3:.1f} mm above"
+            where = (
+                f"goes {-gap * 1e3:.1f} mm below"
+                if gap < 0
+                else f"passes only {gap * 1e3:.1f} mm above"
+            )
             raise DesignError(
                 f"stud {structure.studs[i].name} ({how}) {where} the table top at path sample "
                 f"{k} of {len(low)}; {clearance_m * 1e3:.1f} mm is needed while it moves: lift "
