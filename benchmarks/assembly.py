@@ -222,6 +222,9 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="tt-bench-assembly-"))
     plan_path, skill_path = _files(tmp, args.plan, args.skill)
     plan, skill = load_plan(plan_path), load_skill(skill_path)
+    from timbertwin.twin.resume import sha256_of_json
+
+    digest = sha256_of_json({"plan": json.loads(plan.to_json()), "skill": skill.to_dict()})[:10]
     results: dict[str, dict[int, dict[str, Any]]] = {a: {} for a in arms}
     print(
         f"{'seed':>4} {'arm':<15} {'steps':>6} {'studs placed':>12} {'physics':>8} {'FA':>3} "
@@ -232,7 +235,9 @@ def main() -> int:
     for seed in seeds:
         for arm in arms:
             opt = ARMS[arm]
-            name = f"bench-{args.profile}-{arm}-seed{seed}"
+            # the plan's and the skill's content in the name: a stored build of another
+            # design at the same seed and arm is not this one's
+            name = f"bench-{args.profile}-{arm}-seed{seed}-{digest}"
             with open_store(str(args.db)) as store:
                 done = store.find_assembly(name)
             if done is not None and done.status != "running" and done.summary:
