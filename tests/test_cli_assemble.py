@@ -276,6 +276,9 @@ def test_continue_on_failure_builds_past_an_unreachable_step_failed_at_once(
         "no robot of the plan reaches it: ur10e_a cannot reach the target pose"
         in (failed["message"])
     )
+    # the others are on the robots' timeline; the failed one has no place on it
+    timeline = a["two_robots"]["steps"]
+    assert sorted(s["index"] for s in timeline) == [0, 2]
 
 
 @pytest.mark.parametrize(

@@ -448,14 +448,15 @@ class SimAssemblyCell:
         from timbertwin.design.schedule import Dispatcher
 
         #: the two robots at once (:class:`~timbertwin.design.schedule.Dispatcher`):
-        #: each step's start on the build's timeline, the studs in place by then; None
-        #: when a step has no robot
+        #: each step's start on the build's timeline, the studs in place by then (a
+        #: step no robot reaches fails without a place on it); None when no step has a
+        #: robot
         self.dispatch: Dispatcher | None = None
         steps = getattr(plan, "steps", None)
         if (
             steps is not None
             and hasattr(plan, "precedence")
-            and all(s.robot is not None for s in steps)
+            and any(s.robot is not None for s in steps)
         ):
             self.dispatch = Dispatcher(plan)
         #: run the steps in the order that lets the two robots work at once
