@@ -49,3 +49,21 @@ def test_interlocking_studs_are_grasped_over_their_crossing_the_others_at_their_
 def test_an_unknown_grasp_is_refused():
     with pytest.raises(ConfigurationError, match="interlock_grasp"):
         PlanOptions(interlock_grasp="middle")
+
+
+def test_every_stud_of_a_robot_is_picked_at_its_feed_s_point_whatever_its_grasp():
+    # the feed's jig sets a stud by where it is grasped (as the simulated re-grasp puts
+    # it down): a stud held over its crossing, 0.2-0.5 m off its centre, is picked where
+    # the others are, not that far along the feed
+    import numpy as np
+
+    plan = _plan("crossing")
+    feeds = {r.name: r.T_world_feed for r in plan.cell.robots}
+    by_robot: dict[str, list] = {}
+    for step in plan.steps:
+        by_robot.setdefault(step.robot, []).append(step.T_world_tcp_pick.position)
+        # over the feed's point, on the stud's top face
+        rel = feeds[step.robot].inverse() @ step.T_world_tcp_pick
+        assert rel.position[:2] == pytest.approx([0.0, 0.0], abs=1e-9)
+    for picks in by_robot.values():
+        assert np.ptp(np.array(picks), axis=0).max() < 1e-9

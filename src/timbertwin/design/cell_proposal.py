@@ -66,7 +66,7 @@ from timbertwin.design.cell_candidates import (
 from timbertwin.design.geometry import BoxObstacles
 from timbertwin.design.obstacles import StepObstacles
 from timbertwin.design.reciprocal import ReciprocalStructure
-from timbertwin.design.steps import PickChecks, first_failure, pick_motion
+from timbertwin.design.steps import PickChecks, feed_pick, first_failure, pick_motion
 from timbertwin.design.truss_pose import BASE_CLEARANCE_M, stud_gaps
 from timbertwin.errors import DesignError
 from timbertwin.spatial import FloatArray, Pose, quat_wxyz_from_axis_angle
@@ -194,7 +194,7 @@ def propose_cell(
     n_all = len(cand.xy)
     # the pick, in the base frame, is the same for every base with the same feed
     pick_ok = [
-        first_failure(memo, pick_motion(Pose(f) @ T_stud_tcp, 0.15), Pose()) is None
+        first_failure(memo, pick_motion(feed_pick(Pose(f), T_stud_tcp), 0.15), Pose()) is None
         for f in FEED_IN_BASE_M
     ]
     options = [(dy, j) for dy in FEED_YAWS_DEG for j, f in enumerate(FEED_IN_BASE_M) if pick_ok[j]]
@@ -245,7 +245,7 @@ def propose_cell(
         s = spec(c)
         T_base_world = s.T_world_base.inverse()
         if c not in picks:
-            picks[c] = PickChecks(memo, s.T_world_feed @ T_stud_tcp, T_base_world)
+            picks[c] = PickChecks(memo, feed_pick(s.T_world_feed, T_stud_tcp), T_base_world)
         found: list[int] = []
         for j, k in enumerate(steps):
             if known[c, k] == 0:

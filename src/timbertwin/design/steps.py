@@ -41,6 +41,15 @@ def grasp(height_m: float, along_m: float = 0.0) -> Pose:
     return Pose.from_rotation_matrix((float(along_m), 0.0, 0.5 * height_m), _R_STUD_TCP)
 
 
+def feed_pick(T_world_feed: Pose, T_stud_tcp: Pose) -> Pose:
+    """The TCP picking a stud at its stock feed: the stud lies in the feed with its grasp
+    over the feed's point (the feed's jig sets each stud by where it is grasped, as the
+    simulated re-grasp puts it down), so a stud grasped off its centre, over its
+    crossing, is picked where every other one is."""
+    p = T_stud_tcp.position
+    return T_world_feed @ Pose((0.0, float(p[1]), float(p[2])), T_stud_tcp.quat_wxyz)
+
+
 def stud_grasp(
     structure: ReciprocalStructure,
     i: int,
@@ -191,15 +200,15 @@ def _assign(
         key=lambda r: float(np.linalg.norm(r.T_world_base.position - T_world_stud.position)),
     )
     why: list[str] = []
-    first_pick = robots[0].T_world_feed @ T_stud_tcp
+    first_pick = feed_pick(robots[0].T_world_feed, T_stud_tcp)
     for r in robots:
         follow = _motion_for(reach, motion, r.name)
-        pick = r.T_world_feed @ T_stud_tcp
+        pick = feed_pick(r.T_world_feed, T_stud_tcp)
         T_base_world = r.T_world_base.inverse()
         bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
             # one robot's picks at one grasp share their answers
-            key = f"{r.name}@{float(T_stud_tcp.position[0]):.6f}"
+            key = f"{r.name}@{float(pick.position[0]):.6f},{float(pick.position[1]):.6f}"
             if key not in picks:
                 picks[key] = PickChecks(follow, pick, T_base_world)
             bad = picks[key].failure(k, obstacles)
