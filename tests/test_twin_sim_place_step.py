@@ -395,3 +395,49 @@ def test_the_plans_own_studs_without_place_physics_are_refused(planned):
 
     with pytest.raises(ConfigurationError, match="plan_studs needs the place steps in physics"):
         assembly_cell(planned.plan, place_physics=False, plan_studs=True)
+
+
+def test_a_layered_stud_s_seat_rises_and_pitches_with_the_built_studs_under_it():
+    from types import SimpleNamespace as NS
+
+    from timbertwin.twin.sim.place_step import seat_of
+
+    # S along x at the origin, crossing A at x = -0.3 and B at x = +0.3
+    T_S = Pose((0.0, 0.0, 0.1))
+    T_A, T_B = Pose((-0.3, 0.0, 0.1)), Pose((0.3, 0.0, 0.1))
+    studs = [
+        NS(name="S", T_world_stud=T_S, supports=()),
+        NS(name="A", T_world_stud=T_A),
+        NS(name="B", T_world_stud=T_B),
+    ]
+    joints = [
+        NS(inserted="S", receiving="A", T_world_joint=Pose((-0.3, 0.0, 0.1))),
+        NS(inserted="S", receiving="B", T_world_joint=Pose((0.3, 0.0, 0.1))),
+    ]
+    plan = NS(studs=studs, joints=joints)
+    step = NS(stud="S", T_world_stud_target=T_S)
+    # A lies 4 mm high, B as designed: the seat is 2 mm up at S's centre, rising to A
+    seat = seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104)), "B": T_B})
+    assert seat.position == pytest.approx([0.0, 0.0, 0.102], abs=1e-9)
+    x = seat.rotation_matrix[:, 0]
+    assert x[2] / x[0] == pytest.approx(-0.004 / 0.6, rel=1e-6)  # down towards +x
+    # a stud that turned about its neck lifts its crossings away from it: C runs along
+    # y, its centre 0.2 m from the crossing with S; turned 1 deg about x, it lifts that
+    # crossing by 0.2 sin(1 deg)
+    T_C = Pose((0.3, -0.2, 0.1))
+    studs[2] = NS(name="B", T_world_stud=T_C)
+    turned = Pose((0.3, -0.2, 0.1), quat_from_axis(1.0, 0.0, 0.0, math.radians(1.0)))
+    rise = 0.2 * math.sin(math.radians(1.0))
+    got = seat_of(step, plan, {"A": T_A, "B": turned})
+    assert got.position[2] == pytest.approx(0.1 + rise / 2, abs=1e-6)
+    studs[2] = NS(name="B", T_world_stud=T_B)
+    # one built partner, or a stud on a support: the design's seat
+    assert seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104))}).isclose(T_S)
+    studs[0] = NS(name="S", T_world_stud=T_S, supports=("support A",))
+    assert seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104)), "B": T_B}).isclose(T_S)
+
+
+def quat_from_axis(ax: float, ay: float, az: float, angle: float):
+    from timbertwin.spatial import quat_wxyz_from_axis_angle
+
+    return quat_wxyz_from_axis_angle(np.array([ax, ay, az]), angle)
