@@ -397,43 +397,44 @@ def test_the_plans_own_studs_without_place_physics_are_refused(planned):
         assembly_cell(planned.plan, place_physics=False, plan_studs=True)
 
 
-def test_a_layered_stud_is_seated_in_its_slots_as_the_studs_under_it_lie():
+def test_a_layered_stud_s_seat_rises_and_pitches_with_the_built_studs_under_it():
     from types import SimpleNamespace as NS
 
-    from timbertwin.twin.sim.place_step import crossing_heights, seat_error
+    from timbertwin.twin.sim.place_step import seat_of
 
-    # S along x at the origin, crossing A at x = 0.1 and B (running along y, its centre
-    # 0.2 m from the crossing) at x = 0.4: both to one side of S's centre
+    # S along x at the origin, crossing A at x = -0.3 and B at x = +0.3
     T_S = Pose((0.0, 0.0, 0.1))
-    T_A, T_B = Pose((0.1, 0.0, 0.1)), Pose((0.4, -0.2, 0.1))
+    T_A, T_B = Pose((-0.3, 0.0, 0.1)), Pose((0.3, 0.0, 0.1))
     studs = [
         NS(name="S", T_world_stud=T_S, supports=()),
         NS(name="A", T_world_stud=T_A),
         NS(name="B", T_world_stud=T_B),
     ]
     joints = [
-        NS(inserted="S", receiving="A", T_world_joint=Pose((0.1, 0.0, 0.1))),
-        NS(inserted="S", receiving="B", T_world_joint=Pose((0.4, 0.0, 0.1))),
+        NS(inserted="S", receiving="A", T_world_joint=Pose((-0.3, 0.0, 0.1))),
+        NS(inserted="S", receiving="B", T_world_joint=Pose((0.3, 0.0, 0.1))),
     ]
     plan = NS(studs=studs, joints=joints)
     step = NS(stud="S", T_world_stud_target=T_S)
-    # B turned 1 deg about its own axis' normal (x) lifts the crossing by 0.2 sin(1 deg)
+    # A lies 4 mm high, B as designed: the seat is 2 mm up at S's centre, rising to A
+    seat = seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104)), "B": T_B})
+    assert seat.position == pytest.approx([0.0, 0.0, 0.102], abs=1e-9)
+    x = seat.rotation_matrix[:, 0]
+    assert x[2] / x[0] == pytest.approx(-0.004 / 0.6, rel=1e-6)  # down towards +x
+    # a stud that turned about its neck lifts its crossings away from it: C runs along
+    # y, its centre 0.2 m from the crossing with S; turned 1 deg about x, it lifts that
+    # crossing by 0.2 sin(1 deg)
+    T_C = Pose((0.3, -0.2, 0.1))
+    studs[2] = NS(name="B", T_world_stud=T_C)
+    turned = Pose((0.3, -0.2, 0.1), quat_from_axis(1.0, 0.0, 0.0, math.radians(1.0)))
     rise = 0.2 * math.sin(math.radians(1.0))
-    turned = Pose((0.4, -0.2, 0.1), quat_from_axis(1.0, 0.0, 0.0, math.radians(1.0)))
-    cross = crossing_heights(step, plan, {"A": T_A, "B": turned})
-    assert [round(r, 9) for _, r in cross] == [0.0, pytest.approx(rise, abs=1e-9)]
-    # S laid in both slots: pitched up towards B, its centre below the design
-    pitch = math.atan(rise / 0.3)
-    q = quat_from_axis(0.0, 1.0, 0.0, -pitch)
-    laid = Pose((0.1, 0.0, 0.1)) @ Pose((0.0, 0.0, 0.0), q) @ Pose((-0.1, 0.0, 0.0))
-    dz, tilt = seat_error(laid, T_S, cross)
-    assert abs(dz) < 1e-6 and tilt == pytest.approx(pitch, abs=1e-9)
-    # its design pose is 3.5 mm off the seat at B; on top of A 30 mm off there
-    assert seat_error(T_S, T_S, cross)[0] == pytest.approx(-rise, abs=1e-9)
-    assert seat_error(Pose((0.0, 0.0, 0.13)), T_S, cross)[0] == pytest.approx(0.03)
-    # a stud on a support: its design height is its seat
+    got = seat_of(step, plan, {"A": T_A, "B": turned})
+    assert got.position[2] == pytest.approx(0.1 + rise / 2, abs=1e-6)
+    studs[2] = NS(name="B", T_world_stud=T_B)
+    # one built partner, or a stud on a support: the design's seat
+    assert seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104))}).isclose(T_S)
     studs[0] = NS(name="S", T_world_stud=T_S, supports=("support A",))
-    assert crossing_heights(step, plan, {"A": T_A, "B": turned}) == []
+    assert seat_of(step, plan, {"A": Pose((-0.3, 0.0, 0.104)), "B": T_B}).isclose(T_S)
 
 
 def quat_from_axis(ax: float, ay: float, az: float, angle: float):

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -45,11 +45,10 @@ from timbertwin.twin.services import ServiceContext, ServiceResponse
 __all__ = [
     "PlaceState",
     "PlaceStepPhysics",
-    "crossing_heights",
     "crossing_looks",
     "hand_aim",
     "held_stud_look",
-    "seat_error",
+    "seat_of",
     "structure_aim",
 ]
 
@@ -127,17 +126,32 @@ def hand_aim(step: Any, plan: Any, true: Mapping[str, Pose]) -> Pose:
     return r.corrections.get(name, Pose())
 
 
-def crossing_heights(step: Any, plan: Any, built: Mapping[str, Pose]) -> list[tuple[Any, float]]:
-    """The layered stud's crossings with built studs and how high each of those lies
-    there (``built``: their world poses, by name): ``(crossing point, rise [m])`` with
-    the crossing point the design's (world) and the rise that stud's vertical
-    displacement there against its design pose. None for a stud on a support (fixed
-    blocks: the design's height is its seat)."""
+#: Least spread of a stud's crossings with built studs along it [m] for its seat's slope
+#: to be fitted (nearer together, the seat is only raised). A numerical guard.
+SEAT_SLOPE_MIN_SPREAD_M = 0.05
+
+
+def seat_of(step: Any, plan: Any, built: Mapping[str, Pose]) -> Pose:
+    """The seat a layered stud's built partners make for it, as they lie (``built``:
+    their world poses, by name): its design pose raised and pitched along it with them.
+    At each crossing with a built stud, that stud's vertical displacement there (its
+    pose against its design pose); through those heights along the stud a line (least
+    squares), the seat's height at the stud's origin and its slope. A stud on a support
+    (fixed) and one with fewer than two such crossings keep the design's. World frame.
+
+    A stud layered over one that turned a little in its interlocking joint on release
+    lies higher by that stud's rise at their crossing: in its slot, as it should, and
+    off its design height by what the structure below it is (BENCHMARKS.md, "Whole
+    truss"). Its ground truth and the twin's look are against this seat.
+    """
     name = str(step.stud)
+    T_design = step.T_world_stud_target
     studs = {str(x.name): x for x in plan.studs}
     if getattr(studs.get(name), "supports", ()):
-        return []
-    out = []
+        return T_design
+    xs: list[float] = []
+    dzs: list[float] = []
+    axis = T_design.rotation_matrix[:, 0]
     for j in plan.joints:
         if name not in (j.inserted, j.receiving):
             continue
@@ -145,34 +159,25 @@ def crossing_heights(step: Any, plan: Any, built: Mapping[str, Pose]) -> list[tu
         if other not in built or other not in studs:
             continue
         c = np.asarray(j.T_world_joint.position, dtype=float)
-        moved = (built[other] @ studs[other].T_world_stud.inverse()).transform_points(c[None])[0]
-        out.append((c, float(moved[2] - c[2])))
-    return out
-
-
-def seat_error(
-    T_world_stud: Pose, T_world_design: Pose, crossings: list[tuple[Any, float]]
-) -> tuple[float, float]:
-    """``(height [m], tilt [rad])`` of a layered stud against its seat. Without crossings
-    with built studs (on its supports), against its design pose
-    (:func:`~.place_cell.seat_deviation`). With them, the height is the largest, by
-    size, of its offsets at those crossings from where the stud under or over it lies
-    there: in its slot at every crossing, whatever the structure below did (a stud
-    turned on release lifts its far crossings; a stud laid in its slots over it is then
-    off its design height, not misplaced), and on top of a partner 30 mm off there. The
-    tilt is against the design's."""
-    from timbertwin.twin.sim.place_cell import seat_deviation
-
-    dz, tilt = seat_deviation(T_world_stud, T_world_design)
-    if not crossings:
-        return dz, tilt
-    M = T_world_stud @ T_world_design.inverse()
-    worst = 0.0
-    for c, rise in crossings:
-        e = float(M.transform_points(np.asarray(c)[None])[0][2] - c[2]) - rise
-        if abs(e) > abs(worst):
-            worst = e
-    return worst, tilt
+        T_o = studs[other].T_world_stud
+        moved = (built[other] @ T_o.inverse()).transform_points(c[None])[0]
+        xs.append(float((c - T_design.position) @ axis))
+        dzs.append(float(moved[2] - c[2]))
+    if len(xs) < 2:
+        return T_design
+    x, z = np.asarray(xs), np.asarray(dzs)
+    if float(np.ptp(x)) < SEAT_SLOPE_MIN_SPREAD_M:
+        a, b = float(z.mean()), 0.0
+    else:
+        b, a = (float(v) for v in np.polyfit(x, z, 1))
+    # pitch about the stud's horizontal cross axis: its x axis rises by b per metre
+    y = np.cross((0.0, 0.0, 1.0), axis)
+    n = float(np.linalg.norm(y))
+    R = T_design.rotation_matrix
+    if n > 1e-9 and b != 0.0:
+        q = quat_wxyz_from_axis_angle(y / n, -math.atan(b))
+        R = Pose((0.0, 0.0, 0.0), q).rotation_matrix @ R
+    return Pose.from_rotation_matrix(T_design.position + np.array([0.0, 0.0, a]), R)
 
 
 def held_stud_look(
@@ -229,23 +234,19 @@ class PlaceState:
     T_tcp_start: Pose | None = None  # the path's start, where a retry lifts the stud to
     tries: int = 0  # the place service's calls in this step
     guided: dict[str, Any] | None = None  # the human's hand guide (collaboration mode)
-    #: its crossings with built studs and their heights there (:func:`crossing_heights`),
-    #: as they truly lie (the ground truth's, the hand's) and as the twin localized them
-    #: (its look; none with nominal targets: the design's height)
-    crossings_true: list[tuple[Any, float]] = field(default_factory=list)
-    crossings_seen: list[tuple[Any, float]] = field(default_factory=list)
+    #: the seat its built partners make (:func:`seat_of`), as they truly lie (the ground
+    #: truth's, the hand's) and as the twin localized them (its look; the design with
+    #: nominal targets); None: the design's
+    T_stud_seat_true: Pose | None = None
+    T_stud_seat_seen: Pose | None = None
 
-    def seat_error(self, T_stud: Pose, seen: bool) -> tuple[float, float]:
-        """:func:`seat_error` of the stud at ``T_stud`` (base frame)."""
-        cross = self.crossings_seen if seen else self.crossings_true
-        W = self.T_world_base
-        return seat_error(W @ T_stud, W @ self.T_stud_design, cross)
+    @property
+    def seat_true(self) -> Pose:
+        return self.T_stud_design if self.T_stud_seat_true is None else self.T_stud_seat_true
 
-    def seated(self, T_stud: Pose, seen: bool = False) -> bool:
-        from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
-
-        dz, tilt = self.seat_error(T_stud, seen)
-        return abs(dz) <= SEAT_HEIGHT_TOL_M and tilt <= SEAT_TILT_TOL_RAD
+    @property
+    def seat_seen(self) -> Pose:
+        return self.T_stud_design if self.T_stud_seat_seen is None else self.T_stud_seat_seen
 
 
 class PlaceStepPhysics:
@@ -372,15 +373,13 @@ class PlaceStepPhysics:
             worst,
             excess,
             T_tcp_start=start_tcp,
-            crossings_true=crossing_heights(
-                step, c.plan, {n: b.T_world_true for n, b in c.standing.items()}
-            ),
-            crossings_seen=(
-                crossing_heights(
-                    step, c.plan, {n: b.T_world_measured for n, b in c.standing.items()}
-                )
+            T_stud_seat_true=T_base_world
+            @ seat_of(step, c.plan, {n: b.T_world_true for n, b in c.standing.items()}),
+            T_stud_seat_seen=(
+                T_base_world
+                @ seat_of(step, c.plan, {n: b.T_world_measured for n, b in c.standing.items()})
                 if c.targets == "as_built"
-                else []
+                else None
             ),
         )
         return robot
@@ -428,10 +427,11 @@ class PlaceStepPhysics:
     def _look_seated(self, robot: Any, st: PlaceState, done: str) -> ServiceResponse:
         """The held stud localized: seated at its design height and tilt, or why not."""
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import seat_deviation
 
         c = self.cell
         seen = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
-        dz, tilt = st.seat_error(seen, seen=True)
+        dz, tilt = seat_deviation(seen, st.seat_seen)
         from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
 
         if abs(dz) > SEAT_HEIGHT_TOL_M or tilt > SEAT_TILT_TOL_RAD:
@@ -460,6 +460,7 @@ class PlaceStepPhysics:
         confirms); the next ``place`` then only looks at it."""
         from timbertwin.twin.sim.human_push import guide_held_stud
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import is_seated
 
         c, st = self.cell, self.state
         robot: Any = ctx.robot
@@ -471,7 +472,7 @@ class PlaceStepPhysics:
             robot,
             INSERTED_STUD,
             T_goal,
-            lambda T: st.seated(T),
+            lambda T: is_seated(T, st.seat_true),
             c.human_rng,
         )
         record = {"step": int(step.index), **g.to_dict()}
@@ -510,7 +511,7 @@ class PlaceStepPhysics:
             _withdraw_tool,
             clear_protective_stop,
         )
-        from timbertwin.twin.sim.place_cell import seat_deviation
+        from timbertwin.twin.sim.place_cell import is_seated, seat_deviation
 
         c, st = self.cell, self.state
         robot: Any = ctx.robot
@@ -522,8 +523,8 @@ class PlaceStepPhysics:
         robot.step_idle(0.3)
         withdraw = _withdraw_tool(robot)
         T_true = robot.stud_pose(INSERTED_STUD)
-        dz, tilt = st.seat_error(T_true, seen=False)
-        seated = st.seated(T_true)
+        dz, tilt = seat_deviation(T_true, st.seat_true)
+        seated = is_seated(T_true, st.seat_true)
         dz_design, _ = seat_deviation(T_true, st.T_stud_design)
         truth = {
             "seated": seated,
@@ -561,8 +562,9 @@ class PlaceStepPhysics:
 
     def ground_truth(self, robot: Any) -> tuple[bool, bool]:
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.place_cell import is_seated
 
         st = self.state
         assert st is not None
-        seated = st.seated(robot.stud_pose(INSERTED_STUD))
+        seated = is_seated(robot.stud_pose(INSERTED_STUD), st.seat_true)
         return seated, seated
