@@ -48,7 +48,6 @@ __all__ = [
     "crossing_looks",
     "hand_aim",
     "held_stud_look",
-    "seat_of",
     "structure_aim",
 ]
 
@@ -126,60 +125,6 @@ def hand_aim(step: Any, plan: Any, true: Mapping[str, Pose]) -> Pose:
     return r.corrections.get(name, Pose())
 
 
-#: Least spread of a stud's crossings with built studs along it [m] for its seat's slope
-#: to be fitted (nearer together, the seat is only raised). A numerical guard.
-SEAT_SLOPE_MIN_SPREAD_M = 0.05
-
-
-def seat_of(step: Any, plan: Any, built: Mapping[str, Pose]) -> Pose:
-    """The seat a layered stud's built partners make for it, as they lie (``built``:
-    their world poses, by name): its design pose raised and pitched along it with them.
-    At each crossing with a built stud, that stud's vertical displacement there (its
-    pose against its design pose); through those heights along the stud a line (least
-    squares), the seat's height at the stud's origin and its slope. A stud on a support
-    (fixed) and one with fewer than two such crossings keep the design's. World frame.
-
-    A stud layered over one that turned a little in its interlocking joint on release
-    lies higher by that stud's rise at their crossing: in its slot, as it should, and
-    off its design height by what the structure below it is (BENCHMARKS.md, "Whole
-    truss"). Its ground truth and the twin's look are against this seat.
-    """
-    name = str(step.stud)
-    T_design = step.T_world_stud_target
-    studs = {str(x.name): x for x in plan.studs}
-    if getattr(studs.get(name), "supports", ()):
-        return T_design
-    xs: list[float] = []
-    dzs: list[float] = []
-    axis = T_design.rotation_matrix[:, 0]
-    for j in plan.joints:
-        if name not in (j.inserted, j.receiving):
-            continue
-        other = str(j.receiving if j.inserted == name else j.inserted)
-        if other not in built or other not in studs:
-            continue
-        c = np.asarray(j.T_world_joint.position, dtype=float)
-        T_o = studs[other].T_world_stud
-        moved = (built[other] @ T_o.inverse()).transform_points(c[None])[0]
-        xs.append(float((c - T_design.position) @ axis))
-        dzs.append(float(moved[2] - c[2]))
-    if len(xs) < 2:
-        return T_design
-    x, z = np.asarray(xs), np.asarray(dzs)
-    if float(np.ptp(x)) < SEAT_SLOPE_MIN_SPREAD_M:
-        a, b = float(z.mean()), 0.0
-    else:
-        b, a = (float(v) for v in np.polyfit(x, z, 1))
-    # pitch about the stud's horizontal cross axis: its x axis rises by b per metre
-    y = np.cross((0.0, 0.0, 1.0), axis)
-    n = float(np.linalg.norm(y))
-    R = T_design.rotation_matrix
-    if n > 1e-9 and b != 0.0:
-        q = quat_wxyz_from_axis_angle(y / n, -math.atan(b))
-        R = Pose((0.0, 0.0, 0.0), q).rotation_matrix @ R
-    return Pose.from_rotation_matrix(T_design.position + np.array([0.0, 0.0, a]), R)
-
-
 def held_stud_look(
     T_stud: Pose,
     T_joints: list[Pose],
@@ -234,19 +179,6 @@ class PlaceState:
     T_tcp_start: Pose | None = None  # the path's start, where a retry lifts the stud to
     tries: int = 0  # the place service's calls in this step
     guided: dict[str, Any] | None = None  # the human's hand guide (collaboration mode)
-    #: the seat its built partners make (:func:`seat_of`), as they truly lie (the ground
-    #: truth's, the hand's) and as the twin localized them (its look; the design with
-    #: nominal targets); None: the design's
-    T_stud_seat_true: Pose | None = None
-    T_stud_seat_seen: Pose | None = None
-
-    @property
-    def seat_true(self) -> Pose:
-        return self.T_stud_design if self.T_stud_seat_true is None else self.T_stud_seat_true
-
-    @property
-    def seat_seen(self) -> Pose:
-        return self.T_stud_design if self.T_stud_seat_seen is None else self.T_stud_seat_seen
 
 
 class PlaceStepPhysics:
@@ -373,14 +305,6 @@ class PlaceStepPhysics:
             worst,
             excess,
             T_tcp_start=start_tcp,
-            T_stud_seat_true=T_base_world
-            @ seat_of(step, c.plan, {n: b.T_world_true for n, b in c.standing.items()}),
-            T_stud_seat_seen=(
-                T_base_world
-                @ seat_of(step, c.plan, {n: b.T_world_measured for n, b in c.standing.items()})
-                if c.targets == "as_built"
-                else None
-            ),
         )
         return robot
 
@@ -431,7 +355,7 @@ class PlaceStepPhysics:
 
         c = self.cell
         seen = measure_pose(robot.stud_pose(INSERTED_STUD), c.localization, c.localization_rng)
-        dz, tilt = seat_deviation(seen, st.seat_seen)
+        dz, tilt = seat_deviation(seen, st.T_stud_design)
         from timbertwin.twin.sim.place_cell import SEAT_HEIGHT_TOL_M, SEAT_TILT_TOL_RAD
 
         if abs(dz) > SEAT_HEIGHT_TOL_M or tilt > SEAT_TILT_TOL_RAD:
@@ -472,7 +396,7 @@ class PlaceStepPhysics:
             robot,
             INSERTED_STUD,
             T_goal,
-            lambda T: is_seated(T, st.seat_true),
+            lambda T: is_seated(T, st.T_stud_design),
             c.human_rng,
         )
         record = {"step": int(step.index), **g.to_dict()}
@@ -523,16 +447,14 @@ class PlaceStepPhysics:
         robot.step_idle(0.3)
         withdraw = _withdraw_tool(robot)
         T_true = robot.stud_pose(INSERTED_STUD)
-        dz, tilt = seat_deviation(T_true, st.seat_true)
-        seated = is_seated(T_true, st.seat_true)
-        dz_design, _ = seat_deviation(T_true, st.T_stud_design)
+        dz, tilt = seat_deviation(T_true, st.T_stud_design)
+        seated = is_seated(T_true, st.T_stud_design)
         truth = {
             "seated": seated,
             "locked": seated,
             "placed": seated,
-            "height_mm": dz * 1e3,  # from its seat as its partners lie
+            "height_mm": dz * 1e3,
             "tilt_deg": math.degrees(tilt),
-            "height_from_design_mm": dz_design * 1e3,
             "withdraw_error": withdraw,
         }
         c.released[int(step.index)] = truth
@@ -566,5 +488,5 @@ class PlaceStepPhysics:
 
         st = self.state
         assert st is not None
-        seated = is_seated(robot.stud_pose(INSERTED_STUD), st.seat_true)
+        seated = is_seated(robot.stud_pose(INSERTED_STUD), st.T_stud_design)
         return seated, seated
