@@ -45,3 +45,28 @@ def test_the_report_has_a_force_plot_per_insertion_and_the_schedule(tmp_path):
     assert (tmp_path / "r" / "schedule.png").stat().st_size > 1000
     assert "measured force and torque" in html and html.count('alt="force and torque"') == 1
     assert "Robot contacts" in html and "two robots at once" in html
+
+
+def test_a_step_no_robot_reaches_says_so_in_its_row(tmp_path):
+    steps = [
+        {"index": 0, "stud": "S0", "status": "done", "attempts": [], "record": {}},
+        {
+            "index": 1,
+            "stud": "S1",
+            "status": "failed",
+            "attempts": [],
+            "record": {},
+            "message": "cannot start: no robot of the plan reaches it: ...",
+        },
+    ]
+    plan = {"studs": [], "steps": [{"index": 0, "robot": "ur10e_a"}, {"index": 1, "robot": None}]}
+    summary = {
+        "assembly": "x",
+        "false_accepts": 0,
+        "robot_contacts": 0,
+        "robot_contact_steps": [],
+        "sim_time_s": 1.0,
+    }
+    html = write_assembly_report(summary, plan, steps, tmp_path / "r")["report"].read_text()
+    assert "<td>ur10e_a</td>" in html and "<td>none reaches it</td>" in html
+    assert "<td>None</td>" not in html

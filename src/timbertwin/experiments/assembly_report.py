@@ -155,6 +155,14 @@ def _attempts(step: Mapping[str, Any]) -> str:
     return "<br>".join(parts)
 
 
+def _robot_cell(plan_step: dict[str, Any]) -> str:
+    """The step's robot, or that no robot of the plan reaches it."""
+    if "robot" not in plan_step:
+        return ""
+    r = plan_step["robot"]
+    return "none reaches it" if r is None else str(r)
+
+
 def write_assembly_report(
     summary: Mapping[str, Any],
     as_built: Mapping[str, Any],
@@ -197,7 +205,7 @@ def write_assembly_report(
         rows.append(
             "<tr>"
             f"<td>{html.escape(step_label(i, d.get('stud')))}</td>"
-            f"<td>{html.escape(str(ps.get('robot', '')))}</td>"
+            f"<td>{html.escape(_robot_cell(ps))}</td>"
             f"<td>{html.escape(str(ps.get('mode', '')))}</td>"
             f"<td>{html.escape(d['status'])}</td>"
             f"<td>{_attempts(d)}</td>"
