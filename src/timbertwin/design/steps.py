@@ -207,7 +207,7 @@ def _assign(
         T_base_world = r.T_world_base.inverse()
         bad = first_failure(follow, step_poses, T_base_world, obstacles)
         if bad is None:
-            # one robot's picks at one grasp share their answers
+            # one robot's picks at one point share their answers
             key = f"{r.name}@{float(pick.position[0]):.6f},{float(pick.position[1]):.6f}"
             if key not in picks:
                 picks[key] = PickChecks(follow, pick, T_base_world)
