@@ -70,3 +70,11 @@ def test_a_step_no_robot_reaches_says_so_in_its_row(tmp_path):
     html = write_assembly_report(summary, plan, steps, tmp_path / "r")["report"].read_text()
     assert "<td>ur10e_a</td>" in html and "<td>none reaches it</td>" in html
     assert "<td>None</td>" not in html
+
+
+def test_the_deviation_figure_follows_the_order_the_steps_were_built_in(tmp_path):
+    from timbertwin.experiments.assembly_report import build_rank
+
+    # two robots at once: step 5 ran second; a step off the timeline comes after
+    assert build_rank([0, 1, 5, 7], [0, 5, 1]) == {0: 0, 5: 1, 1: 2, 7: 3}
+    assert build_rank([0, 1], None) == {}  # the step numbers then

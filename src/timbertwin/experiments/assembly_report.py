@@ -31,28 +31,52 @@ def _plt() -> Any:
     return plt
 
 
-def deviation_figure(as_built: Mapping[str, Any], path: Path, title: str = "") -> Path:
-    """Each built stud's deviation from its design frame, in assembly order (PNG)."""
+def build_rank(steps: Sequence[int], order: Sequence[int] | None) -> dict[int, int]:
+    """Step index -> its place (from 0) in the order the steps were built: ``order``
+    first, then the other ``steps`` in step order; empty without ``order``."""
+    place = {int(i): k for k, i in enumerate(order or ())}
+    if place:
+        rest = sorted({int(i) for i in steps} - set(place))
+        place.update({i: len(place) + k for k, i in enumerate(rest)})
+    return place
+
+
+def deviation_figure(
+    as_built: Mapping[str, Any],
+    path: Path,
+    title: str = "",
+    order: Sequence[int] | None = None,
+) -> Path:
+    """Each built stud's deviation from its design frame, in assembly order (PNG): the
+    order the steps were built in (``order``: step indices; with two robots at once it
+    is not the plan's), else the step numbers."""
     plt = _plt()
     rows = deviations(as_built)
+    place = build_rank([int(r["step"]) for r in rows], order)
+
+    def at(r: Mapping[str, Any]) -> int:
+        return place.get(int(r["step"]), int(r["step"])) + 1
+
     fig, (ax_p, ax_a) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     styles = {"physics": ("o", "tab:blue"), "drawn": ("s", "tab:gray")}
     for source, (marker, color) in styles.items():
         sel = [r for r in rows if r["source"] == source]
         if not sel:
             continue
-        x = [r["step"] + 1 for r in sel]
+        x = [at(r) for r in sel]
         label = "in physics" if source == "physics" else "place, kinematic (drawn error)"
         ax_p.plot(x, [r["true_deviation_mm"] for r in sel], marker, color=color, label=label)
         ax_p.plot(x, [r["deviation_mm"] for r in sel], marker, mfc="none", color=color, ms=10)
         ax_a.plot(x, [r["true_deviation_deg"] for r in sel], marker, color=color)
         ax_a.plot(x, [r["deviation_deg"] for r in sel], marker, mfc="none", color=color, ms=10)
         for r in sel:
-            ax_p.annotate(r["stud"], (r["step"] + 1, r["true_deviation_mm"]), fontsize=7,
+            ax_p.annotate(r["stud"], (at(r), r["true_deviation_mm"]), fontsize=7,
                           xytext=(3, 3), textcoords="offset points")  # fmt: skip
     ax_p.set_ylabel("position deviation [mm]\n(stud centre, world frame)")
     ax_a.set_ylabel("angle deviation [°]")
-    ax_a.set_xlabel("assembly step (numbered from 1)")
+    ax_a.set_xlabel(
+        "built n-th (the order the steps ran in)" if place else "assembly step (numbered from 1)"
+    )
     ax_p.plot([], [], "o", mfc="none", color="k", ms=10, label="as measured (localization)")
     ax_p.plot([], [], "o", color="k", label="true (simulation)")
     ax_p.legend(fontsize=8, loc="best", framealpha=0.7)
@@ -179,7 +203,9 @@ def write_assembly_report(
     import base64
 
     out.mkdir(parents=True, exist_ok=True)
-    fig = deviation_figure(as_built, out / "as_built_deviation.png")
+    timeline = (summary.get("two_robots") or {}).get("steps") or []
+    order = [int(t["index"]) for t in timeline] or None
+    fig = deviation_figure(as_built, out / "as_built_deviation.png", order=order)
     plan_steps = {int(s["index"]): s for s in as_built.get("steps", [])}
     studs = {s["name"]: s for s in as_built.get("studs", [])}
     rows = []
