@@ -467,10 +467,20 @@ class SimAssemblyCell:
         #: time [s] (downsampled), for the assembly report
         self.wrench_traces: dict[int, list[dict[str, list[float]]]] = {}
         self._link_spheres: Any = None
+        #: step index -> its screws as checked (:meth:`check_screws`; for the plan's own
+        #: interlocking studs, before the gripper opened)
+        self._screw_checks: dict[int, list[Any]] = {}
+        self._step_of = {str(x.stud): x for x in (getattr(plan, "steps", None) or ())}
         self._blocks: dict[str, Any] | None = None
         self._traced: Any = None
         #: every push of the simulated human (:meth:`realign_receiving`), in order
         self.human_pushes: list[dict[str, Any]] = []
+        #: collaborative screwing: the human drives a screw the screwdriver does not
+        #: reach (:meth:`check_screws`); set from collaboration mode by
+        #: :func:`~timbertwin.twin.sim.assembly_run.run_plan_assembly`
+        self.human_screws = False
+        #: every screw the simulated human drove, in order
+        self.human_screwing: list[dict[str, Any]] = []
         #: every layered stud the simulated human guided by hand, in order
         self.human_guides: list[dict[str, Any]] = []
         #: the simulated human's hand, a generator of its own
@@ -902,6 +912,9 @@ class SimAssemblyCell:
         guides = [g for g in self.human_guides if g["step"] == int(step.index)]
         if guides:
             record["human_guides"] = guides
+        screws = self._screw_checks.get(int(step.index))
+        if screws:
+            record["screws"] = [c.to_dict() for c in screws]
         built = self.built.get(str(step.stud))
         if built is not None and built.step == int(step.index):
             record["as_built"] = built.to_dict()
@@ -1002,31 +1015,34 @@ class SimAssemblyCell:
         (:func:`~timbertwin.twin.sim.execution_cell.parked_robot_obstacles`) and the
         plan's support blocks are obstacles too. ``all_clear``: return instead the
         list of every IK branch (joints (6,) at the first pose) that keeps clear."""
+        from timbertwin.robot.sim.cell import ToolSpec
+
+        T_base_world = self._bases[step.robot].inverse()
+        T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
+        flanges = [T @ T_tcp_flange for T in request.poses_base]
+        obstacles = self._arm_world(step).transformed(T_base_world)
+        return self._arm_branches(flanges, obstacles, all_clear=all_clear)
+
+    def _arm_world(self, step: Any, with_stud: Pose | None = None) -> Any:
+        """The obstacles (world) of the arm's kinematic check in ``step``: the table
+        tops, every stud standing but the step's own (``with_stud``: the step's own too,
+        lying there), and with :attr:`structure` the parked robots and support blocks."""
         from timbertwin.design.geometry import Box, BoxObstacles
         from timbertwin.design.obstacles import table_boxes
-        from timbertwin.robot.link_clearance import first_link_hit
-        from timbertwin.robot.sim.cell import ToolSpec
-        from timbertwin.robot.ur10e import (
-            READY_JOINTS_RAD,
-            inverse_kinematics,
-            inverse_kinematics_all,
-        )
-        from timbertwin.robot.ur10e_links import ur10e_link_spheres
 
-        if self._link_spheres is None:
-            self._link_spheres = ur10e_link_spheres()
         studs = {st.name: st for st in self.plan.studs}
+
+        def box(name: str, T: Pose) -> Box:
+            s = studs[name]
+            return Box(0.5 * np.array([s.length_m, s.width_m, s.height_m]), T, name=f"stud {name}")
+
         boxes = [
-            Box(
-                0.5
-                * np.array([studs[b.stud].length_m, studs[b.stud].width_m, studs[b.stud].height_m]),
-                b.T_world_true,
-                name=f"stud {b.stud}",
-            )
+            box(b.stud, b.T_world_true)
             for b in self.standing.values()
             if b.stud != str(step.stud) and b.stud in studs
         ]
-        T_base_world = self._bases[step.robot].inverse()
+        if with_stud is not None:
+            boxes.append(box(str(step.stud), with_stud))
         world = table_boxes(self.plan.cell)
         if boxes:
             world = world.concat(BoxObstacles.from_boxes(boxes, "stud"))
@@ -1039,9 +1055,23 @@ class SimAssemblyCell:
             blocks = self._support_blocks()
             if blocks:
                 world = world.concat(BoxObstacles.from_boxes(list(blocks.values()), "support"))
-        obstacles = world.transformed(T_base_world)
-        T_tcp_flange = ToolSpec().tcp_in_flange.inverse()
-        flanges = [T @ T_tcp_flange for T in request.poses_base]
+        return world
+
+    def _arm_branches(self, flanges: list[Pose], obstacles: Any, *, all_clear: bool) -> Any:
+        """The first IK branch that holds every flange pose (base frame) in turn with the
+        link spheres out of ``obstacles`` (base frame): None if one does, else the
+        contact of the branch nearest the ready pose (None too if no branch reaches;
+        see :meth:`_place_arm_contact`). ``all_clear``: every branch that keeps clear."""
+        from timbertwin.robot.link_clearance import first_link_hit
+        from timbertwin.robot.ur10e import (
+            READY_JOINTS_RAD,
+            inverse_kinematics,
+            inverse_kinematics_all,
+        )
+        from timbertwin.robot.ur10e_links import ur10e_link_spheres
+
+        if self._link_spheres is None:
+            self._link_spheres = ur10e_link_spheres()
         first = None
         clear: list[Any] = []
         for q0 in inverse_kinematics_all(flanges[0], READY_JOINTS_RAD):
@@ -1058,6 +1088,106 @@ class SimAssemblyCell:
                 clear.append(q0)
             first = first or hit
         return clear if all_clear else first
+
+    # --- the screws -----------------------------------------------------------------
+    def screwdriver_reach(self, step: Any, T_world_screw: Pose, T_world_stud: Pose) -> str:
+        """Empty if the step's robot can put its screwdriver on the screw
+        (:func:`~timbertwin.twin.sim.screwing.screwdriver_flange_poses`, one of its turns
+        about the screw's axis) on an IK branch whose link spheres keep out of the cell
+        as built, the stud at ``T_world_stud`` included; else why not."""
+        from timbertwin.twin.sim.screwing import screwdriver_flange_poses
+
+        T_base_world = self._bases[step.robot].inverse()
+        obstacles = self._arm_world(step, with_stud=T_world_stud).transformed(T_base_world)
+        hit = None
+        for T_flange in screwdriver_flange_poses(T_world_screw):
+            flanges = [T_base_world @ T_flange]
+            if self._arm_branches(flanges, obstacles, all_clear=True):
+                return ""
+            hit = hit or self._arm_branches(flanges, obstacles, all_clear=False)
+        # no turn of the screwdriver is clear: the contact of the first that reaches
+        return hit.why() if hit is not None else "out of the arm's reach"
+
+    def check_screws(self, step: Any, T_world_stud: Pose) -> list[Any]:
+        """Each of the step's screws (:attr:`step.screws`) against the structure as it
+        lies with the step's stud at ``T_world_stud`` (true): both layers under it
+        (:func:`~timbertwin.twin.sim.screwing.layers_under`) and, where they are, the
+        screwdriver's reach (:meth:`screwdriver_reach`)."""
+        from dataclasses import replace as _replace
+
+        from timbertwin.twin.sim.screwing import layers_under
+
+        from timbertwin.twin.sim.screwing import screw_site
+
+        blocks = self._support_blocks()
+        true = {n: b.T_world_true for n, b in self.standing.items()}
+        out = []
+        for screw in step.screws:
+            c = layers_under(self.plan, str(step.stud), str(screw), T_world_stud, true, blocks)
+            other, p = screw_site(self.plan, str(step.stud), str(screw), blocks)
+            unseen = [n for n in (str(step.stud), other) if not self._physics_reaches(n, p)]
+            if unseen:
+                c = _replace(c, unjudged=unseen)
+            if c.layers_ok and step.robot is not None:
+                c = _replace(c, reach=self.screwdriver_reach(step, c.T_world_screw, T_world_stud))
+                if c.reach:
+                    c = _replace(
+                        c, by_hand=self.human_screws, no_robot=self._no_robot_reaches(c)
+                    )
+            out.append(c)
+        return out
+
+    def _no_robot_reaches(self, check: Any) -> bool:
+        """No robot of the cell has an IK solution that puts its screwdriver on the
+        screw (any of its turns; the arm's contacts not checked)."""
+        from timbertwin.robot.ur10e import inverse_kinematics_all
+        from timbertwin.twin.sim.screwing import screwdriver_flange_poses
+
+        for T_world_base in self._bases.values():
+            for T_flange in screwdriver_flange_poses(check.T_world_screw):
+                if len(inverse_kinematics_all(T_world_base.inverse() @ T_flange)):
+                    return False
+        return True
+
+    def _physics_reaches(self, stud: str, p: np.ndarray) -> bool:
+        """Whether the stud's pose as built is the physics' at its design point ``p``
+        (3,): False where an interlocking step inserted the taught stud in its place
+        (the default, not :attr:`plan_studs`) and ``p`` lies beyond that stud's reach
+        from the crossing. There the plan's stud is the taught one's pose carried along,
+        not where anything holds it."""
+        step = self._step_of.get(stud)
+        if step is None or step.mode != "insert_skill" or self.plan_studs:
+            return True
+        joints = {j.name: j for j in self.plan.joints}
+        j = joints.get(str(step.primary_joint))
+        s = {x.name: x for x in self.plan.studs}.get(stud)
+        if j is None or s is None:
+            return True
+        axis = np.asarray(s.T_world_stud.rotation_matrix[:, 0])
+        along = abs(float((np.asarray(p) - np.asarray(j.T_world_joint.position)) @ axis))
+        reach = 0.5 * self.joint.inserted_length_m - abs(self.joint.inserted_offset_m)
+        return along <= reach
+
+    def screws_response(self, ctx: ServiceContext, step: Any, checks: list[Any]) -> ServiceResponse:
+        """The ``screw`` service's answer from the checks of :meth:`check_screws` (each
+        emitted as a ``screw`` event)."""
+        self._screw_checks[int(step.index)] = list(checks)
+        for c in checks:
+            ctx.emit("screw", f"{step_label(step.index, step.stud)} {c.screw}", c.to_dict())
+            if c.ok and c.by_hand:
+                record = {"step": int(step.index), "screw": c.screw, "why": c.reach}
+                if record not in self.human_screwing:
+                    self.human_screwing.append(record)
+                    ctx.emit("human", f"screw {c.screw} driven by hand", record)
+        bad = [c.why() for c in checks if not c.ok and not c.left_for_hand]
+        if bad:
+            return ServiceResponse(ok=False, message="not screwed: " + "; ".join(bad))
+        left = [c.screw for c in checks if c.left_for_hand]
+        driven = sum(c.ok for c in checks)
+        msg = f"{driven} screw(s) driven into the structure as it lies"
+        if left:
+            msg += f"; left for the human (no robot's screwdriver reaches): {', '.join(left)}"
+        return ServiceResponse(ok=True, message=msg)
 
     # --- simulated recovery and help ------------------------------------------------
     def _back_out(self, ctx: ServiceContext, request: BackOutRequest) -> ServiceResponse:
@@ -1121,16 +1251,26 @@ class SimAssemblyCell:
         return ServiceResponse(ok=ok, message="" if ok else "re-grasp failed")
 
     def _screw(self, ctx: ServiceContext, request: ScrewRequest) -> ServiceResponse:
-        """A physics place step's screws (driven before the release, reported here), or
-        the simulated screwdriver (no screw physics) of the other steps."""
+        """The step's screws into the structure as it lies (:mod:`.screwing`): a physics
+        place step's, and the plan's own interlocking stud's, were checked and driven (a
+        fixing weld) before the gripper opened and are reported here; an interlocking
+        step's (the taught stud) and a kinematic place step's are checked on the stud as
+        built. Without a robot: the simulated screwdriver."""
+        step = self._current
         if ctx.robot is not None and self._placer.state is not None:
-            return self._placer.screw(ctx, self._current)
+            return self._placer.screw(ctx, step)
         if ctx.robot is not None and self.plan_studs:
+            checks = self._screw_checks.get(int(step.index))
+            if checks is not None:
+                return self.screws_response(ctx, step, checks)
             ok = bool(self.released.get(self._state.step, {}).get("screwed"))
             return ServiceResponse(
                 ok=ok,
                 message="screwed where it lay before the gripper opened" if ok else "not screwed",
             )
+        built = self.built.get(str(step.stud)) if step is not None else None
+        if step is not None and step.robot is not None and built is not None and step.screws:
+            return self.screws_response(ctx, step, self.check_screws(step, built.T_world_true))
         if self._screwdriver is None:
             return ServiceResponse(ok=False, message="no screwdriver service")
         resp: ServiceResponse = self._screwdriver(ctx, request)
@@ -1150,8 +1290,21 @@ class SimAssemblyCell:
             # the plan's own long stud hangs on its one joint: it is screwed there while
             # held (its screws, or one at the joint where the plan has none), as a place
             # step's stud is; the taught symmetric stud is let go and pulled
+            screwed = self.plan_studs
+            step = self._current
+            if self.plan_studs and step is not None and step.screws:
+                # the plan's screws, where the stud lies held: driven if both layers are
+                # under one and the screwdriver reaches it
+                st = self._state
+                assert st.T_world_base is not None and st.T_Igen_Iplan is not None
+                from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+
+                T_held = st.T_world_base @ robot.stud_pose(INSERTED_STUD) @ st.T_Igen_Iplan
+                checks = self.check_screws(step, T_held)
+                self._screw_checks[int(step.index)] = checks
+                screwed = any(c.ok for c in checks)
             truth = release_and_read_ground_truth(
-                robot, self._state.built, settle_s=0.3, screwed=self.plan_studs
+                robot, self._state.built, settle_s=0.3, screwed=screwed
             )
         except TimbertwinError as e:
             return ServiceResponse(ok=False, message=str(e))

@@ -186,6 +186,8 @@ def run_plan_assembly(
         if hasattr(cell, "restore_built"):  # studs built by an earlier run of this assembly
             cell.restore_built(built_records(store.steps(assembly_id)))
         helper: Any = None
+        if hasattr(cell, "human_screws"):  # collaborative screwing, where the tool cannot
+            cell.human_screws = bool(collaboration)
         if collaboration:
             helper = human(cell) if human is not None else SimulatedHuman(cell)
         policy = RetryPolicy(
@@ -210,6 +212,7 @@ def run_plan_assembly(
         built = as_built_plan(plan_dict, store.steps(assembly_id))
         summary.update(_built_counts(built))
         summary.update(_robot_contacts(store.steps(assembly_id)))
+        summary.update(_screws(store.steps(assembly_id)))
         summary["sim_time_s"] = float(getattr(cell, "sim_time_s", math.nan))
         summary["schedule"] = _schedule(plan)
         if hasattr(cell, "two_robots"):
@@ -281,6 +284,35 @@ def _robot_contacts(steps: list[Any]) -> dict[str, Any]:
             total += n
             where.append(int(r.step_index) + 1)
     return {"robot_contacts": total, "robot_contact_steps": where}
+
+
+def _screws(steps: list[Any]) -> dict[str, Any]:
+    """``screws``: the screws of the assembly's stored steps as the cell checked them
+    (:mod:`timbertwin.twin.sim.screwing`): ``driven`` (by a robot), ``by_hand`` (the
+    human, where no screwdriver reaches), ``left_for_hand`` (no robot reaches it and no
+    human was there: by name, ``"S17 J24"``) and ``not_driven`` (the layers not under
+    it, or the step's robot blocked), each ``"stud screw"``; the largest gap between the
+    layers where it was judged [mm]."""
+    out: dict[str, Any] = {"driven": 0, "by_hand": [], "left_for_hand": [], "not_driven": []}
+    gaps: list[float] = []
+    for r in sorted(steps, key=lambda r: int(r.step_index)):
+        rec = r.data.get("record") if isinstance(r.data, dict) else None
+        checks = rec.get("screws", []) if isinstance(rec, dict) else []
+        stud = str(r.data.get("stud", "")) if isinstance(r.data, dict) else ""
+        for c in checks:
+            name = f"{stud} {c['screw']}".strip()
+            if c.get("gap_judged") and math.isfinite(float(c.get("gap_mm", math.nan))):
+                gaps.append(abs(float(c["gap_mm"])))
+            if c.get("left_for_hand"):
+                out["left_for_hand"].append(name)
+            elif not c.get("ok"):
+                out["not_driven"].append(name)
+            elif c.get("by_hand"):
+                out["by_hand"].append(name)
+            else:
+                out["driven"] += 1
+    out["max_gap_mm"] = max(gaps) if gaps else None
+    return {"screws": out}
 
 
 def _run_steps(

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -176,6 +176,8 @@ class PlaceState:
     excess_m: float = 0.0  # the re-targeted structure's largest excess over the margin
     lowered: dict[str, Any] | None = None
     screwed: bool = False
+    #: the step's screws as checked before the gripper opened (:mod:`.screwing`)
+    screw_checks: list[Any] = field(default_factory=list)
     T_tcp_start: Pose | None = None  # the path's start, where a retry lifts the stud to
     tries: int = 0  # the place service's calls in this step
     guided: dict[str, Any] | None = None  # the human's hand guide (collaboration mode)
@@ -441,8 +443,13 @@ class PlaceStepPhysics:
         robot: Any = ctx.robot
         assert st is not None and robot is not None
         clear_protective_stop(robot)
-        robot.fix_stud(INSERTED_STUD)  # the screws, driven while the stud is held
-        st.screwed = True
+        # the screws, driven while the stud is held: each where both layers are under it
+        # and the screwdriver reaches it (a stud without screws is welded as it lies)
+        if step.screws:
+            st.screw_checks = c.check_screws(step, st.T_world_base @ robot.stud_pose(INSERTED_STUD))
+        if not step.screws or any(ch.ok for ch in st.screw_checks):
+            robot.fix_stud(INSERTED_STUD)
+            st.screwed = True
         robot.set_gripper(False)
         robot.step_idle(0.3)
         withdraw = _withdraw_tool(robot)
@@ -475,7 +482,10 @@ class PlaceStepPhysics:
         return ServiceResponse(ok=True)
 
     def screw(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
+        """The screws as :meth:`release` checked and drove them."""
         st = self.state
+        if st is not None and st.screw_checks:
+            return self.cell.screws_response(ctx, step, st.screw_checks)
         ok = st is not None and st.screwed
         return ServiceResponse(
             ok=ok,
