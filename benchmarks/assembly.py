@@ -96,6 +96,23 @@ def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path
     return plan, skill
 
 
+def _screws_line(sc: dict[str, Any]) -> str:
+    """``24 driven, 1 by hand (S17 J24), 0 left for the human, 0 not driven; the layers
+    at most 3.1 mm apart where judged``."""
+
+    def named(k: str) -> str:
+        names = sc.get(k) or []
+        uniq = sorted(set(names))
+        return f"{len(names)}" + (f" ({', '.join(uniq)})" if uniq else "")
+
+    gap = sc.get("max_gap_mm")
+    return (
+        f"{sc['driven']} driven, {named('by_hand')} by hand, {named('left_for_hand')} left for "
+        f"the human, {named('not_driven')} not driven; the layers at most "
+        f"{'n/a' if gap is None else f'{gap:.1f} mm'} apart where judged"
+    )
+
+
 def _failed(summary: dict[str, Any]) -> str:
     out = []
     for r in summary.get("ran_now", []):
@@ -275,6 +292,9 @@ def main() -> int:
                 f"{_failed(s)}",
                 flush=True,
             )
+            sc = s.get("screws")
+            if sc:
+                print(f"{'':>20} screws: {_screws_line(sc)}", flush=True)
             tr = s.get("two_robots") or {}
             if tr:
                 cl = tr.get("min_clearance_m")
@@ -295,6 +315,15 @@ def main() -> int:
         wall = statistics.median(r["bench_wall_s"] for r in rs)
         sim = statistics.median(r.get("sim_time_s", float("nan")) for r in rs)
         contacts = sum(r.get("robot_contacts", 0) for r in rs)
+        screws = [r["screws"] for r in rs if r.get("screws")]
+        if screws:
+            gaps = [x["max_gap_mm"] for x in screws if x.get("max_gap_mm") is not None]
+            total = {
+                "driven": sum(x["driven"] for x in screws),
+                **{k: [n for x in screws for n in x[k]] for k in ("by_hand", "left_for_hand", "not_driven")},
+                "max_gap_mm": max(gaps) if gaps else None,
+            }
+            print(f"  {arm:<15} screws over the builds: {_screws_line(total)}")
         print(
             f"  {arm:<15} complete builds {complete}/{len(rs)}, false accepts {fa}, "
             f"robot contacts {contacts}, median wall {wall:.0f} s per build, simulated "
