@@ -75,7 +75,7 @@ def test_the_layers_are_judged_as_they_lie(planned):
     assert layers_under(plan, "S06", "J01", top, both, {}).layers_ok
     # the partner not built: no layer under the screw
     c = layers_under(plan, "S06", "J01", design["S06"], {}, {})
-    assert not c.layers_ok and c.inside_m == -math.inf
+    assert not c.layers_ok and c.inside_m == -math.inf and "S00 is not there" in c.why()
 
 
 def test_a_screw_off_the_partners_outline_is_not_driven(planned):

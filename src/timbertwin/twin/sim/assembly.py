@@ -26,7 +26,12 @@ assemble` simulates"):
   must keep clear of the tables, the supports, the parked robot and the studs built
   (no stud physics); its stud as built is the design pose with one draw of the
   profile's placement error;
-* ``screw`` is the simulated screwdriver (no screw physics).
+* ``screw`` drives each of the step's screws into the structure as it lies
+  (:mod:`timbertwin.twin.sim.screwing`): only where both layers are under it and the
+  step's robot puts its screwdriver on it on an IK branch clear of the cell as built;
+  where no robot's screwdriver reaches, the human of collaboration mode drives it, or it
+  is left for the human. A screw driven is a fixing weld where the stud is physics' own
+  (a place step's, the plan's own interlocking stud), welded before the gripper opens.
 
 Retries re-grasp the stud in physics (:mod:`timbertwin.twin.sim.regrasp`: carried to the
 robot's stock feed, put down, aligned by the feed's jig with a new grasp offset from the
@@ -1122,7 +1127,7 @@ class SimAssemblyCell:
         blocks = self._support_blocks()
         true = {n: b.T_world_true for n, b in self.standing.items()}
         out = []
-        for screw in step.screws:
+        for screw in getattr(step, "screws", ()):
             c = layers_under(self.plan, str(step.stud), str(screw), T_world_stud, true, blocks)
             other, p = screw_site(self.plan, str(step.stud), str(screw), blocks)
             unseen = [n for n in (str(step.stud), other) if not self._physics_reaches(n, p)]
@@ -1269,7 +1274,8 @@ class SimAssemblyCell:
                 message="screwed where it lay before the gripper opened" if ok else "not screwed",
             )
         built = self.built.get(str(step.stud)) if step is not None else None
-        if step is not None and step.robot is not None and built is not None and step.screws:
+        screws = tuple(getattr(step, "screws", ()))
+        if step is not None and step.robot is not None and built is not None and screws:
             return self.screws_response(ctx, step, self.check_screws(step, built.T_world_true))
         if self._screwdriver is None:
             return ServiceResponse(ok=False, message="no screwdriver service")
@@ -1292,7 +1298,7 @@ class SimAssemblyCell:
             # step's stud is; the taught symmetric stud is let go and pulled
             screwed = self.plan_studs
             step = self._current
-            if self.plan_studs and step is not None and step.screws:
+            if self.plan_studs and step is not None and getattr(step, "screws", ()):
                 # the plan's screws, where the stud lies held: driven if both layers are
                 # under one and the screwdriver reaches it
                 st = self._state

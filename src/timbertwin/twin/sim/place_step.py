@@ -19,10 +19,13 @@ in it, service by service:
 * ``release``: the stud is screwed where it lies before the gripper opens (a fixing
   weld at its pose: a stud screwed to one support, or resting on crossings to one side
   of its centre, would tip once let go; the plan's ``screw`` comes after ``release``,
-  the screwdriver is on the same tool), the gripper opens, the tool withdraws; the
-  physics' pose is the stud as built and the ground truth (``seated``, ``placed``), the
-  localization measures it;
-* ``screw``: reports the screw driven (it fails if the stud was not screwed).
+  the screwdriver is on the same tool), if one of its screws can be driven there
+  (:meth:`~timbertwin.twin.sim.assembly.SimAssemblyCell.check_screws`: both layers under
+  it, the screwdriver reaching it); else it is let go unscrewed. The gripper opens, the
+  tool withdraws; the physics' pose is the stud as built and the ground truth
+  (``seated``, ``placed``), the localization measures it;
+* ``screw``: reports the screws as checked (it fails where one could not be driven and a
+  robot might have: the layers apart, or the step's robot blocked).
 
 The held stud or the arm touching anything but the stud's partners and supports is a
 protective stop, counted like the interlocking steps' robot contacts.
@@ -445,9 +448,10 @@ class PlaceStepPhysics:
         clear_protective_stop(robot)
         # the screws, driven while the stud is held: each where both layers are under it
         # and the screwdriver reaches it (a stud without screws is welded as it lies)
-        if step.screws:
+        screws = tuple(getattr(step, "screws", ()))
+        if screws:
             st.screw_checks = c.check_screws(step, st.T_world_base @ robot.stud_pose(INSERTED_STUD))
-        if not step.screws or any(ch.ok for ch in st.screw_checks):
+        if not screws or any(ch.ok for ch in st.screw_checks):
             robot.fix_stud(INSERTED_STUD)
             st.screwed = True
         robot.set_gripper(False)

@@ -139,7 +139,9 @@ class ScrewCheck:
     def why(self) -> str:
         """What keeps the screw from being driven, or ""."""
         out = []
-        if self.inside_m < EDGE_MARGIN_M:
+        if self.inside_m == -math.inf:
+            out.append(f"{self.other} is not there to screw into")
+        elif self.inside_m < EDGE_MARGIN_M:
             out.append(
                 f"{1e3 * self.inside_m:.0f} mm inside {self.other}'s outline "
                 f"(at least {1e3 * EDGE_MARGIN_M:.0f} mm needed)"
