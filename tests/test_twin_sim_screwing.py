@@ -152,3 +152,11 @@ def test_a_screw_whose_layers_are_apart_fails_the_screw_service(planned):
     ctx = ServiceContext(robot=None, emit=lambda *a: None)
     resp = cell.screws_response(ctx, step, cell.check_screws(step, top))
     assert not resp.ok and resp.message.startswith("not screwed: screw J01")
+
+
+def test_the_design_names_the_screws_no_robot_reaches(planned):
+    from timbertwin.twin.sim.screwing import screws_out_of_reach
+
+    plan = planned.plan
+    far = screws_out_of_reach(plan, support_blocks_of(plan))
+    assert far == [{"step": _step(plan, "S17").index, "stud": "S17", "screw": "J24"}]

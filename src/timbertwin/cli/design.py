@@ -530,6 +530,7 @@ def run(args: argparse.Namespace) -> int:
     (out / "plan.json").write_text(pd.plan.to_json())
     write_fabrication_table(out / "fabrication.csv", pd)
     summary = summarize(pd, args.strength)
+    summary["screws_out_of_reach"] = _screws_out_of_reach(pd.plan)
     if "cell_proposal" in summary:
         tool = float(pd.plan.design["tool_offset_m"])
         (out / "cell.json").write_text(cell_to_json(pd.plan.cell, tool))
@@ -593,8 +594,25 @@ def run(args: argparse.Namespace) -> int:
             print(f"    {step.label}: {step.unreachable}")
     else:
         print(f"  every step reachable ({', '.join(sorted(summary['steps_per_robot']))})")
+    far = summary["screws_out_of_reach"]
+    if far:
+        names = ", ".join(f"step {f['step'] + 1} ({f['stud']}) {f['screw']}" for f in far)
+        print(
+            f"  warning: {len(far)} screw(s) no robot's screwdriver reaches: {names}; the "
+            "twin leaves them to the human"
+        )
     print(f"  done in {summary['time_s']:.2f} s")
     return 0
+
+
+def _screws_out_of_reach(plan: Any) -> list[dict[str, Any]]:
+    """The plan's screws no robot's screwdriver reaches at the design
+    (:func:`~timbertwin.twin.sim.screwing.screws_out_of_reach`)."""
+    from timbertwin.design.table_check import plan_support_blocks
+    from timbertwin.twin.sim.screwing import screws_out_of_reach
+
+    blocks = plan_support_blocks(plan) if any(s.supports for s in plan.studs) else {}
+    return screws_out_of_reach(plan, blocks)
 
 
 def _print_proposal(cp: dict[str, Any]) -> None:

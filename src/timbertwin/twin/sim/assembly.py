@@ -1144,15 +1144,10 @@ class SimAssemblyCell:
 
     def _no_robot_reaches(self, check: Any) -> bool:
         """No robot of the cell has an IK solution that puts its screwdriver on the
-        screw (any of its turns; the arm's contacts not checked)."""
-        from timbertwin.robot.ur10e import inverse_kinematics_all
-        from timbertwin.twin.sim.screwing import screwdriver_flange_poses
+        screw (:func:`~timbertwin.twin.sim.screwing.any_robot_reaches`)."""
+        from timbertwin.twin.sim.screwing import any_robot_reaches
 
-        for T_world_base in self._bases.values():
-            for T_flange in screwdriver_flange_poses(check.T_world_screw):
-                if len(inverse_kinematics_all(T_world_base.inverse() @ T_flange)):
-                    return False
-        return True
+        return not any_robot_reaches(check.T_world_screw, self._bases.values())
 
     def _physics_reaches(self, stud: str, p: np.ndarray) -> bool:
         """Whether the stud's pose as built is the physics' at its design point ``p``

@@ -57,7 +57,9 @@ __all__ = [
     "ScrewdriverSpec",
     "layers_under",
     "screw_site",
+    "any_robot_reaches",
     "screwdriver_flange_poses",
+    "screws_out_of_reach",
 ]
 
 #: how close to the other layer's edge a screw may go [m]
@@ -283,3 +285,33 @@ def screwdriver_flange_poses(
         @ T_tip_flange
         for y in _YAWS
     ]
+
+
+def any_robot_reaches(T_world_screw: Pose, T_world_bases: Any) -> bool:
+    """Whether a robot at one of ``T_world_bases`` has an IK solution that puts its
+    screwdriver on the screw (any of the turns of :func:`screwdriver_flange_poses`; the
+    arm's contacts are not checked)."""
+    from timbertwin.robot.ur10e import inverse_kinematics_all
+
+    flanges = screwdriver_flange_poses(T_world_screw)
+    return any(
+        len(inverse_kinematics_all(T_world_base.inverse() @ F))
+        for T_world_base in T_world_bases
+        for F in flanges
+    )
+
+
+def screws_out_of_reach(plan: Any, blocks: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The plan's screws, at the design, that no robot of its cell reaches with its
+    screwdriver (:func:`any_robot_reaches`): ``{"step", "stud", "screw"}`` each, the
+    step 0-based. ``blocks``: the plan's support blocks
+    (:func:`~timbertwin.design.table_check.plan_support_blocks`)."""
+    design = {s.name: s.T_world_stud for s in plan.studs}
+    bases = [r.T_world_base for r in plan.cell.robots]
+    out = []
+    for step in plan.steps:
+        for screw in step.screws:
+            c = layers_under(plan, str(step.stud), str(screw), design[str(step.stud)], design, blocks)
+            if not any_robot_reaches(c.T_world_screw, bases):
+                out.append({"step": int(step.index), "stud": str(step.stud), "screw": str(screw)})
+    return out
