@@ -77,7 +77,22 @@ ARMS = {
         "place_physics": True,
         "plan_studs": True,
     },
+    # the interlocking steps' pick at the stock feed in physics (--feed-pick)
+    "as_built_physics_feed": {
+        "targets": "as_built",
+        "collaboration": True,
+        "place_physics": True,
+        "feed_pick": True,
+    },
+    "as_built_physics_feed_alone": {
+        "targets": "as_built",
+        "collaboration": False,
+        "place_physics": True,
+        "feed_pick": True,
+    },
 }
+#: arms run only when named
+OPT_IN_ARMS = ("as_built_physics_plan_studs", "as_built_physics_feed", "as_built_physics_feed_alone")
 TUNING_SEEDS = tuple(range(1, 11))
 SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 131))
 REPORT_SEEDS = tuple(range(131, 141))
@@ -200,7 +215,7 @@ def main() -> int:
     )
     ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 131-140)")
     ap.add_argument(
-        "--arms", default=",".join(a for a in ARMS if a != "as_built_physics_plan_studs")
+        "--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS)
     )
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
@@ -279,6 +294,7 @@ def main() -> int:
                 targets=str(opt["targets"]),
                 place_physics=bool(opt.get("place_physics", False)),
                 plan_studs=bool(opt.get("plan_studs", False)),
+                feed_pick=bool(opt.get("feed_pick", False)),
                 stop_on_failure=False,
                 as_built_path=str(tmp / f"as_built-{arm}-{seed}.json"),
             )

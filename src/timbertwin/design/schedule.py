@@ -140,10 +140,15 @@ def step_duration(step: Any, config: ScheduleConfig) -> float:
     return t + config.screw_s * len(step.screws)
 
 
-def unsimulated_duration(step: Any, config: ScheduleConfig) -> float:
+def unsimulated_duration(
+    step: Any, config: ScheduleConfig, *, pick_simulated: bool = False
+) -> float:
     """The motion model's time of what a step's physics in the simulated cell does not
     run [s]: the pick at the stock feed (down, the gripper closing, up) and the carry
-    to the approach, where the physics takes the stud over, and each screw driven."""
+    to the approach, where the physics takes the stud over (unless ``pick_simulated``:
+    the physics picked it), and each screw driven."""
+    if pick_simulated:
+        return config.screw_s * len(step.screws)
     travel = float(
         np.linalg.norm(
             np.asarray(step.T_world_tcp_approach.position)

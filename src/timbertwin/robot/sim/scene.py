@@ -239,6 +239,24 @@ class SceneMixin:
             self._set_fingers(start + (target - start) * k / n)
             self.step_idle(0.002)
 
+    def release_stud_to(self, T_world_stud: Pose) -> None:
+        """Open the gripper with the held stud set at ``T_world_stud`` first, in the same
+        instant: a step that begins with its stud lying in the stock feed, not in the
+        gripper (the cell hands it over at the start; this undoes the hand-over before
+        the physics runs on). Nothing held: the gripper just opens.
+
+        Raises:
+            ConfigurationError: the pose puts the stud into the table.
+        """
+        d = self._need()
+        name = self._grasped
+        if name is not None:
+            d.eq_active[self._ids.weld[name]] = 0
+            self._grasped = None
+            self._discrete_dirty = True
+            self.set_stud_pose(name, T_world_stud)
+        self.set_gripper(False)
+
     def set_gripper(self, closed: bool) -> None:
         """Close (and grasp the stud under the TCP, if any) or open (release), blocking."""
         from timbertwin.robot.sim.physics import relative_pose

@@ -297,6 +297,7 @@ class _StepState:
     receiving: str = ""  # the plan's receiving stud of the primary joint
     T_joint_rplan: Pose | None = None  # the primary joint's frame -> the plan's receiving stud
     T_world_joint_aim: Pose | None = None  # what the skill is aimed at (the grasp as seen)
+    grasp_offset: Pose | None = None  # the step's draw of the feed's pick variation
 
 
 def check_skill_fits_plan(skill: Skill, plan: Any) -> None:
@@ -397,6 +398,7 @@ class SimAssemblyCell:
         place_physics: bool = False,
         interleave: bool = True,
         plan_studs: bool = False,
+        feed_pick: bool = False,
     ) -> None:
         if targets not in TARGETS:
             raise ConfigurationError(f"targets must be one of {TARGETS}, got {targets!r}")
@@ -420,6 +422,11 @@ class SimAssemblyCell:
                 "drop --kinematic-place, or --plan-studs"
             )
         self.plan_studs = bool(plan_studs)
+        #: an interlocking step's stud is picked from its robot's stock feed in physics
+        #: (:func:`~timbertwin.twin.sim.regrasp.pick_at_feed`) and carried to the skill's
+        #: start through the cell as built, instead of handed into the gripper there
+        #: (needs ``structure``; the taught stud, not ``plan_studs``)
+        self.feed_pick = bool(feed_pick) and self.structure and not self.plan_studs
         from timbertwin.twin.sim.place_step import PlaceStepPhysics
 
         self._placer = PlaceStepPhysics(self)
@@ -498,7 +505,8 @@ class SimAssemblyCell:
         self._skill_back_out = BackOutService(self.insert)
         self.registry.register(self._back_out, "back_out")
         self.registry.register(self._regrasp, "regrasp")
-        self.registry.register(HandOverService("pick"))
+        self._hand_over_pick = HandOverService("pick")
+        self.registry.register(self._pick, "pick")
         self.registry.register(HandOverService("approach"))
         self._kinematic = KinematicCheckService()
         self.registry.register(self._place, "place")
@@ -647,8 +655,8 @@ class SimAssemblyCell:
             robot = ControlPoint(robot, spec.T_tcp_control)
         payload, stud = payloads_for_cell(spec)
         aim = T_world_joint
-        if self.targets == "as_built":
-            aim = self._grasp_aim(robot, T_world_joint)
+        if self.targets == "as_built" and not self._picks_in_physics(step):
+            aim = self._grasp_aim(robot, T_world_joint)  # else after the pick
         self._state = _StepState(
             robot,
             spec.joint,
@@ -661,8 +669,94 @@ class SimAssemblyCell:
             receiving=receiving,
             T_joint_rplan=self._joint_to_stud(step, k, receiving),
             T_world_joint_aim=aim,
+            grasp_offset=d.grasp_offset,
         )
         return ServiceContext(robot=robot)
+
+    def _feed_of(self, step: Any) -> Pose | None:
+        """The step's robot's stock feed (world), or None."""
+        feeds = {r.name: getattr(r, "T_world_feed", None) for r in self.plan.cell.robots}
+        return feeds.get(step.robot) if step is not None else None
+
+    def _taught_stud_in_feed(self, step: Any) -> Pose:
+        """The taught stud's frame lying in the step's robot's feed (its base frame): the
+        stud runs along its y, it lies along the feed's x."""
+        from timbertwin.spatial import quat_wxyz_from_axis_angle
+
+        turn = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2))
+        feed = self._feed_of(step)
+        assert feed is not None
+        return self._bases[step.robot].inverse() @ feed @ turn
+
+    def _carry_planner(self, step: Any) -> Any:
+        """The checked joint moves of a carry to and from the stock feed in ``step``'s
+        cell (:class:`~timbertwin.twin.sim.carry.CarryPlanner`): the cell as built
+        (:meth:`_arm_world`) and every feed's shelf, in the robot's base frame."""
+        from timbertwin.design.geometry import Box, BoxObstacles
+        from timbertwin.robot.sim.cell import ToolSpec
+        from timbertwin.robot.ur10e_links import ur10e_link_spheres
+        from timbertwin.twin.sim.carry import CarryPlanner, held_stud_spheres
+        from timbertwin.twin.sim.execution_cell import FEED_SHELF_M
+
+        h = float(self.plan.studs[0].height_m) if self.plan.studs else 0.06
+        lx, ly, lz = FEED_SHELF_M
+        shelves = [
+            Box(
+                np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]),
+                r.T_world_feed @ Pose((0.0, 0.0, -0.5 * h - 0.5 * lz)),
+                name=f"feed shelf {r.name}",
+            )
+            for r in self.plan.cell.robots
+            if getattr(r, "T_world_feed", None) is not None
+        ]
+        world = self._arm_world(step)
+        if shelves:
+            world = world.concat(BoxObstacles.from_boxes(shelves, "feed"))
+        T_flange_tcp = ToolSpec().tcp_in_flange
+        j = self.joint
+        T_flange_stud = T_flange_tcp @ j.T_inserted_tcp.inverse()
+        return CarryPlanner(
+            world.transformed(self._bases[step.robot].inverse()),
+            ur10e_link_spheres(),
+            held_stud_spheres(T_flange_stud, j.inserted_length_m, j.width_m, j.height_m),
+            T_flange_tcp.inverse(),
+        )
+
+    def _picks_in_physics(self, step: Any) -> bool:
+        return (
+            self.feed_pick
+            and step is not None
+            and step.mode == "insert_skill"
+            and self._feed_of(step) is not None
+        )
+
+    def _pick(self, ctx: ServiceContext, request: HandOverRequest) -> ServiceResponse:
+        """``pick``: with :attr:`feed_pick`, an interlocking step's stud taken from the
+        stock feed in physics and carried to the skill's start
+        (:func:`~timbertwin.twin.sim.regrasp.pick_at_feed`), then looked at in the
+        gripper (as-built targets); otherwise the hand-over at the start."""
+        step, st = self._current, self._state
+        robot: Any = ctx.robot
+        if robot is None or not self._picks_in_physics(step) or st.grasp_offset is None:
+            resp: ServiceResponse = self._hand_over_pick(ctx, request)
+            return resp
+        from timbertwin.twin.sim.joint_cell import INSERTED_STUD
+        from timbertwin.twin.sim.regrasp import pick_at_feed
+
+        T_stud_feed = self._taught_stud_in_feed(step)
+        why = pick_at_feed(
+            robot,
+            INSERTED_STUD,
+            T_stud_feed @ self.joint.T_inserted_tcp,
+            T_stud_feed @ st.grasp_offset,
+            self._carry_planner(step),
+        )
+        ctx.emit("pick", "at the stock feed", {"error": why})
+        if why:
+            return ServiceResponse(ok=False, message=f"pick at the stock feed: {why}")
+        if self.targets == "as_built" and st.T_world_joint is not None:
+            st.T_world_joint_aim = self._grasp_aim(robot, st.T_world_joint)
+        return ServiceResponse(ok=True, message="picked at the stock feed")
 
     def _plan_studs_in_joint(
         self, step: Any, k: int, joint: CrossLapJoint, receiving: str
@@ -892,7 +986,8 @@ class SimAssemblyCell:
             cfg = self.dispatch.config
             i = int(step.index)
             took = (
-                self.step_sim_s[i] + unsimulated_duration(step, cfg)
+                self.step_sim_s[i]
+                + unsimulated_duration(step, cfg, pick_simulated=self._picks_in_physics(step))
                 if i in self.step_sim_s
                 else step_duration(step, cfg)  # no physics: the motion model's time
             )
@@ -1213,15 +1308,11 @@ class SimAssemblyCell:
             return ServiceResponse(ok=True, message="kept: the next place looks at it again")
         d = self.profile.draw(self.rng)
         step = self._current
-        feeds = {r.name: getattr(r, "T_world_feed", None) for r in self.plan.cell.robots}
-        feed = feeds.get(step.robot) if step is not None else None
+        feed = self._feed_of(step)
         if self.structure and feed is not None and self._placer.state is None:
-            from timbertwin.spatial import quat_wxyz_from_axis_angle
             from timbertwin.twin.sim.regrasp import regrasp_at_feed
 
-            # the taught stud runs along its y: it lies along the feed's x
-            turn = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2))
-            T_stud_feed = self._bases[step.robot].inverse() @ feed @ turn
+            T_stud_feed = self._taught_stud_in_feed(step)
             st = self._state
             back = None
             if st.built is not None and st.T_world_joint is not None:
@@ -1233,6 +1324,7 @@ class SimAssemblyCell:
                 T_stud_feed @ self.joint.T_inserted_tcp,
                 T_stud_feed @ d.grasp_offset,
                 back,
+                self._carry_planner(step) if self.feed_pick else None,
             )
             ctx.emit("regrasp", "at the stock feed", {"error": why})
             return ServiceResponse(ok=not why, message=f"re-grasp: {why}" if why else "")

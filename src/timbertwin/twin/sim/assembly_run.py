@@ -33,6 +33,7 @@ RESUME_KEYS: tuple[str, ...] = (
     "targets",
     "place_physics",
     "plan_studs",
+    "feed_pick",
 )
 RESUME_LABELS = {
     "plan_sha256": "plan (the content of the plan file)",
@@ -45,6 +46,7 @@ RESUME_LABELS = {
     "targets": "--targets",
     "place_physics": "--place-physics",
     "plan_studs": "--plan-studs",
+    "feed_pick": "--feed-pick",
 }
 
 
@@ -101,6 +103,7 @@ def run_plan_assembly(
     as_built_path: str | None = None,
     place_physics: bool = False,
     plan_studs: bool = False,
+    feed_pick: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly ``name`` of ``plan`` with ``skill``; returns its summary.
 
@@ -135,6 +138,9 @@ def run_plan_assembly(
         plan_studs: the interlocking steps insert the plan's own studs (their notched
             geometry, mass and grasp; needs ``place_physics``), not the taught pair
             (:attr:`~timbertwin.twin.sim.assembly.SimAssemblyCell.plan_studs`).
+        feed_pick: an interlocking step's stud is picked from the stock feed in physics
+            and carried to the skill's start
+            (:attr:`~timbertwin.twin.sim.assembly.SimAssemblyCell.feed_pick`).
         as_built_path: write the structure as built there
             (:func:`~timbertwin.twin.as_built.as_built_plan`; ``summary["as_built"]``).
     """
@@ -149,6 +155,8 @@ def run_plan_assembly(
     prof = get_profile(profile)
     todo = _steps_to_run(plan, steps, plan_source)
     extra: dict[str, Any] = {"plan_studs": True} if plan_studs else {}
+    if feed_pick:
+        extra["feed_pick"] = True
     cell = (make_cell or SimAssemblyCell)(
         plan,
         skill,
@@ -176,6 +184,7 @@ def run_plan_assembly(
         "targets": targets,
         "place_physics": bool(place_physics),
         **({"plan_studs": True} if plan_studs else {}),
+        **({"feed_pick": True} if feed_pick else {}),
         "stop_on_failure": stop_on_failure,
     }
     t0 = time.perf_counter()

@@ -36,6 +36,7 @@ __all__ = [
     "LIFT_M",
     "SLOW_M_S",
     "TRANSFER_M_S",
+    "pick_at_feed",
     "regrasp_at_feed",
 ]
 
@@ -102,12 +103,33 @@ def _transfer(robot: Any, T_a: Pose, T_b: Pose) -> None:
     _line(robot, T_b, TRANSFER_M_S)
 
 
+def _carry(
+    robot: Any,
+    T_a: Pose,
+    T_b: Pose,
+    planner: Any,
+    loaded: bool,
+    branch: Any = None,
+    only: bool = False,
+) -> None:
+    """From ``T_a`` (where the TCP is) to ``T_b``: on the planner's checked joint move
+    (:meth:`~timbertwin.twin.sim.carry.CarryPlanner.carry`: the IK branches nearest
+    ``branch`` first, that one alone with ``only``) if it has one, else
+    :func:`_transfer`'s straight line."""
+    if planner is not None and planner.carry(
+        robot, T_b, loaded, lambda r, T: _line(r, T, TRANSFER_M_S), branch, only
+    ):
+        return
+    _transfer(robot, T_a, T_b)
+
+
 def regrasp_at_feed(
     robot: Any,
     stud: str,
     T_tcp_feed: Pose,
     T_stud_jig: Pose,
     T_tcp_return: Pose | None = None,
+    planner: Any = None,
 ) -> str:
     """Take the held ``stud`` to the feed and back (module docstring); "" or why not.
 
@@ -118,9 +140,12 @@ def regrasp_at_feed(
         T_tcp_return: where to bring the stud back to (default: where the TCP was); a
             retry passes the skill's start, so that a back-out that stopped short does
             not leave the next attempt unable to start.
+        planner: the carries' checked joint moves
+            (:class:`~timbertwin.twin.sim.carry.CarryPlanner`), or None (straight lines).
     """
     clear_protective_stop(robot)  # left by the attempt: reset it first
     T_from = robot.get_tcp_pose()
+    q_from = np.asarray(robot.get_joint_positions())  # back on this configuration
     T_start = T_from if T_tcp_return is None else T_tcp_return
     lift = next(
         (
@@ -132,7 +157,7 @@ def regrasp_at_feed(
     )
     try:
         _line(robot, _up(T_from, lift))
-        _transfer(robot, _up(T_from, lift), _up(T_tcp_feed, LIFT_M))
+        _carry(robot, _up(T_from, lift), _up(T_tcp_feed, LIFT_M), planner, True, q_from)
         _line(robot, _up(T_tcp_feed, APPROACH_M))
         _line(robot, _up(T_tcp_feed, 0.002), SLOW_M_S)
         robot.set_gripper(False)
@@ -140,16 +165,58 @@ def regrasp_at_feed(
         _line(robot, _up(T_tcp_feed, 0.05))
         robot.set_stud_pose(stud, T_stud_jig)  # the jig's alignment (not simulated)
         robot.step_idle(0.2)
-        _line(robot, _up(T_tcp_feed, APPROACH_M))
-        _line(robot, T_tcp_feed, SLOW_M_S)  # the TCP on the stud's top face, as taught
-        robot.set_gripper(True)
-        if robot.grasped_stud() != stud:
-            return "the gripper did not take the stud in the feed"
-        _line(robot, _up(T_tcp_feed, LIFT_M))
-        _transfer(robot, _up(T_tcp_feed, LIFT_M), _up(T_start, lift))
-        _line(robot, T_start)
-        robot.zero_ft_sensor()
+        why = _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_from)
     except TimbertwinError as e:
         return str(e)
+    if why:
+        return why
+    status = robot.get_safety_status()
+    return str(status.reason) if status.protective_stop else ""
+
+
+def _take_and_carry(
+    robot: Any,
+    stud: str,
+    T_tcp_feed: Pose,
+    T_start: Pose,
+    lift: float,
+    planner: Any,
+    branch: Any = None,
+) -> str:
+    """From over the feed: down onto the stud, close, up, across and down to ``T_start``,
+    the wrist sensor zeroed there; "" or why the gripper did not take it."""
+    _line(robot, _up(T_tcp_feed, APPROACH_M))
+    _line(robot, T_tcp_feed, SLOW_M_S)  # the TCP on the stud's top face, as taught
+    robot.set_gripper(True)
+    if robot.grasped_stud() != stud:
+        return "the gripper did not take the stud in the feed"
+    _line(robot, _up(T_tcp_feed, LIFT_M))
+    _carry(robot, _up(T_tcp_feed, LIFT_M), _up(T_start, lift), planner, True, branch, True)
+    _line(robot, T_start)
+    robot.zero_ft_sensor()
+    return ""
+
+
+def pick_at_feed(
+    robot: Any, stud: str, T_tcp_feed: Pose, T_stud_feed: Pose, planner: Any = None
+) -> str:
+    """A step's pick in physics; "" or why not. The step begins with the robot at the
+    step's start and its stud lying in the stock feed at ``T_stud_feed`` (the feed's
+    pick variation in it): the gripper opens, the robot lifts, goes over the feed, takes
+    the stud with the TCP at ``T_tcp_feed``, carries it back to the start and zeroes the
+    wrist sensor there. Through the cell as built: a contact is a protective stop.
+    """
+    T_start = robot.get_tcp_pose()
+    q_start = np.asarray(robot.get_joint_positions())  # the start branch, chosen clear
+    robot.release_stud_to(T_stud_feed)
+    lift = next((h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h))), 0.0)
+    try:
+        _line(robot, _up(T_start, lift))
+        _carry(robot, _up(T_start, lift), _up(T_tcp_feed, LIFT_M), planner, False, q_start)
+        why = _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_start)
+    except TimbertwinError as e:
+        return str(e)
+    if why:
+        return why
     status = robot.get_safety_status()
     return str(status.reason) if status.protective_stop else ""
