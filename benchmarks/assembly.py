@@ -38,8 +38,9 @@ transfer passing the base axis, then fixed), 61-70, 71-80 and 81-90 (reported on
 2026-12-22, their failures' kind then worked on, on the tuning seeds only), 91-110
 (reported on 2026-12-22; the hand's contacts in the ablation at seeds 93 and 106 then
 worked on), 111-120 (the plan's own studs, reported) and 121-130 (reported on
-2026-12-22, fourth session: the crossing grasp; nothing was chosen on them); the
-default, ``REPORT_SEEDS`` (131-140), chose nothing.
+2026-12-22, fourth session: the crossing grasp; nothing was chosen on them), 131-140
+(reported on 2026-12-22, fifth session: the screws; seed 138's S14 then looked at);
+the default, ``REPORT_SEEDS`` (141-150), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -94,8 +95,8 @@ ARMS = {
 #: arms run only when named
 OPT_IN_ARMS = ("as_built_physics_plan_studs", "as_built_physics_feed", "as_built_physics_feed_alone")
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 131))
-REPORT_SEEDS = tuple(range(131, 141))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 141))
+REPORT_SEEDS = tuple(range(141, 151))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -213,7 +214,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 131-140)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 141-150)")
     ap.add_argument(
         "--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS)
     )
