@@ -32,10 +32,19 @@ import numpy as np
 
 from timbertwin.spatial import Pose
 
-__all__ = ["EXTRA_LIFTS_M", "CarryPlanner", "held_stud_meets_arm", "held_stud_spheres"]
+__all__ = [
+    "EXTRA_LIFTS_M",
+    "SAME_BRANCH_RAD",
+    "CarryPlanner",
+    "held_stud_meets_arm",
+    "held_stud_spheres",
+]
 
 EXTRA_LIFTS_M = (0.0, 0.15, 0.30)
 _SAMPLE_RAD = 0.01
+#: how far [rad] a joint may turn between two poses of one branch (a priori: a lift of
+#: 0.15 m turns none by more than about 0.4 rad inside the reach)
+SAME_BRANCH_RAD = 1.0
 _SPEED_RAD_S = 0.8
 _ACCEL_RAD_S2 = 1.0
 #: the folds of a tucked transfer (shoulder, elbow) [rad]: the upper arm about upright
@@ -97,13 +106,19 @@ class CarryPlanner:
         self, q0: np.ndarray, T_goal_tcp: Pose, branch: np.ndarray | None, only: bool
     ) -> np.ndarray:
         """The IK branches of ``T_goal_tcp``, nearest ``branch`` (else ``q0``) first; only
-        that nearest one if ``only``."""
+        that nearest one if ``only``, and none if it turns a joint by
+        :data:`SAME_BRANCH_RAD` or more from ``branch`` (another branch)."""
         from timbertwin.robot.ur10e import inverse_kinematics_all
 
-        goals = inverse_kinematics_all(
-            T_goal_tcp @ self.T_tcp_flange, q0 if branch is None else branch
-        )
-        return goals[:1] if only else goals
+        ref = q0 if branch is None else branch
+        goals = inverse_kinematics_all(T_goal_tcp @ self.T_tcp_flange, ref)
+        if not only:
+            return goals
+        # that branch alone: the nearest solution, if it is one (not another branch)
+        near = goals[:1]
+        if len(near) and float(np.max(np.abs(near[0] - ref))) >= SAME_BRANCH_RAD:
+            return goals[:0]
+        return near
 
     def clear_branch(
         self,

@@ -52,12 +52,27 @@ def _up(T: Pose, dz: float) -> Pose:
     return Pose(T.position + np.array([0.0, 0.0, dz]), T.quat_wxyz)
 
 
-def _reachable(robot: Any, T: Pose) -> bool:
+def _reachable(robot: Any, T: Pose, q_near: Any = None) -> bool:
+    """``T`` has an IK solution; with ``q_near``, on that configuration's branch (the
+    solution nearest it within :data:`~timbertwin.twin.sim.carry.SAME_BRANCH_RAD` in every
+    joint): a start at the
+    edge of the arm's reach lifted straight up may leave its own branch, where only a
+    configuration reaching back over the arm gets there."""
     try:
-        robot.inverse_kinematics(T)
+        q = robot.inverse_kinematics(T)
     except TimbertwinError:
         return False
-    return True
+    if q_near is None:
+        return True
+    from timbertwin.robot.sim.cell import ToolSpec
+    from timbertwin.robot.ur10e import inverse_kinematics_all
+
+    del q
+    flange = T @ ToolSpec().tcp_in_flange.inverse()
+    from timbertwin.twin.sim.carry import SAME_BRANCH_RAD
+
+    sols = inverse_kinematics_all(flange, np.asarray(q_near))
+    return bool(len(sols)) and float(np.max(np.abs(sols[0] - q_near))) < SAME_BRANCH_RAD
 
 
 def _line(robot: Any, T_goal: Pose, speed_m_s: float = 0.1) -> None:
@@ -146,12 +161,14 @@ def regrasp_at_feed(
     clear_protective_stop(robot)  # left by the attempt: reset it first
     T_from = robot.get_tcp_pose()
     q_from = np.asarray(robot.get_joint_positions())  # back on this configuration
+    q_ref = q_from if planner is not None else None  # the planned carries keep it
     T_start = T_from if T_tcp_return is None else T_tcp_return
     lift = next(
         (
             h
             for h in (LIFT_M, 0.10, 0.05)
-            if _reachable(robot, _up(T_from, h)) and _reachable(robot, _up(T_start, h))
+            if _reachable(robot, _up(T_from, h), q_ref)
+            and _reachable(robot, _up(T_start, h), q_ref)
         ),
         0.0,
     )
@@ -209,7 +226,9 @@ def pick_at_feed(
     T_start = robot.get_tcp_pose()
     q_start = np.asarray(robot.get_joint_positions())  # the start branch, chosen clear
     robot.release_stud_to(T_stud_feed)
-    lift = next((h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h))), 0.0)
+    lift = next(
+        (h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h), q_start)), 0.0
+    )
     try:
         _line(robot, _up(T_start, lift))
         _carry(robot, _up(T_start, lift), _up(T_tcp_feed, LIFT_M), planner, False, q_start)
