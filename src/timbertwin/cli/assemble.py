@@ -79,6 +79,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "`timbertwin design --interlock-grasp crossing` (docs/twin.md)",
     )
     p.add_argument(
+        "--feed-pick",
+        action="store_true",
+        help="pick each interlocking step's stud from its robot's stock feed in physics "
+        "and carry it to the skill's start on checked joint moves, instead of handing it "
+        "into the gripper there; experimental (docs/twin.md, BENCHMARKS.md)",
+    )
+    p.add_argument(
         "--render",
         action="store_true",
         help="also render the build, step by step, in two views (PNG frames and GIFs in "
@@ -139,6 +146,7 @@ def run_assembly(
     render: bool = False,
     place_physics: bool = True,
     plan_studs: bool = False,
+    feed_pick: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
 
@@ -170,6 +178,8 @@ def run_assembly(
         name = f"{name}-kinematic-place"
     if plan_studs and default_name:
         name = f"{name}-plan-studs"
+    if feed_pick and default_name:
+        name = f"{name}-feed-pick"
     summary = run_plan_assembly(
         plan,
         skill,
@@ -178,6 +188,7 @@ def run_assembly(
         targets=targets,
         place_physics=place_physics,
         plan_studs=plan_studs,
+        feed_pick=feed_pick,
         as_built_path=str(as_built or plan_path.parent / f"as_built-{name}.json"),
         plan_source=str(plan_path),
         skill_source=str(skill_path),
@@ -246,6 +257,7 @@ def run(args: argparse.Namespace) -> int:
         render=args.render,
         place_physics=args.place_physics,
         plan_studs=args.plan_studs,
+        feed_pick=args.feed_pick,
     )
     failure = summary.get("failure")
     if args.json:
