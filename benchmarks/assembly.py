@@ -93,7 +93,11 @@ ARMS = {
     },
 }
 #: arms run only when named
-OPT_IN_ARMS = ("as_built_physics_plan_studs", "as_built_physics_feed", "as_built_physics_feed_alone")
+OPT_IN_ARMS = (
+    "as_built_physics_plan_studs",
+    "as_built_physics_feed",
+    "as_built_physics_feed_alone",
+)
 TUNING_SEEDS = tuple(range(1, 11))
 SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 141))
 REPORT_SEEDS = tuple(range(141, 151))
@@ -215,9 +219,7 @@ def main() -> int:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 141-150)")
-    ap.add_argument(
-        "--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS)
-    )
+    ap.add_argument("--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
     ap.add_argument("--plan", type=Path, default=None, help="plan.json (default: design one)")
@@ -337,7 +339,10 @@ def main() -> int:
             gaps = [x["max_gap_mm"] for x in screws if x.get("max_gap_mm") is not None]
             total = {
                 "driven": sum(x["driven"] for x in screws),
-                **{k: [n for x in screws for n in x[k]] for k in ("by_hand", "left_for_hand", "not_driven")},
+                **{
+                    k: [n for x in screws for n in x[k]]
+                    for k in ("by_hand", "left_for_hand", "not_driven")
+                },
                 "max_gap_mm": max(gaps) if gaps else None,
             }
             print(f"  {arm:<15} screws over the builds: {_screws_line(total)}")

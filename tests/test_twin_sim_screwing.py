@@ -68,7 +68,7 @@ def test_the_layers_are_judged_as_they_lie(planned):
     # on top of its partner, 30 mm high: not under it
     top = Pose((0.0, 0.0, 0.030)) @ design["S06"]
     c = layers_under(plan, "S06", "J01", top, design, {})
-    assert not c.layers_ok and c.gap_m == pytest.approx(0.030, abs=1e-6) and 0.030 > GAP_TOL_M
+    assert not c.layers_ok and c.gap_m == pytest.approx(0.030, abs=1e-6) and GAP_TOL_M < 0.030
     assert "30.0 mm from S00" in c.why()
     # both layers 30 mm high together: they still meet
     both = dict(design, S00=Pose((0.0, 0.0, 0.030)) @ design["S00"])
@@ -108,8 +108,8 @@ def test_the_cell_drives_the_default_plans_screws_but_one_no_robot_reaches(plann
     except S17's at J24 (1.5 m from both bases): no robot's screwdriver reaches it. It is
     the human's in collaboration mode; without the human it is left (not a failed step),
     as no retry can drive it."""
-    from timbertwin.twin.sim.assembly import BuiltStud
     from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
     cell = assembly_cell(plan)
@@ -133,14 +133,12 @@ def test_the_cell_drives_the_default_plans_screws_but_one_no_robot_reaches(plann
     assert resp.ok and "left for the human" in resp.message
     cell.human_screws = True
     resp = cell.screws_response(ctx, step, cell.check_screws(step, step.T_world_stud_target))
-    assert resp.ok and cell.human_screwing == [
-        {"step": step.index, "screw": "J24", "why": c.reach}
-    ]
+    assert resp.ok and cell.human_screwing == [{"step": step.index, "screw": "J24", "why": c.reach}]
 
 
 def test_a_screw_whose_layers_are_apart_fails_the_screw_service(planned):
-    from timbertwin.twin.sim.assembly import BuiltStud
     from timbertwin.twin.services import ServiceContext
+    from timbertwin.twin.sim.assembly import BuiltStud
 
     plan = planned.plan
     cell = assembly_cell(plan)

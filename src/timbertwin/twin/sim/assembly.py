@@ -686,7 +686,8 @@ class SimAssemblyCell:
         turn = Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2))
         feed = self._feed_of(step)
         assert feed is not None
-        return self._bases[step.robot].inverse() @ feed @ turn
+        T: Pose = self._bases[step.robot].inverse() @ feed @ turn
+        return T
 
     def _carry_planner(self, step: Any) -> Any:
         """The checked joint moves of a carry to and from the stock feed in ``step``'s
@@ -1215,9 +1216,7 @@ class SimAssemblyCell:
         screwdriver's reach (:meth:`screwdriver_reach`)."""
         from dataclasses import replace as _replace
 
-        from timbertwin.twin.sim.screwing import layers_under
-
-        from timbertwin.twin.sim.screwing import screw_site
+        from timbertwin.twin.sim.screwing import layers_under, screw_site
 
         blocks = self._support_blocks()
         true = {n: b.T_world_true for n, b in self.standing.items()}
@@ -1231,9 +1230,7 @@ class SimAssemblyCell:
             if c.layers_ok and step.robot is not None:
                 c = _replace(c, reach=self.screwdriver_reach(step, c.T_world_screw, T_world_stud))
                 if c.reach:
-                    c = _replace(
-                        c, by_hand=self.human_screws, no_robot=self._no_robot_reaches(c)
-                    )
+                    c = _replace(c, by_hand=self.human_screws, no_robot=self._no_robot_reaches(c))
             out.append(c)
         return out
 
@@ -1261,7 +1258,7 @@ class SimAssemblyCell:
         axis = np.asarray(s.T_world_stud.rotation_matrix[:, 0])
         along = abs(float((np.asarray(p) - np.asarray(j.T_world_joint.position)) @ axis))
         reach = 0.5 * self.joint.inserted_length_m - abs(self.joint.inserted_offset_m)
-        return along <= reach
+        return bool(along <= reach)
 
     def screws_response(self, ctx: ServiceContext, step: Any, checks: list[Any]) -> ServiceResponse:
         """The ``screw`` service's answer from the checks of :meth:`check_screws` (each
@@ -1385,7 +1382,7 @@ class SimAssemblyCell:
             # step's stud is; the taught symmetric stud is let go and pulled
             screwed = self.plan_studs
             step = self._current
-            if self.plan_studs and step is not None and getattr(step, "screws", ()):
+            if self.plan_studs and step is not None and tuple(getattr(step, "screws", ())):
                 # the plan's screws, where the stud lies held: driven if both layers are
                 # under one and the screwdriver reaches it
                 st = self._state

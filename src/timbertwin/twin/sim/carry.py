@@ -24,6 +24,7 @@ UR10e's reach), 0.8 rad/s and 1.0 rad/s^2 (under the UR's moveJ defaults, 1.05 a
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -65,7 +66,9 @@ def held_stud_spheres(T_flange_stud: Pose, length_m: float, width_m: float, heig
 
     c = np.asarray(T_flange_stud.position)
     a = np.asarray(T_flange_stud.rotation_matrix[:, 1]) * 0.5 * length_m
-    p0, p1 = tuple(float(v) for v in c - a), tuple(float(v) for v in c + a)
+    b0, b1 = c - a, c + a
+    p0 = (float(b0[0]), float(b0[1]), float(b0[2]))
+    p1 = (float(b1[0]), float(b1[1]), float(b1[2]))
     held = LinkCylinder("held stud", 6, p0, p1, math.hypot(0.5 * width_m, 0.5 * height_m))
     return LinkSpheres.from_cylinders(UR10E_LINK_CYLINDERS + tool_cylinders() + (held,))
 
@@ -150,7 +153,7 @@ class CarryPlanner:
 
         spheres = self.loaded if loaded else self.empty
         parts = []
-        for q0, q1 in zip(waypoints[:-1], waypoints[1:], strict=True):
+        for q0, q1 in itertools.pairwise(waypoints):
             n = max(2, int(np.ceil(float(np.max(np.abs(q1 - q0))) / _SAMPLE_RAD)) + 1)
             parts.append(q0[None] + np.linspace(0.0, 1.0, n)[:, None] * (q1 - q0)[None])
         path = np.concatenate(parts)
@@ -212,9 +215,7 @@ class CarryPlanner:
             up_a = Pose(T_a.position + np.array([0.0, 0.0, extra]), T_a.quat_wxyz)
             up_b = Pose(T_goal_tcp.position + np.array([0.0, 0.0, extra]), T_goal_tcp.quat_wxyz)
             try:
-                q_a = (
-                    q_now if extra == 0.0 else inverse_kinematics(up_a @ self.T_tcp_flange, q_now)
-                )
+                q_a = q_now if extra == 0.0 else inverse_kinematics(up_a @ self.T_tcp_flange, q_now)
             except TimbertwinError:
                 continue
             q_b = self.clear_branch(np.asarray(q_a), up_b, loaded, branch, only)

@@ -489,7 +489,8 @@ class PlaceStepPhysics:
         """The screws as :meth:`release` checked and drove them."""
         st = self.state
         if st is not None and st.screw_checks:
-            return self.cell.screws_response(ctx, step, st.screw_checks)
+            resp: ServiceResponse = self.cell.screws_response(ctx, step, st.screw_checks)
+            return resp
         ok = st is not None and st.screwed
         return ServiceResponse(
             ok=ok,

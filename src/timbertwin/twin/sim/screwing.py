@@ -55,9 +55,9 @@ __all__ = [
     "GAP_TOL_M",
     "ScrewCheck",
     "ScrewdriverSpec",
+    "any_robot_reaches",
     "layers_under",
     "screw_site",
-    "any_robot_reaches",
     "screwdriver_flange_poses",
     "screws_out_of_reach",
 ]
@@ -281,7 +281,8 @@ def screwdriver_flange_poses(
     spec = spec or ScrewdriverSpec()
     T_tip_flange = spec.tip_in_flange.inverse()
     return [
-        T_world_screw @ Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), y))
+        T_world_screw
+        @ Pose((0.0, 0.0, 0.0), quat_wxyz_from_axis_angle((0.0, 0.0, 1.0), y))
         @ T_tip_flange
         for y in _YAWS
     ]
@@ -311,7 +312,8 @@ def screws_out_of_reach(plan: Any, blocks: Mapping[str, Any]) -> list[dict[str, 
     out = []
     for step in plan.steps:
         for screw in step.screws:
-            c = layers_under(plan, str(step.stud), str(screw), design[str(step.stud)], design, blocks)
+            stud = str(step.stud)
+            c = layers_under(plan, stud, str(screw), design[stud], design, blocks)
             if not any_robot_reaches(c.T_world_screw, bases):
                 out.append({"step": int(step.index), "stud": str(step.stud), "screw": str(screw)})
     return out
