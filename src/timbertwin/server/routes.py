@@ -80,6 +80,11 @@ class AssemblyStart(BaseModel):
         description="lay the place steps' studs in physics (as timbertwin assemble does); "
         "false: check them kinematically",
     )
+    feed_pick: bool = Field(
+        default=True,
+        description="pick each interlocking step's stud from the stock feed in physics "
+        "(as timbertwin assemble does); false: hand it into the gripper at the start",
+    )
     operator: Literal["web", "simulated"] = Field(
         default="web",
         description="who answers collaboration mode: the page (web) or the simulated human",
