@@ -96,7 +96,11 @@ ARMS = {
     },
     # the studs handed into the gripper at the skill's start (--handed-pick; the
     # default before 2026-12-22's fifth session)
-    "as_built_physics_handed": {"targets": "as_built", "collaboration": True, "place_physics": True},
+    "as_built_physics_handed": {
+        "targets": "as_built",
+        "collaboration": True,
+        "place_physics": True,
+    },
     "as_built_physics_handed_alone": {
         "targets": "as_built",
         "collaboration": False,
