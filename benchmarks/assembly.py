@@ -11,14 +11,13 @@ step (``--continue-on-failure``) so that every stud is counted. Arms:
 * ``nominal``: the ablation, steps aimed at the design, collaboration mode on;
 * ``as_built_physics``, ``as_built_physics_alone``, ``nominal_physics``: the same
   three with the place steps in physics too (``--place-physics``:
-  :mod:`timbertwin.twin.sim.place_step`) and the interlocking steps' studs picked at
-  the stock feed in physics (``--feed-pick``): the defaults of ``timbertwin assemble``
-  (the feed pick since 2026-12-22's fifth session);
+  :mod:`timbertwin.twin.sim.place_step`; the default of ``timbertwin assemble``);
 * not run unless named: ``as_built_physics_plan_studs``, the plan's own studs in the
   interlocking steps (``--plan-studs``), for a plan that grasps them over their
   crossing (``timbertwin design``'s default since 2026-12-22);
-  ``as_built_physics_handed`` and ``as_built_physics_handed_alone``, the studs handed
-  into the gripper at the skill's start (``--handed-pick``, the default before).
+  ``as_built_physics_feed``, ``as_built_physics_feed_alone`` and
+  ``nominal_physics_feed``, the physics arms with the interlocking steps' studs picked
+  at the stock feed in physics (``--feed-pick``, experimental).
 
 Prints per seed and arm: steps completed, studs placed by the simulation's account
 (studs in physics: seated and locked after the release), false accepts,
@@ -67,26 +66,14 @@ ARMS = {
     "as_built": {"targets": "as_built", "collaboration": True},
     "as_built_alone": {"targets": "as_built", "collaboration": False},
     "nominal": {"targets": "nominal", "collaboration": True},
-    # the place steps in physics too (twin.sim.place_step), the interlocking steps'
-    # studs picked at the feed (twin.sim.regrasp.pick_at_feed): the twin's default
-    "as_built_physics": {
-        "targets": "as_built",
-        "collaboration": True,
-        "place_physics": True,
-        "feed_pick": True,
-    },
+    # the place steps in physics too (twin.sim.place_step): the twin's default
+    "as_built_physics": {"targets": "as_built", "collaboration": True, "place_physics": True},
     "as_built_physics_alone": {
         "targets": "as_built",
         "collaboration": False,
         "place_physics": True,
-        "feed_pick": True,
     },
-    "nominal_physics": {
-        "targets": "nominal",
-        "collaboration": True,
-        "place_physics": True,
-        "feed_pick": True,
-    },
+    "nominal_physics": {"targets": "nominal", "collaboration": True, "place_physics": True},
     # the plan's own studs in the interlocking steps (experimental, --plan-studs)
     "as_built_physics_plan_studs": {
         "targets": "as_built",
@@ -94,24 +81,33 @@ ARMS = {
         "place_physics": True,
         "plan_studs": True,
     },
-    # the studs handed into the gripper at the skill's start (--handed-pick; the
-    # default before 2026-12-22's fifth session)
-    "as_built_physics_handed": {
+    # the interlocking steps' studs picked at the stock feed in physics (experimental,
+    # --feed-pick; twin.sim.regrasp.pick_at_feed)
+    "as_built_physics_feed": {
         "targets": "as_built",
         "collaboration": True,
         "place_physics": True,
+        "feed_pick": True,
     },
-    "as_built_physics_handed_alone": {
+    "as_built_physics_feed_alone": {
         "targets": "as_built",
         "collaboration": False,
         "place_physics": True,
+        "feed_pick": True,
+    },
+    "nominal_physics_feed": {
+        "targets": "nominal",
+        "collaboration": True,
+        "place_physics": True,
+        "feed_pick": True,
     },
 }
 #: arms run only when named
 OPT_IN_ARMS = (
     "as_built_physics_plan_studs",
-    "as_built_physics_handed",
-    "as_built_physics_handed_alone",
+    "as_built_physics_feed",
+    "as_built_physics_feed_alone",
+    "nominal_physics_feed",
 )
 TUNING_SEEDS = tuple(range(1, 11))
 SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 141))

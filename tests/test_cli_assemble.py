@@ -191,7 +191,7 @@ def test_another_skill_under_the_same_name_is_refused(files, tmp_path, capsys):
         (("--no-adaptation",), "adaptation (--no-adaptation): stored true, now false"),
         (("--profile", "none"), '--profile: stored "paper", now "none"'),
         (("--max-retries", "3"), "--max-retries: stored 1, now 3"),
-        (("--handed-pick",), "the feed pick (--handed-pick): stored true, now"),
+        (("--feed-pick",), "--feed-pick: stored"),
     ],
 )
 def test_other_options_under_the_same_name_are_refused(files, tmp_path, capsys, flags, named):

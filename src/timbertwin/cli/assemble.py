@@ -80,18 +80,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--feed-pick",
-        dest="feed_pick",
         action="store_true",
-        default=True,
         help="pick each interlocking step's stud from its robot's stock feed in physics "
-        "and carry it to the skill's start on checked joint moves (the default)",
-    )
-    p.add_argument(
-        "--handed-pick",
-        dest="feed_pick",
-        action="store_false",
-        help="hand each interlocking step's stud into the gripper at the skill's start "
-        "instead (no carry from the feed; faster)",
+        "and carry it to the skill's start on checked joint moves, instead of handing it "
+        "into the gripper there; experimental (docs/twin.md, BENCHMARKS.md)",
     )
     p.add_argument(
         "--render",
@@ -154,7 +146,7 @@ def run_assembly(
     render: bool = False,
     place_physics: bool = True,
     plan_studs: bool = False,
-    feed_pick: bool = True,
+    feed_pick: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the assembly of the plan file with the skill file; returns its summary.
 
@@ -162,9 +154,9 @@ def run_assembly(
     kinematically (an assembly of its own: the default name ends in
     ``-kinematic-place``; under a name given, resuming the other mode is refused).
 
-    ``feed_pick`` (default): an interlocking step's stud is picked from the stock feed
-    in physics; False: handed into the gripper at the skill's start (an assembly of its
-    own: the default name ends in ``-handed-pick``).
+    ``feed_pick`` (experimental): an interlocking step's stud is picked from the stock
+    feed in physics, not handed into the gripper at the skill's start (an assembly of
+    its own: the default name ends in ``-feed-pick``).
 
     ``render``: also render the build step by step
     (:func:`timbertwin.experiments.build_render.render_build`; ``summary["render"]``).
@@ -190,8 +182,8 @@ def run_assembly(
         name = f"{name}-kinematic-place"
     if plan_studs and default_name:
         name = f"{name}-plan-studs"
-    if not feed_pick and default_name:
-        name = f"{name}-handed-pick"
+    if feed_pick and default_name:
+        name = f"{name}-feed-pick"
     summary = run_plan_assembly(
         plan,
         skill,

@@ -81,9 +81,10 @@ class AssemblyStart(BaseModel):
         "false: check them kinematically",
     )
     feed_pick: bool = Field(
-        default=True,
+        default=False,
         description="pick each interlocking step's stud from the stock feed in physics "
-        "(as timbertwin assemble does); false: hand it into the gripper at the start",
+        "(experimental, as timbertwin assemble --feed-pick); false: hand it into the "
+        "gripper at the skill's start",
     )
     operator: Literal["web", "simulated"] = Field(
         default="web",

@@ -46,7 +46,7 @@ RESUME_LABELS = {
     "targets": "--targets",
     "place_physics": "--place-physics",
     "plan_studs": "--plan-studs",
-    "feed_pick": "the feed pick (--handed-pick)",
+    "feed_pick": "--feed-pick",
 }
 
 

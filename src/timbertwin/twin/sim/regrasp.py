@@ -22,13 +22,18 @@ feed is another configuration, and the swing took the held stud through the fore
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from timbertwin.errors import TimbertwinError
 from timbertwin.spatial import Pose, quat_slerp
-from timbertwin.twin.sim.joint_cell import clear_protective_stop
+from timbertwin.twin.sim.joint_cell import (
+    START_HOLD_TOLERANCE_M,
+    START_HOLD_TOLERANCE_RAD,
+    clear_protective_stop,
+)
 
 __all__ = [
     "APPROACH_M",
@@ -238,4 +243,10 @@ def pick_at_feed(
     if why:
         return why
     status = robot.get_safety_status()
-    return str(status.reason) if status.protective_stop else ""
+    if status.protective_stop:
+        return str(status.reason)
+    dp, da = robot.get_tcp_pose().distance(T_start)
+    if dp > START_HOLD_TOLERANCE_M or da > START_HOLD_TOLERANCE_RAD:  # the cell's start
+        # a straight carry the arm could not follow (no planned one was clear)
+        return f"the carry ended {1e3 * dp:.0f} mm / {math.degrees(da):.1f}° from the step's start"
+    return ""
