@@ -8,10 +8,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from support.truss_cell import assembly_cell, plan_default_truss
+from support.truss_cell import StudWatch, assembly_cell, built_before, plan_default_truss
 from timbertwin.design.geometry import Box, BoxObstacles
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
-from timbertwin.twin.sim.assembly import BuiltStud
 from timbertwin.twin.sim.joint_cell import INSERTED_STUD
 from timbertwin.twin.sim.profiles import NONE
 
@@ -38,23 +37,14 @@ def test_the_step_begins_with_the_stud_in_the_feed_and_the_pick_brings_it_to_the
 
     cell.profile = Profile()
     step = next(s for s in plan.steps if s.mode == "insert_skill")
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    built_before(cell, step)
     ctx = cell.begin_step(step)
     robot = ctx.robot
     try:
         T0, t0, q0 = robot.get_tcp_pose(), robot.get_time(), robot.get_joint_positions()
-        seen = []
-        tick = robot._tick
-
-        def watch():
-            tick()
-            seen.append(robot.stud_pose(INSERTED_STUD).position.copy())
-
-        robot._tick = watch
-        resp = cell.registry.call("pick", ctx, cell.request("pick", step, 0))
-        robot._tick = tick
+        with StudWatch(robot, INSERTED_STUD) as w:
+            resp = cell.registry.call("pick", ctx, cell.request("pick", step, 0))
+        seen = w.seen
         assert resp.ok, resp.message
         assert robot.get_time() - t0 > 5.0  # to the feed and back, in physics
         feed = {r.name: r.T_world_feed for r in plan.cell.robots}[step.robot]

@@ -9,9 +9,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from support.truss_cell import assembly_cell, plan_default_truss
+from support.truss_cell import StudWatch, assembly_cell, built_before, plan_default_truss
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
-from timbertwin.twin.sim.assembly import BuiltStud
 from timbertwin.twin.sim.joint_cell import INSERTED_STUD
 from timbertwin.twin.sim.profiles import NONE
 
@@ -33,24 +32,15 @@ def test_the_regrasp_goes_to_the_feed_and_back_with_the_feeds_variation():
 
     cell.profile = Profile()
     step = next(s for s in plan.steps if s.mode == "insert_skill")
-    for s in plan.steps[: step.index]:
-        T = s.T_world_stud_target
-        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+    built_before(cell, step)
     ctx = cell.begin_step(step)
     robot = ctx.robot
     assert f"feed_{step.robot}" in robot.stud_names()
     try:
         T0, t0 = robot.get_tcp_pose(), robot.get_time()
-        seen = []
-        tick = robot._tick
-
-        def watch():
-            tick()
-            seen.append(robot.stud_pose(INSERTED_STUD).position.copy())
-
-        robot._tick = watch
-        resp = cell._regrasp(ctx, SimpleNamespace())
-        robot._tick = tick
+        with StudWatch(robot, INSERTED_STUD) as w:
+            resp = cell._regrasp(ctx, SimpleNamespace())
+        seen = w.seen
         assert resp.ok, resp.message
         assert robot.get_time() - t0 > 5.0  # it moved there and back in physics
         # it went to the feed: the stud came within 5 cm of the feed's pose

@@ -52,3 +52,33 @@ def assembly_cell(plan: Any, **kwargs: Any) -> Any:
     dmp = CartesianDMP.fit(t, line, np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)), n_basis=5)
     skill = Skill(dmp, joint_params(CrossLapJoint()), Pose(), 1, 1)
     return SimAssemblyCell(plan, skill, profile=NONE, rng=np.random.default_rng(0), **kwargs)
+
+
+def built_before(cell: Any, step: Any) -> None:
+    """Every stud before ``step`` in the cell's plan, built at its design pose (drawn)."""
+    from timbertwin.twin.sim.assembly import BuiltStud
+
+    for s in cell.plan.steps[: step.index]:
+        T = s.T_world_stud_target
+        cell.built[s.stud] = BuiltStud(s.stud, s.index, "drawn", T, T)
+
+
+class StudWatch:
+    """The positions of a robot's stud at every control tick while in the ``with``."""
+
+    def __init__(self, robot: Any, stud: str) -> None:
+        self.robot, self.stud = robot, stud
+        self.seen: list[Any] = []
+
+    def __enter__(self) -> StudWatch:
+        self._tick = tick = self.robot._tick
+
+        def watch() -> None:
+            tick()
+            self.seen.append(self.robot.stud_pose(self.stud).position.copy())
+
+        self.robot._tick = watch
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.robot._tick = self._tick

@@ -177,7 +177,8 @@ def regrasp_at_feed(
         ),
         0.0,
     )
-    try:
+
+    def moves() -> str:
         _line(robot, _up(T_from, lift))
         _carry(robot, _up(T_from, lift), _up(T_tcp_feed, LIFT_M), planner, True, q_from)
         _line(robot, _up(T_tcp_feed, APPROACH_M))
@@ -187,7 +188,16 @@ def regrasp_at_feed(
         _line(robot, _up(T_tcp_feed, 0.05))
         robot.set_stud_pose(stud, T_stud_jig)  # the jig's alignment (not simulated)
         robot.step_idle(0.2)
-        why = _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_from)
+        return _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_from)
+
+    return _guarded(robot, moves)
+
+
+def _guarded(robot: Any, moves: Any) -> str:
+    """``moves()`` ("" or why not), with an error it raised or a protective stop it left
+    as the why not."""
+    try:
+        why = str(moves())
     except TimbertwinError as e:
         return str(e)
     if why:
@@ -234,17 +244,15 @@ def pick_at_feed(
     lift = next(
         (h for h in (LIFT_M, 0.10, 0.05) if _reachable(robot, _up(T_start, h), q_start)), 0.0
     )
-    try:
+
+    def moves() -> str:
         _line(robot, _up(T_start, lift))
         _carry(robot, _up(T_start, lift), _up(T_tcp_feed, LIFT_M), planner, False, q_start)
-        why = _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_start)
-    except TimbertwinError as e:
-        return str(e)
+        return _take_and_carry(robot, stud, T_tcp_feed, T_start, lift, planner, q_start)
+
+    why = _guarded(robot, moves)
     if why:
         return why
-    status = robot.get_safety_status()
-    if status.protective_stop:
-        return str(status.reason)
     dp, da = robot.get_tcp_pose().distance(T_start)
     if dp > START_HOLD_TOLERANCE_M or da > START_HOLD_TOLERANCE_RAD:  # the cell's start
         # a straight carry the arm could not follow (no planned one was clear)
