@@ -42,8 +42,9 @@ transfer passing the base axis, then fixed), 61-70, 71-80 and 81-90 (reported on
 (reported on 2026-12-22; the hand's contacts in the ablation at seeds 93 and 106 then
 worked on), 111-120 (the plan's own studs, reported) and 121-130 (reported on
 2026-12-22, fourth session: the crossing grasp; nothing was chosen on them), 131-140
-(reported on 2026-12-22, fifth session: the screws; seed 138's S14 then looked at);
-the default, ``REPORT_SEEDS`` (141-150), chose nothing.
+(reported on 2026-12-22, fifth session: the screws; seed 138's S14 then looked at),
+141-150 (the feed pick, reported the same day; nothing chosen on them); the default,
+``REPORT_SEEDS`` (151-160), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -110,8 +111,8 @@ OPT_IN_ARMS = (
     "nominal_physics_feed",
 )
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 141))
-REPORT_SEEDS = tuple(range(141, 151))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 151))
+REPORT_SEEDS = tuple(range(151, 161))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -229,7 +230,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 141-150)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 151-160)")
     ap.add_argument("--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
