@@ -78,3 +78,28 @@ def test_the_deviation_figure_follows_the_order_the_steps_were_built_in(tmp_path
     # two robots at once: step 5 ran second; a step off the timeline comes after
     assert build_rank([0, 1, 5, 7], [0, 5, 1]) == {0: 0, 5: 1, 1: 2, 7: 3}
     assert build_rank([0, 1], None) == {}  # the step numbers then
+
+
+def test_each_steps_screws_are_in_its_row(tmp_path):
+    def check(screw, **kw):
+        c = {"screw": screw, "other": "S1", "ok": True, "by_hand": False}
+        c.update(left_for_hand=False, inside_mm=30.0, gap_mm=0.2, reach="")
+        c.update(kw)
+        return c
+
+    screws = [
+        check("J01"),
+        check("J02"),
+        check("J24", by_hand=True, reach="out of the arm's reach"),
+        check("J05", ok=False, inside_mm={"$float": "-inf"}, reach="not checked"),
+    ]
+    steps = [
+        {"index": 0, "stud": "S0", "status": "done", "attempts": [], "record": {"screws": screws}},
+        {"index": 1, "stud": "S1", "status": "done", "attempts": [], "record": {}},
+    ]
+    plan = {"studs": [], "steps": [{"index": 0, "robot": "ur10e_a"}, {"index": 1, "robot": "a"}]}
+    summary = {"assembly": "x", "false_accepts": 0}
+    page = write_assembly_report(summary, plan, steps, tmp_path / "r")["report"].read_text()
+    assert "<th>screws</th>" in page
+    assert "2 driven; J24 by hand" in page
+    assert "J05 <b>not driven</b> (S1 is not there)" in page

@@ -242,6 +242,19 @@ def _print_step(r: Any) -> None:
     print(f"  {r.label}: {r.status.value}{extra}{msg}", flush=True)
 
 
+def _screws_line(sc: dict[str, Any]) -> str:
+    """``24 driven by the robots; by hand: S17 J24`` (the summary's ``screws``)."""
+    out = [f"{sc.get('driven', 0)} driven by the robots"]
+    for key, what in (
+        ("by_hand", "by hand (no robot's screwdriver reaches them)"),
+        ("left_for_hand", "LEFT FOR THE HUMAN (no robot's screwdriver reaches them)"),
+        ("not_driven", "NOT DRIVEN (the layers not under them, or the robot blocked)"),
+    ):
+        if sc.get(key):
+            out.append(f"{what}: {', '.join(sc[key])}")
+    return "; ".join(out)
+
+
 def run(args: argparse.Namespace) -> int:
     summary = run_assembly(
         args.plan,
@@ -285,6 +298,9 @@ def run(args: argparse.Namespace) -> int:
             f"{summary.get('robot_contacts', 0)}; "
             f"simulated {summary.get('sim_time_s', float('nan')):.0f} s in physics"
         )
+        sc = summary.get("screws")
+        if sc:
+            print(f"screws: {_screws_line(sc)}")
         if tr and tr.get("steps"):
             cl = tr.get("min_clearance_m")
             print(

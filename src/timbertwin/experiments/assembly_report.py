@@ -187,6 +187,42 @@ def _robot_cell(plan_step: dict[str, Any]) -> str:
     return "none reaches it" if r is None else str(r)
 
 
+def _screw_not_driven(c: Mapping[str, Any]) -> str:
+    """Why a screw was not driven, from its check (:mod:`timbertwin.twin.sim.screwing`)."""
+    other = html.escape(str(c.get("other", "")))
+    inside, gap = c.get("inside_mm"), c.get("gap_mm")
+    if not isinstance(inside, (int, float)) or inside == float("-inf"):
+        why = f"{other} is not there"
+    elif isinstance(gap, (int, float)):
+        why = f"{float(inside):.0f} mm inside {other}'s outline, gap {float(gap):+.1f} mm"
+    else:
+        why = f"into {other}"
+    reach = c.get("reach")
+    if reach and reach != "not checked":
+        why += f"; the screwdriver: {html.escape(str(reach))}"
+    return why
+
+
+def _screws_cell(d: Mapping[str, Any]) -> str:
+    """The step's screws as the cell checked them (``record["screws"]``): how many the
+    robot drove, and each one by hand, left for the human or not driven, with why."""
+    rec = d.get("record")
+    checks = rec.get("screws") if isinstance(rec, Mapping) else None
+    if not checks:
+        return ""
+    driven = sum(1 for c in checks if c.get("ok") and not c.get("by_hand"))
+    parts = [f"{driven} driven"] if driven else []
+    for c in checks:
+        name = html.escape(str(c.get("screw", "")))
+        if c.get("by_hand"):
+            parts.append(f"{name} by hand (no robot's screwdriver reaches it)")
+        elif c.get("left_for_hand"):
+            parts.append(f"{name} <b>left for the human</b> (no robot's screwdriver reaches it)")
+        elif not c.get("ok"):
+            parts.append(f"{name} <b>not driven</b> ({_screw_not_driven(c)})")
+    return "; ".join(parts)
+
+
 def write_assembly_report(
     summary: Mapping[str, Any],
     as_built: Mapping[str, Any],
@@ -238,6 +274,7 @@ def write_assembly_report(
             f"<td>{html.escape(d.get('message', ''))}</td>"
             f"<td>{'' if not loc else ('ok' if loc.get('ok') else 'rejected')}</td>"
             f"<td>{'' if not truth else ('placed' if truth.get('placed') else 'NOT placed')}</td>"
+            f"<td>{_screws_cell(d)}</td>"
             f"<td>{dev}</td>"
             f"<td>{plot}</td>"
             "</tr>"
@@ -308,7 +345,7 @@ after the release); the localization is the twin's check after the release.</p>
 {gantt}
 <table><tr><th>step</th><th>robot</th><th>mode</th><th>status</th>
 <th>attempts (verdict, peak force, torque)</th><th>message</th><th>localization</th>
-<th>ground truth</th><th>deviation from design (true)</th>
+<th>ground truth</th><th>screws</th><th>deviation from design (true)</th>
 <th>measured force and torque (insertions)</th></tr>
 {"".join(rows)}
 </table></body></html>"""
