@@ -201,6 +201,10 @@ def run(args: argparse.Namespace) -> int:
         f"steps ({assembly.get('status')}), studs placed {assembly.get('studs_placed', 0)}/"
         f"{assembly.get('studs_total', 0)}"
     )
+    if assembly.get("screws"):
+        from timbertwin.cli.assemble import _screws_line
+
+        print(f"screws: {_screws_line(assembly['screws'])}")
 
     print("outputs:")
     for key, path in files.items():
