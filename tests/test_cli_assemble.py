@@ -94,6 +94,26 @@ def test_resuming_the_same_run_skips_its_completed_steps_and_runs_more(files, tm
     assert summary["steps_completed"] == 3 and summary["status"] == "finished"
 
 
+def test_a_resumed_run_keeps_the_earlier_steps_on_the_two_robots_timeline(files, tmp_path, capsys):
+    db = tmp_path / "t.db"
+    assert _assemble(files, db, "--steps", "2", "--json") == 0
+    first = {s["index"]: s for s in _json_out(capsys)["two_robots"]["steps"]}
+    assert set(first) == {0, 1}
+    assert _assemble(files, db, "--steps", "3", "--json") == 0
+    tr = _json_out(capsys)["two_robots"]
+    again = {s["index"]: s for s in tr["steps"]}
+    assert set(again) == {0, 1, 2}  # the build's timeline, not only the run's
+    for i in (0, 1):  # at the times they took in the first run
+        assert again[i]["start_s"] == pytest.approx(first[i]["start_s"], abs=1e-3)
+        assert again[i]["duration_s"] == pytest.approx(first[i]["duration_s"], abs=1e-3)
+    # the new step waits for its robot's earlier steps
+    robot_2 = again[2]["robot"]
+    before = [
+        s["start_s"] + s["duration_s"] for i, s in again.items() if i < 2 and s["robot"] == robot_2
+    ]
+    assert again[2]["start_s"] >= max(before, default=0.0) - 1e-6
+
+
 def test_the_structure_as_built_is_written_in_the_plans_schema_and_survives_a_resume(
     files, tmp_path, capsys
 ):

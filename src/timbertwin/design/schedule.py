@@ -303,6 +303,26 @@ class Dispatcher:
         self._robot_free[s.robot] = s.end_s
         return s
 
+    def restore(
+        self, step: Any, start_s: float, duration_s: float, waited_for: str = ""
+    ) -> ScheduledStep:
+        """``step``, finished by an earlier run of the build (a resume), at the times it
+        took then: later steps wait for it as for one finished now."""
+        if not (math.isfinite(start_s) and start_s >= 0 and math.isfinite(duration_s)):
+            raise ConfigurationError(f"a restored step needs finite times, got {start_s}")
+        if duration_s < 0:
+            raise ConfigurationError(f"a step's duration must be >= 0, got {duration_s}")
+        s = ScheduledStep(
+            int(step.index), str(step.stud), str(step.robot), float(start_s), float(duration_s),
+            waited_for,
+        )  # fmt: skip
+        self._done.append((s, self._zone(step)))
+        self.steps.append(s)
+        self._done_at[s.stud] = s.end_s
+        self._robot_free[s.robot] = max(self._robot_free.get(s.robot, 0.0), s.end_s)
+        self._last_start = max(self._last_start, s.start_s)
+        return s
+
     def in_place_by(self, t: float) -> set[str]:
         """The studs of the steps finished by time ``t``."""
         return {s.stud for s in self.steps if s.end_s <= t}

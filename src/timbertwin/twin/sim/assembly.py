@@ -1067,6 +1067,22 @@ class SimAssemblyCell:
         out["timing"] = "measured"
         return out
 
+    def restore_timeline(self, records: list[tuple[int, dict[str, Any]]]) -> None:
+        """The steps an earlier run of this assembly completed (resume), on the two
+        robots' timeline at the times they took then (``(index, record["timeline"])``
+        each), so that the steps run now start after them. What their robots swept is
+        not kept: their pairs have no clearance."""
+        if self.dispatch is None:
+            return
+        steps = {int(s.index): s for s in self.plan.steps}
+        for i, t in sorted(records, key=lambda r: float(r[1].get("start_s", 0.0))):
+            step = steps.get(int(i))
+            if step is None or step.robot is None:
+                continue
+            self.dispatch.restore(
+                step, float(t["start_s"]), float(t["duration_s"]), str(t.get("waited_for", ""))
+            )
+
     def restore_built(self, records: list[dict[str, Any]]) -> None:
         """Studs built by an earlier run of this assembly (resume): their
         :meth:`BuiltStud.to_dict` as stored with their steps."""

@@ -194,6 +194,8 @@ def run_plan_assembly(
 
         if hasattr(cell, "restore_built"):  # studs built by an earlier run of this assembly
             cell.restore_built(built_records(store.steps(assembly_id)))
+        if hasattr(cell, "restore_timeline"):  # and where they lie on the timeline
+            cell.restore_timeline(_timeline_records(store, assembly_id))
         helper: Any = None
         if hasattr(cell, "human_screws"):  # collaborative screwing, where the tool cannot
             cell.human_screws = bool(collaboration)
@@ -293,6 +295,21 @@ def _robot_contacts(steps: list[Any]) -> dict[str, Any]:
             total += n
             where.append(int(r.step_index) + 1)
     return {"robot_contacts": total, "robot_contact_steps": where}
+
+
+def _timeline_records(store: Any, assembly_id: int) -> list[tuple[int, dict[str, Any]]]:
+    """``(index, timeline)`` of each step an earlier run completed (the sequencer skips
+    them), from its stored record."""
+    done = store.completed_steps(assembly_id)
+    out = []
+    for r in store.steps(assembly_id):
+        if int(r.step_index) not in done or not isinstance(r.data, dict):
+            continue
+        rec = r.data.get("record")
+        t = rec.get("timeline") if isinstance(rec, dict) else None
+        if isinstance(t, dict) and "start_s" in t and "duration_s" in t:
+            out.append((int(r.step_index), t))
+    return out
 
 
 def _screws(steps: list[Any]) -> dict[str, Any]:
