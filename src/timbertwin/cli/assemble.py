@@ -242,6 +242,17 @@ def _print_step(r: Any) -> None:
     print(f"  {r.label}: {r.status.value}{extra}{msg}", flush=True)
 
 
+def _apart(tr: dict[str, Any]) -> str:
+    """How far apart the two robots stayed where their steps overlapped."""
+    cl = tr.get("min_clearance_m")
+    if cl is not None:
+        return f"the robots at least {1e3 * cl:.0f} mm apart"
+    if not tr.get("concurrent_pairs"):
+        return "the robots at no time at once"
+    # pairs with a step of an earlier run (resumed): what it swept is not kept
+    return "their clearance not measured (steps of an earlier run)"
+
+
 def _screws_line(sc: dict[str, Any]) -> str:
     """``24 driven by the robots; by hand: S17 J24`` (the summary's ``screws``)."""
     out = [f"{sc.get('driven', 0)} driven by the robots"]
@@ -302,14 +313,12 @@ def run(args: argparse.Namespace) -> int:
         if sc:
             print(f"screws: {_screws_line(sc)}")
         if tr and tr.get("steps"):
-            cl = tr.get("min_clearance_m")
             print(
                 f"two robots at once (the steps' measured times on a shared-zone "
                 f"reservation; the physics ran them one after another): "
                 f"{tr['two_robots_s']:.0f} s against {tr['sequential_s']:.0f} s one at a time "
                 f"({100 * tr['saved_share']:.0f} % saved); "
-                f"{len(tr.get('concurrent_pairs', []))} overlapping step pairs, the robots at "
-                + ("no time at once" if cl is None else f"least {1e3 * cl:.0f} mm apart")
+                f"{len(tr.get('concurrent_pairs', []))} overlapping step pairs, " + _apart(tr)
             )
         if summary["false_accepts"]:
             print(f"!!! FALSE ACCEPTS: {summary['false_accepts']} !!!")

@@ -296,7 +296,8 @@ def write_assembly_report(
             apart = "No two steps of the two robots overlapped."
         elif cl is None:
             apart = (
-                f"{n_pairs} pairs of steps of the two robots overlapped (no physics to compare)."
+                f"{n_pairs} pairs of steps of the two robots overlapped (what they swept is not "
+                "known: steps without physics, or of an earlier run of a resumed build)."
             )
         else:
             apart = (
