@@ -313,9 +313,13 @@ class Dispatcher:
         if duration_s < 0:
             raise ConfigurationError(f"a step's duration must be >= 0, got {duration_s}")
         s = ScheduledStep(
-            int(step.index), str(step.stud), str(step.robot), float(start_s), float(duration_s),
+            int(step.index),
+            str(step.stud),
+            str(step.robot),
+            float(start_s),
+            float(duration_s),
             waited_for,
-        )  # fmt: skip
+        )
         self._done.append((s, self._zone(step)))
         self.steps.append(s)
         self._done_at[s.stud] = s.end_s

@@ -693,23 +693,13 @@ class SimAssemblyCell:
         """The checked joint moves of a carry to and from the stock feed in ``step``'s
         cell (:class:`~timbertwin.twin.sim.carry.CarryPlanner`): the cell as built
         (:meth:`_arm_world`) and every feed's shelf, in the robot's base frame."""
-        from timbertwin.design.geometry import Box, BoxObstacles
+        from timbertwin.design.geometry import BoxObstacles
         from timbertwin.robot.sim.cell import ToolSpec
         from timbertwin.robot.ur10e_links import ur10e_link_spheres
         from timbertwin.twin.sim.carry import CarryPlanner, held_stud_spheres
-        from timbertwin.twin.sim.execution_cell import FEED_SHELF_M
+        from timbertwin.twin.sim.execution_cell import feed_shelf_boxes
 
-        h = float(self.plan.studs[0].height_m) if self.plan.studs else 0.06
-        lx, ly, lz = FEED_SHELF_M
-        shelves = [
-            Box(
-                np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]),
-                r.T_world_feed @ Pose((0.0, 0.0, -0.5 * h - 0.5 * lz)),
-                name=f"feed shelf {r.name}",
-            )
-            for r in self.plan.cell.robots
-            if getattr(r, "T_world_feed", None) is not None
-        ]
+        shelves = feed_shelf_boxes(self.plan)
         world = self._arm_world(step)
         if shelves:
             world = world.concat(BoxObstacles.from_boxes(shelves, "feed"))
@@ -1238,8 +1228,11 @@ class SimAssemblyCell:
         true = {n: b.T_world_true for n, b in self.standing.items()}
         out = []
         for screw in getattr(step, "screws", ()):
-            c = layers_under(self.plan, str(step.stud), str(screw), T_world_stud, true, blocks)
-            other, p = screw_site(self.plan, str(step.stud), str(screw), blocks)
+            site = screw_site(self.plan, str(step.stud), str(screw), blocks)
+            c = layers_under(
+                self.plan, str(step.stud), str(screw), T_world_stud, true, blocks, site=site
+            )
+            other, p = site
             unseen = [n for n in (str(step.stud), other) if not self._physics_reaches(n, p)]
             if unseen:
                 c = _replace(c, unjudged=unseen)

@@ -2,16 +2,16 @@
 between its stock feed and a step's start (:mod:`timbertwin.twin.sim.regrasp`).
 
 A straight TCP line at a fixed lift swings the arm where the line's inverse kinematics
-takes it; from a start inside the structure, the shoulder and the upper arm then met
-built studs (tuning seed 1: link 2 against S05 on the way to the feed, link 1 against
-a receiving stud). So the carry is planned, as a robot programmer would teach a
+takes it; from a start inside the structure, the shoulder and the upper arm then meet
+built studs (what was found on the tuning seeds: BENCHMARKS.md, "The feed pick"). So the
+carry is planned, as a robot programmer would teach a
 ``moveJ`` via point: at the lift and then higher (:data:`EXTRA_LIFTS_M`), each IK branch
 of the goal is tried, and the straight joint-space path from the arm's joints to it
 (what ``moveJ`` runs) is checked with the arm's link spheres
 (:mod:`timbertwin.robot.ur10e_links`, the planner's model) and, when loaded, the held
 stud as a cylinder round it, against the cell as built, and the held stud against the
-arm's own links up to the forearm (:func:`held_stud_meets_arm`: on tuning seed 1 a
-joint move clear of the cell swung the stud into the forearm), keeping
+arm's own links up to the forearm (:func:`held_stud_meets_arm`: a joint move clear of
+the cell can swing the stud into the forearm), keeping
 :data:`~timbertwin.robot.link_clearance.LINK_CLEARANCE_M`. The first clear one is run;
 if none is, the arm is folded up and turned about its base (:meth:`CarryPlanner.tucked_via`),
 checked the same way; if that is not clear either, the straight line is run (the physics
@@ -132,18 +132,10 @@ class CarryPlanner:
         only: bool = False,
     ) -> np.ndarray | None:
         """The first IK branch of ``T_goal_tcp`` (:meth:`_goals`) whose straight joint
-        path from ``q0`` keeps clear, or None."""
-        from timbertwin.robot.link_clearance import LINK_CLEARANCE_M, first_link_hit
-
-        spheres = self.loaded if loaded else self.empty
+        path from ``q0`` keeps clear (:meth:`_path_clear`), or None."""
         for q1 in self._goals(q0, T_goal_tcp, branch, only):
-            n = max(2, int(np.ceil(float(np.max(np.abs(q1 - q0))) / _SAMPLE_RAD)) + 1)
-            path = q0[None] + np.linspace(0.0, 1.0, n)[:, None] * (q1 - q0)[None]
-            if first_link_hit(spheres, path, self.obstacles, LINK_CLEARANCE_M) is not None:
-                continue
-            if loaded and held_stud_meets_arm(spheres, path, LINK_CLEARANCE_M):
-                continue
-            return np.asarray(q1)
+            if self._path_clear([np.asarray(q0), np.asarray(q1)], loaded):
+                return np.asarray(q1)
         return None
 
     def _path_clear(self, waypoints: list[np.ndarray], loaded: bool) -> bool:

@@ -50,6 +50,8 @@ __all__ = [
     "feed_scene_name",
     "feed_scene_stud",
     "feed_scene_studs",
+    "feed_shelf_box",
+    "feed_shelf_boxes",
     "parked_robot_boxes",
     "parked_robot_fixture",
     "parked_robot_obstacles",
@@ -138,19 +140,41 @@ def parked_robot_boxes(name: str, T_frame_base: Pose) -> list[Box]:
 FEED_SHELF_M = (0.8, 0.25, 0.04)
 
 
+def feed_shelf_box(T_frame_feed: Pose, stud_height_m: float, name: str = "") -> Box:
+    """The stock feed's shelf under its waiting stud (``T_frame_feed``), as a box in that
+    frame's parent."""
+    lx, ly, lz = FEED_SHELF_M
+    centre = T_frame_feed @ Pose((0.0, 0.0, -0.5 * stud_height_m - 0.5 * lz))
+    return Box(np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]), centre, name=name)
+
+
+def feed_shelf_boxes(plan: Any) -> list[Box]:
+    """Every robot's feed shelf in the world (:func:`feed_shelf_box`), named
+    ``"feed shelf <robot>"``."""
+    h = _stud_height(plan)
+    return [
+        feed_shelf_box(r.T_world_feed, h, f"feed shelf {r.name}")
+        for r in plan.cell.robots
+        if getattr(r, "T_world_feed", None) is not None
+    ]
+
+
+def _stud_height(plan: Any) -> float:
+    return float(plan.studs[0].height_m) if plan.studs else 0.06
+
+
 def feed_scene_stud(name: str, T_frame_feed: Pose, stud_height_m: float) -> SceneStud:
     """Robot ``name``'s stock feed shelf under its waiting stud (``T_frame_feed``), a
     fixed body named ``feed_<robot>`` (a stud it holds may be put down on it)."""
-    lx, ly, lz = FEED_SHELF_M
-    centre = T_frame_feed @ Pose((0.0, 0.0, -0.5 * stud_height_m - 0.5 * lz))
+    shelf = feed_shelf_box(T_frame_feed, stud_height_m)
     scene = feed_scene_name(name)
-    box = Box(np.array([0.5 * lx, 0.5 * ly, 0.5 * lz]), name=f"{scene}_box")
-    return SceneStud(scene, (box,), centre, fixed=True, rgba=(0.3, 0.55, 0.35, 1.0))
+    box = Box(shelf.half_extents_m, name=f"{scene}_box")
+    return SceneStud(scene, (box,), shelf.pose, fixed=True, rgba=(0.3, 0.55, 0.35, 1.0))
 
 
 def feed_scene_studs(plan: Any, T_base_world: Pose) -> tuple[SceneStud, ...]:
     """Every robot's stock feed shelf (:func:`feed_scene_stud`), in the robot's frame."""
-    h = float(plan.studs[0].height_m) if plan.studs else 0.06
+    h = _stud_height(plan)
     return tuple(
         feed_scene_stud(r.name, T_base_world @ r.T_world_feed, h)
         for r in plan.cell.robots

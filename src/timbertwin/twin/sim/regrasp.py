@@ -63,20 +63,16 @@ def _reachable(robot: Any, T: Pose, q_near: Any = None) -> bool:
     joint): a start at the
     edge of the arm's reach lifted straight up may leave its own branch, where only a
     configuration reaching back over the arm gets there."""
-    try:
-        q = robot.inverse_kinematics(T)
-    except TimbertwinError:
-        return False
     if q_near is None:
+        try:
+            robot.inverse_kinematics(T)
+        except TimbertwinError:
+            return False
         return True
-    from timbertwin.robot.sim.cell import ToolSpec
     from timbertwin.robot.ur10e import inverse_kinematics_all
-
-    del q
-    flange = T @ ToolSpec().tcp_in_flange.inverse()
     from timbertwin.twin.sim.carry import SAME_BRANCH_RAD
 
-    sols = inverse_kinematics_all(flange, np.asarray(q_near))
+    sols = inverse_kinematics_all(T @ robot.tcp_in_flange.inverse(), np.asarray(q_near))
     return bool(len(sols)) and float(np.max(np.abs(sols[0] - q_near))) < SAME_BRANCH_RAD
 
 

@@ -33,10 +33,9 @@ place step's stud, and the plan's own interlocking stud, are welded before the g
 opens; :mod:`timbertwin.twin.sim.place_step`). A stud whose screws cannot be driven is
 let go unscrewed, and the ``screw`` service fails with the reason.
 
-The edge distance (10 mm) and the screwdriver's dimensions were chosen a priori. The gap
-was first the layered seat's 3 mm; on tuning seeds 1-6 that refused 3 of 6 builds at
-gaps of 3.1-4.0 mm where a stud crosses an interlocking one and rests on its other
-crossings, so it is half the slot's depth (chosen on tuning seeds 1-6).
+The edge distance (10 mm) and the screwdriver's dimensions were chosen a priori; the
+gap (:data:`GAP_TOL_M`) on tuning seeds 1-6 (BENCHMARKS.md, "The screws driven into the
+structure as it lies").
 """
 
 from __future__ import annotations
@@ -48,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from timbertwin.errors import DesignError
 from timbertwin.spatial import Pose, quat_wxyz_from_axis_angle
 
 __all__ = [
@@ -66,7 +66,8 @@ __all__ = [
 EDGE_MARGIN_M = 0.010
 #: how far apart the two layers may lie under a screw [m]: half the layered slot's 30 mm
 #: depth, the line between a stud in its slot (resting on its other crossings, a gap of
-#: a few mm the screw bridges) and one on top of its partner (30 mm high)
+#: a few mm the screw bridges) and one on top of its partner (30 mm high). Chosen on
+#: tuning seeds 1-6 (the seat's 3 mm refused studs resting on their other crossings)
 GAP_TOL_M = 0.015
 #: the screwdriver's turns about the vertical the twin tries [rad]
 _YAWS = tuple(math.radians(a) for a in range(0, 360, 45))
@@ -207,20 +208,27 @@ def screw_site(plan: Any, stud: str, screw: str, blocks: Mapping[str, Any]) -> t
     layer: ``(name, point)``; the other layer is a stud's name or a support's.
 
     Raises:
-        KeyError: the plan has no such joint or support, or the stud does not pass over
-            the support.
+        DesignError: the plan has no such stud, joint or support, or the stud does not
+            pass over the support.
     """
     studs = {s.name: s for s in plan.studs}
     joints = {j.name: j for j in plan.joints}
+    if stud not in studs:
+        raise DesignError(f"the plan has no stud {stud!r} (screw {screw!r})")
     s = studs[stud]
     if screw in joints:
         j = joints[screw]
         other = str(j.receiving if str(j.inserted) == stud else j.inserted)
         p = np.array(j.T_world_joint.position, dtype=float)
     else:
+        if screw not in blocks:
+            raise DesignError(
+                f"stud {stud}'s screw {screw!r} is neither a joint of the plan nor one of "
+                f"its supports ({sorted(blocks)})"
+            )
         p_over = _over_block(s, blocks[screw])
         if p_over is None:
-            raise KeyError(f"stud {stud} does not pass over {screw}")
+            raise DesignError(f"stud {stud} does not pass over {screw}: no place to screw it")
         other, p = screw, p_over
     # on the stud's top face, over that point
     q = s.T_world_stud.inverse().transform_points(p[None])[0]
@@ -235,21 +243,21 @@ def layers_under(
     T_world_true: Pose,
     built_true: Mapping[str, Pose],
     blocks: Mapping[str, Any],
+    *,
+    site: tuple[str, Any] | None = None,
 ) -> ScrewCheck:
     """One screw of ``stud``, lying at ``T_world_true``, against the other layer as it
     lies (``built_true``: the built studs' true poses by name; ``blocks``: the plan's
-    support blocks, :func:`~timbertwin.twin.sim.execution_cell.support_blocks_of`). A
-    partner not built is no layer: ``inside_m`` is then -inf."""
+    support blocks, :func:`~timbertwin.twin.sim.execution_cell.support_blocks_of`;
+    ``site``: :func:`screw_site`'s answer, if already asked). A partner not built is no
+    layer: ``inside_m`` is then -inf."""
     studs = {s.name: s for s in plan.studs}
     s = studs[stud]
-    other, p = screw_site(plan, stud, screw, blocks)
+    other, p = site if site is not None else screw_site(plan, stud, screw, blocks)
     p_true = _carry(T_world_true, s.T_world_stud, p)
-    down = np.asarray(T_world_true.rotation_matrix[:, 2])
     # the screw's z along the stud's -z (down, into the wood)
-    R = np.column_stack(
-        [T_world_true.rotation_matrix[:, 0], -T_world_true.rotation_matrix[:, 1], -down]
-    )
-    T_screw = Pose.from_matrix(_homogeneous(R, p_true))
+    R = np.asarray(T_world_true.rotation_matrix) @ np.diag([1.0, -1.0, -1.0])
+    T_screw = Pose.from_rotation_matrix(p_true, R)
     dz_stud = float(p_true[2] - p[2])
     if other in blocks:
         b = blocks[other]
@@ -264,13 +272,6 @@ def layers_under(
     else:
         return ScrewCheck(screw, other, T_screw, -math.inf, math.nan)
     return ScrewCheck(screw, other, T_screw, inside, dz_stud - dz_other)
-
-
-def _homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    M = np.eye(4)
-    M[:3, :3] = R
-    M[:3, 3] = p
-    return M
 
 
 def screwdriver_flange_poses(
