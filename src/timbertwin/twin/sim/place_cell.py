@@ -39,6 +39,8 @@ __all__ = [
     "SEAT_HEIGHT_TOL_M",
     "SEAT_TILT_TOL_RAD",
     "is_seated",
+    "lift_out",
+    "lower_into",
     "lower_stud",
     "notched_scene_stud",
     "plan_grasp_offset",
@@ -47,6 +49,10 @@ __all__ = [
 ]
 
 LOWER_SPEED_M_S = 0.02
+#: The fastest the held stud is turned on a :func:`lower_stud` move [rad/s]: 0.1 rad/s
+#: moves a stud's end 0.5 m away at 0.05 m/s, of the order of the lowering speed.
+#: Chosen a priori, not tuned.
+LOWER_TURN_SPEED_RAD_S = 0.1
 SEAT_FORCE_N = 20.0
 SEAT_HEIGHT_TOL_M = 0.003
 SEAT_TILT_TOL_RAD = math.radians(1.0)
@@ -103,11 +109,16 @@ def lower_stud(
     *,
     speed_m_s: float = LOWER_SPEED_M_S,
     force_n: float = SEAT_FORCE_N,
+    turn_speed_rad_s: float = LOWER_TURN_SPEED_RAD_S,
 ) -> dict[str, Any]:
     """Take the TCP from where it is to ``T_tcp_goal`` in a straight line at ``speed_m_s``
-    (servo, one pose per control period), stopping once the measured force along the
-    motion opposes it by more than ``force_n`` (:data:`SEAT_FORCE_N`), or at a
-    protective stop.
+    (servo, one pose per control period), turning it no faster than
+    ``turn_speed_rad_s``, stopping once the measured force along the motion opposes it
+    by more than ``force_n`` (:data:`SEAT_FORCE_N`), or at a protective stop.
+
+    The turn is spread over the whole move: a stud lowered into slots should be turned
+    above them first (:func:`lower_into`), or its notches meet their partners part-way
+    through the turn.
 
     Returns ``reached`` (the goal, without the seat pushing back), ``stopped_by`` (""
     , ``"contact"`` or the protective stop's reason), ``travel_m`` and ``peak_force_n``
@@ -119,7 +130,8 @@ def lower_stud(
     d = T_tcp_goal.position - T0.position
     dist = float(np.linalg.norm(d))
     dt = float(robot.control_period_s)
-    n = max(1, math.ceil(dist / speed_m_s / dt))
+    turn = T0.distance(T_tcp_goal)[1]
+    n = max(1, math.ceil(dist / speed_m_s / dt), math.ceil(turn / turn_speed_rad_s / dt))
     u = d / dist if dist > 0 else np.zeros(3)
     peak = 0.0
     stopped_by = ""
@@ -151,3 +163,31 @@ def lower_stud(
         "peak_force_n": peak,
         "steps": k,
     }
+
+
+def lower_into(robot: Any, T_tcp_goal: Pose, **kw: Any) -> dict[str, Any]:
+    """Lower the held stud into its seat ``T_tcp_goal`` (the robot's base frame, z up):
+    first over it, at the height the TCP is at, turned as it will sit (a move in free
+    air), then straight down (:func:`lower_stud`, ``kw`` passed on). A stud turned on the
+    way down would meet its slots with part of the turn still to come: 0.1° is 0.6 mm
+    at a crossing 0.35 m from the stud's centre, a third of the slot's play. The
+    returned ``travel_m`` and ``planned_m`` are the way down's."""
+    here = robot.get_tcp_pose()
+    g = np.asarray(T_tcp_goal.position, float)
+    over = Pose((float(g[0]), float(g[1]), float(here.position[2])), T_tcp_goal.quat_wxyz)
+    moved = lower_stud(robot, over, **kw)
+    if moved["stopped_by"]:
+        return {**moved, "reached": False, "stopped_by": f"over the seat: {moved['stopped_by']}"}
+    return lower_stud(robot, T_tcp_goal, **kw)
+
+
+def lift_out(robot: Any, T_tcp_goal: Pose, **kw: Any) -> dict[str, Any]:
+    """The reverse of :func:`lower_into`: the held stud straight up out of its slots to
+    the height of ``T_tcp_goal``, then over to it, turned there (free air)."""
+    here = robot.get_tcp_pose()
+    p = np.asarray(here.position, float)
+    up = Pose((float(p[0]), float(p[1]), float(T_tcp_goal.position[2])), here.quat_wxyz)
+    out = lower_stud(robot, up, **kw)
+    if out["stopped_by"]:
+        return out
+    return lower_stud(robot, T_tcp_goal, **kw)

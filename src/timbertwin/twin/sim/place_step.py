@@ -12,7 +12,8 @@ in it, service by service:
   crossings still to come kept within half the play) and looks at the stud in the
   gripper first, at its centre and at each of its joints (:func:`held_stud_look`), so
   that the grasp offset is corrected; with nominal targets it aims at the design with
-  the nominal grasp. The stud is lowered (:func:`~.place_cell.lower_stud`), then
+  the nominal grasp. The stud is turned over its seat and lowered straight into it
+  (:func:`~.place_cell.lower_into`), then
   localized while held: not seated (:func:`~.place_cell.is_seated`) fails the call,
   and the sequencer's retry lifts it back to its start (:meth:`PlaceStepPhysics.lift`)
   for another ``place`` with fresh looks;
@@ -317,7 +318,7 @@ class PlaceStepPhysics:
     def place(self, ctx: ServiceContext, step: Any) -> ServiceResponse:
         """Aim, lower, look: see the module docstring."""
         from timbertwin.twin.sim.joint_cell import INSERTED_STUD
-        from timbertwin.twin.sim.place_cell import lower_stud
+        from timbertwin.twin.sim.place_cell import lower_into
 
         c, st = self.cell, self.state
         robot: Any = ctx.robot
@@ -343,7 +344,7 @@ class PlaceStepPhysics:
             T_stud_tcp = M.inverse() @ robot.get_tcp_pose()
         else:
             T_stud_tcp = st.T_stud_tcp
-        st.lowered = lower_stud(robot, st.T_stud_aim @ T_stud_tcp)
+        st.lowered = lower_into(robot, st.T_stud_aim @ T_stud_tcp)
         st.lowered["aim_miss_mm"] = st.aim_miss_m * 1e3
         st.lowered["retarget_excess_mm"] = st.excess_m * 1e3
         ctx.emit("place", f"{step_label(step.index, step.stud)} lowered", st.lowered)
@@ -420,14 +421,14 @@ class PlaceStepPhysics:
         """The place step's back-out: the held stud lifted straight back to the path's
         start (with the same guarded stop), for the next ``place`` to look and lower
         again."""
-        from timbertwin.twin.sim.place_cell import lower_stud
+        from timbertwin.twin.sim.place_cell import lift_out
 
         st = self.state
         robot: Any = ctx.robot
         assert st is not None and robot is not None and st.T_tcp_start is not None
         if robot.get_safety_status().protective_stop:
             return ServiceResponse(ok=False, message="protective stop: cannot lift")
-        out = lower_stud(robot, st.T_tcp_start)
+        out = lift_out(robot, st.T_tcp_start)
         ctx.emit("back_out", f"{step_label(step.index, step.stud)} lifted to its start", out)
         ok = not out["stopped_by"]
         return ServiceResponse(ok=ok, message="" if ok else f"lift: {out['stopped_by']}")
