@@ -43,8 +43,9 @@ transfer passing the base axis, then fixed), 61-70, 71-80 and 81-90 (reported on
 worked on), 111-120 (the plan's own studs, reported) and 121-130 (reported on
 2026-12-22, fourth session: the crossing grasp; nothing was chosen on them), 131-140
 (reported on 2026-12-22, fifth session: the screws; seed 138's S14 then looked at),
-141-150 (the feed pick, reported the same day; nothing chosen on them); the default,
-``REPORT_SEEDS`` (151-160), chose nothing.
+141-150 (the feed pick, reported the same day; nothing chosen on them), 151-160
+(reported on 2026-12-22, sixth session: the stud turned over its seat; seed 138, seen,
+was where the cause was found); the default, ``REPORT_SEEDS`` (161-170), chose nothing.
 The physics place steps and the physical re-grasp (2026-12-22) were built on the
 tuning seeds. The script warns when asked to report on the others. Robot contacts:
 the arm's (and the held stud's) contacts in the physics cells, and those the link model
@@ -111,8 +112,8 @@ OPT_IN_ARMS = (
     "nominal_physics_feed",
 )
 TUNING_SEEDS = tuple(range(1, 11))
-SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 151))
-REPORT_SEEDS = tuple(range(151, 161))
+SEEN_SEEDS = (*range(11, 44), *range(51, 56), *range(61, 161))
+REPORT_SEEDS = tuple(range(161, 171))
 
 
 def _files(tmp: Path, plan: Path | None, skill: Path | None) -> tuple[Path, Path]:
@@ -230,7 +231,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 151-160)")
+    ap.add_argument("--seeds", default=None, help="comma-separated (default REPORT_SEEDS, 161-170)")
     ap.add_argument("--arms", default=",".join(a for a in ARMS if a not in OPT_IN_ARMS))
     ap.add_argument("--profile", default="paper")
     ap.add_argument("--db", type=Path, default=Path("assembly_bench.db"))
