@@ -212,9 +212,13 @@ def _feel_for_the_slots(
         for a in np.arange(m) * (2.0 * math.pi / m):
             d = np.array([r * math.cos(a), r * math.sin(a), 0.0])
             hover = Pose(here + d + (0.0, 0.0, HAND_FEEL_LIFT_M), T_tcp_aim.quat_wxyz)
-            lower_stud(robot, hover, speed_m_s=speed_m_s, force_n=force_n)
+            lower_stud(
+                robot, hover, speed_m_s=speed_m_s, force_n=force_n, turn_speed_rad_s=HAND_TURN_RAD_S
+            )
             probe = Pose(np.asarray(T_tcp_aim.position) + d, T_tcp_aim.quat_wxyz)
-            out = lower_stud(robot, probe, speed_m_s=speed_m_s, force_n=force_n)
+            out = lower_stud(
+                robot, probe, speed_m_s=speed_m_s, force_n=force_n, turn_speed_rad_s=HAND_TURN_RAD_S
+            )
             n += 1
             peak = max(peak, float(out["peak_force_n"]))
             if seated(robot.stud_pose(name)):
@@ -241,7 +245,7 @@ def guide_held_stud(
     seat ``T_stud_goal`` (the robot's base frame, z up), from where the TCP is (above
     the seat); ``seated(T_stud)`` tells whether a stud pose is seated. The module
     docstring says how."""
-    from timbertwin.twin.sim.place_cell import lower_stud
+    from timbertwin.twin.sim.place_cell import lift_out, lower_into
 
     T_tcp_up = robot.get_tcp_pose()
     aim_mm: list[float] = []
@@ -267,11 +271,15 @@ def guide_held_stud(
             ),
             T_tcp_goal.quat_wxyz,
         )
-        moved = lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
-        peak = max(peak, float(moved["peak_force_n"]))
-        down = lower_stud(robot, T_tcp_goal, speed_m_s=speed_m_s, force_n=force_n)
+        down = lower_into(
+            robot,
+            T_tcp_goal,
+            speed_m_s=speed_m_s,
+            force_n=force_n,
+            turn_speed_rad_s=HAND_TURN_RAD_S,
+        )
         peak = max(peak, float(down["peak_force_n"]))
-        stops.append(str(moved["stopped_by"] or down["stopped_by"]))
+        stops.append(str(down["stopped_by"]))
         if (
             not seated(robot.stud_pose(name))
             and down["stopped_by"] == "contact"
@@ -285,6 +293,8 @@ def guide_held_stud(
         if robot.get_safety_status().protective_stop:
             # it met a stud it is not joined to: the human does not force it (no try more)
             return Guide(False, k, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)
-        if k < tries:
-            lower_stud(robot, over, speed_m_s=speed_m_s, force_n=force_n)
+        if k < tries:  # up out of the slots, then back over them for the next try
+            lift_out(
+                robot, over, speed_m_s=speed_m_s, force_n=force_n, turn_speed_rad_s=HAND_TURN_RAD_S
+            )
     return Guide(False, tries, tuple(aim_mm), tuple(aim_deg), tuple(stops), peak, probes)

@@ -171,14 +171,18 @@ def lower_into(robot: Any, T_tcp_goal: Pose, **kw: Any) -> dict[str, Any]:
     air), then straight down (:func:`lower_stud`, ``kw`` passed on). A stud turned on the
     way down would meet its slots with part of the turn still to come: 0.1° is 0.6 mm
     at a crossing 0.35 m from the stud's centre, a third of the slot's play. The
-    returned ``travel_m`` and ``planned_m`` are the way down's."""
+    returned ``travel_m`` and ``planned_m`` are the way down's, ``peak_force_n`` the
+    larger of the two moves'; a move over the seat that stopped is not followed by the
+    way down."""
     here = robot.get_tcp_pose()
     g = np.asarray(T_tcp_goal.position, float)
     over = Pose((float(g[0]), float(g[1]), float(here.position[2])), T_tcp_goal.quat_wxyz)
     moved = lower_stud(robot, over, **kw)
     if moved["stopped_by"]:
         return {**moved, "reached": False, "stopped_by": f"over the seat: {moved['stopped_by']}"}
-    return lower_stud(robot, T_tcp_goal, **kw)
+    down = lower_stud(robot, T_tcp_goal, **kw)
+    down["peak_force_n"] = max(float(moved["peak_force_n"]), float(down["peak_force_n"]))
+    return down
 
 
 def lift_out(robot: Any, T_tcp_goal: Pose, **kw: Any) -> dict[str, Any]:
